@@ -21,7 +21,7 @@ from reference.domain import Domain
 from reference.forces import compute_derivatives
 from reference.kernels import get_kernel
 from reference.viscosity import Viscosity
-from verification.errors import scene_errors
+from verification.checks.errors import scene_errors
 
 
 def lattice(N, dim, seed=0):

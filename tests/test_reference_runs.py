@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from reference import runner, scenes
 from reference.simulation import Config, SimulationError
 from reference.viscosity import Viscosity
-from verification.errors import scene_errors
+from verification.checks.errors import scene_errors
 
 
 def run(name, config=None, **kw):

@@ -9,9 +9,9 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from analytic import riemann
-from verification.check import check_snapshot
+from verification.checks.check import check_snapshot
 from verification.cli import main
-from verification.snapshots import SnapshotError, read_snapshot
+from verification.readers.snapshots import SnapshotError, read_snapshot
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
 SWIFT_FILE = SHARED / "swift" / "sodshock_1d_450.hdf5"
@@ -168,7 +168,7 @@ def test_reference_snapshots_round_trip(tmp_path):
     assert snap.code == "sphverify" and snap.periodic and snap.time == pytest.approx(0.2)
     assert np.allclose(snap.rho, r.state.rho) and np.allclose(snap.h, r.state.h)
     res = check_snapshot(snap, "sod")
-    from verification.errors import scene_errors
+    from verification.checks.errors import scene_errors
     assert res.summary["l1_rho"] == pytest.approx(scene_errors(sc, r.state)["l1_rho"], rel=1e-12)
     code = main(["conserve", *map(str, sorted(tmp_path.glob("snapshot_*.hdf5"))), "--tol-energy", "1e-4",
                  "--junit", str(tmp_path / "j.xml")])

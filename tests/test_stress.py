@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from verification import stress
+from verification.studies import stress
 from verification.cli import main
 
 

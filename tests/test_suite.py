@@ -4,10 +4,10 @@ import json
 import numpy as np
 import pytest
 
-from verification import suite
+from verification.studies import suite
 from verification.cli import main
-from verification.report import write_report
-from verification.suite import _spec, fit_order, run_suite
+from verification.studies.report import write_report
+from verification.studies.suite import _spec, fit_order, run_suite
 
 
 def tiny_study():

@@ -11,12 +11,12 @@ from hypothesis import strategies as st
 
 from reference.kernels import KERNELS
 from reference.viscosity import Viscosity
-from verification import symbolic
-from verification.adapter import ReferenceCode, load_adapter
-from verification.broken import asymmetric_force, no_grad_h
+from verification.checks import symbolic
+from verification.adapters.protocol import ReferenceCode, load_adapter
+from verification.adapters.broken import asymmetric_force, no_grad_h
 from verification.cli import main
-from verification.properties import INTEGRATION_PROPERTIES, PROPERTIES, check_property
-from verification.variational import check_variational
+from verification.checks.properties import INTEGRATION_PROPERTIES, PROPERTIES, check_property
+from verification.checks.variational import check_variational
 
 
 @pytest.mark.parametrize("name", KERNELS)

@@ -1,2 +1,4 @@
-"""Checks usable on any SPH code: exact-solution errors, conservation, symbolic,
-variational and property-based checks, snapshot readers, and the ``sphverify`` CLI."""
+"""Checks usable on any SPH code, grouped by role (imports run downwards): ``output``
+(files, plots), ``readers`` (snapshots), ``adapters`` (the protocol, broken variants,
+the driver), ``checks`` (exact-solution errors, conservation, symbolic, variational,
+properties), ``studies`` (suite, converge, stress, report), ``commands`` and ``cli``."""

@@ -1,8 +1,8 @@
 """Tests collected by the pytest plugin for ``--sph-adapter`` (not part of our suite)."""
 import pytest
 
-from verification.properties import INTEGRATION_PROPERTIES, PROPERTIES, check_property
-from verification.variational import check_variational
+from verification.checks.properties import INTEGRATION_PROPERTIES, PROPERTIES, check_property
+from verification.checks.variational import check_variational
 
 NAMES = list(PROPERTIES) + list(INTEGRATION_PROPERTIES)
 

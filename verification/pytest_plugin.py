@@ -30,7 +30,7 @@ def pytest_collection_modifyitems(session, config, items):
 
 @pytest.fixture(scope="session")
 def sph_code(request):
-    from .adapter import load_adapter
+    from verification.adapters.protocol import load_adapter
 
     spec = request.config.getoption("--sph-adapter")
     if not spec:

@@ -2,7 +2,7 @@
 exact solution, with an exit status for CI (0 pass, 1 over threshold, 2 bad input)."""
 from __future__ import annotations
 
-from ..cli import UsageError, parse_floats
+from verification.cli import UsageError, parse_floats
 
 
 def add_parser(sub):
@@ -55,9 +55,9 @@ def parse_thresholds(text):
 
 
 def run(args):
-    from ..check import PROBLEMS, check_snapshot, plot_check
-    from ..jsonio import dumps
-    from ..snapshots import read_snapshot
+    from verification.checks.check import PROBLEMS, check_snapshot, plot_check
+    from verification.output.jsonio import dumps
+    from verification.readers.snapshots import read_snapshot
 
     if args.problem not in PROBLEMS:
         raise UsageError(f"unknown problem {args.problem!r}; choose one of {', '.join(PROBLEMS)}")

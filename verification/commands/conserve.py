@@ -1,7 +1,7 @@
 """``sphverify conserve SNAPSHOT...``: conservation across a time series, for CI."""
 from __future__ import annotations
 
-from ..cli import UsageError, parse_floats
+from verification.cli import UsageError, parse_floats
 
 
 def add_parser(sub):
@@ -28,9 +28,9 @@ def _tol(text, name):
 
 
 def run(args):
-    from ..conservation import conservation_report, junit_xml
-    from ..jsonio import atomic_write_text, dumps
-    from ..snapshots import read_snapshot
+    from verification.checks.conservation import conservation_report, junit_xml
+    from verification.output.jsonio import atomic_write_text, dumps
+    from verification.readers.snapshots import read_snapshot
 
     mass = None if args.mass is None else parse_floats(args.mass, "--mass", 1)[0]
     snaps = [read_snapshot(p, mass=mass) for p in args.snapshots]

@@ -5,8 +5,8 @@ import numpy as np
 
 from analytic import noh, riemann, sedov
 
-from ..cli import UsageError, parse_floats
-from ..jsonio import dumps
+from verification.cli import UsageError, parse_floats
+from verification.output.jsonio import dumps
 
 
 def add_parser(sub):

@@ -1,7 +1,7 @@
 """``sphverify properties --adapter module:object``: every property on any SPH code."""
 from __future__ import annotations
 
-from ..cli import UsageError
+from verification.cli import UsageError
 
 
 def add_parser(sub):
@@ -18,10 +18,10 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..adapter import load_adapter
-    from ..jsonio import dumps
-    from ..properties import INTEGRATION_PROPERTIES, PROPERTIES, check_all
-    from ..variational import check_variational
+    from verification.adapters.protocol import load_adapter
+    from verification.output.jsonio import dumps
+    from verification.checks.properties import INTEGRATION_PROPERTIES, PROPERTIES, check_all
+    from verification.checks.variational import check_variational
 
     code = load_adapter(args.adapter)
     try:

@@ -4,7 +4,7 @@ from __future__ import annotations
 import sys
 from dataclasses import fields
 
-from ..cli import UsageError
+from verification.cli import UsageError
 
 
 def add_parser(sub):
@@ -37,9 +37,9 @@ def run(args):
     from reference import runner, scenes
     from reference.simulation import SimulationError
 
-    from ..errors import scene_errors
-    from ..jsonio import dumps
-    from ..progress import TimeBar
+    from verification.checks.errors import scene_errors
+    from verification.output.jsonio import dumps
+    from verification.output.progress import TimeBar
 
     if args.scene not in scenes.SCENES:
         raise UsageError(f"unknown scene {args.scene!r}; choose one of {', '.join(sorted(scenes.SCENES))}")

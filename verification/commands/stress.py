@@ -1,7 +1,7 @@
 """``sphverify stress``: stability limits of the reference scheme (see :mod:`verification.stress`)."""
 from __future__ import annotations
 
-from ..cli import UsageError
+from verification.cli import UsageError
 
 
 def add_parser(sub):
@@ -16,8 +16,8 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..jsonio import dumps
-    from ..stress import TESTS, run_stress, write_stress_report
+    from verification.output.jsonio import dumps
+    from verification.studies.stress import TESTS, run_stress, write_stress_report
 
     tests = None
     if args.tests:

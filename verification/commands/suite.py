@@ -5,7 +5,7 @@ import os
 import sys
 import time
 
-from ..cli import UsageError
+from verification.cli import UsageError
 
 
 def add_parser(sub):
@@ -24,9 +24,9 @@ def add_parser(sub):
 
 
 def run(args):
-    from ..jsonio import dumps
-    from ..report import write_report
-    from ..suite import PROBLEMS, run_suite, study
+    from verification.output.jsonio import dumps
+    from verification.studies.report import write_report
+    from verification.studies.suite import PROBLEMS, run_suite, study
 
     tier = "full" if args.full else "quick"
     problems = None

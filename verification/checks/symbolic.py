@@ -158,7 +158,7 @@ def equation_of_motion_1d(kernel="cubic", npart=4):
 def check_equation_of_motion(kernel="cubic", npart=4, trials=5, seed=0, code=None) -> SymbolicResult:
     """The symbolic equation of motion against a code's accelerations (the reference's
     by default), on random 1-D configurations: relative difference <= 1e-10."""
-    from verification.adapter import ReferenceCode
+    from verification.adapters.protocol import ReferenceCode
 
     fn = equation_of_motion_1d(kernel, npart)
     rng = np.random.default_rng(seed)

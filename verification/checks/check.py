@@ -30,8 +30,8 @@ import numpy as np
 
 from analytic import gresho, noh, riemann, sedov, soundwave
 
-from .errors import particle_errors
-from .snapshots import Snapshot
+from verification.checks.errors import particle_errors
+from verification.readers.snapshots import Snapshot
 
 __all__ = ["PROBLEMS", "check_snapshot", "CheckResult"]
 
@@ -192,7 +192,7 @@ def check_snapshot(snap: Snapshot, problem: str, *, gamma=None, left=None, right
 
 def plot_check(result: CheckResult, path):
     """Particles over the exact profile: density, velocity, pressure side by side."""
-    from .plotting import pyplot, save_png
+    from verification.output.plotting import pyplot, save_png
 
     plt = pyplot()
     sm = result.summary

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .jsonio import atomic_write_text, dumps
+from verification.output.jsonio import atomic_write_text, dumps
 
 __all__ = ["RunSpec", "study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
@@ -143,7 +143,7 @@ def execute(spec: RunSpec) -> dict:
     from reference import runner, scenes
     from reference.simulation import SimulationError
 
-    from .errors import binned_l1, scene_errors
+    from verification.checks.errors import binned_l1, scene_errors
 
     params = dict(spec.params)
     scene = scenes.get_scene(spec.scene, **params)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .plotting import pyplot, save_png
+from verification.output.plotting import pyplot, save_png
 
 __all__ = ["TESTS", "StressResult", "run_stress"]
 
@@ -132,7 +132,7 @@ def timestep(out_dir, full=False):
     completes with positive density and an L1(rho) within 1.5x of the CFL = 0.1 run."""
     from reference import runner, scenes
 
-    from .errors import scene_errors
+    from verification.checks.errors import scene_errors
 
     factors = (0.1, 0.25, 0.5, 0.8, 1.0, 1.5, 2.0) if full else (0.1, 0.25, 0.5, 1.0, 1.5, 2.0)
     switches = ("none", "balsara", "morris_monaghan", "cullen_dehnen")
@@ -255,7 +255,7 @@ def noise(out_dir, full=False):
     velocity noise (rms v / c) over time. Damped when the final noise is below its peak/2."""
     from reference import runner, scenes
 
-    from .suite import _e0_error
+    from verification.studies.suite import _e0_error
 
     amps = (0.01, 0.05, 0.1, 0.3) if not full else (0.01, 0.03, 0.05, 0.1, 0.2, 0.3)
     rows, curves = [], {}
@@ -300,7 +300,7 @@ def extreme(out_dir, full=False):
     Verdict: completes, stays positive, and its L1(rho) relative to the mean density."""
     from reference import runner, scenes
 
-    from .errors import scene_errors
+    from verification.checks.errors import scene_errors
 
     cases = [
         # tubes long enough that the walls' reflected waves stay out of |x| <= 0.4
@@ -430,7 +430,7 @@ def run_stress(out_dir, tests=None, full=False, progress=True):
 
 
 def write_stress_report(results, out_dir):
-    from .jsonio import atomic_write_text, dumps
+    from verification.output.jsonio import atomic_write_text, dumps
 
     lines = ["# sphverify stress tests", "",
              "Where the reference scheme (grad-h SPH, cubic spline unless stated, Monaghan 1997 viscosity) "

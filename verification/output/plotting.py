@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 
-from .jsonio import atomic_path
+from verification.output.jsonio import atomic_path
 
 
 def pyplot():

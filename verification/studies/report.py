@@ -10,9 +10,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .jsonio import atomic_write_text, dumps
-from .plotting import pyplot, save_png
-from .suite import fit_order
+from verification.output.jsonio import atomic_write_text, dumps
+from verification.output.plotting import pyplot, save_png
+from verification.studies.suite import fit_order
 
 TITLES = {
     "sod": "Sod shock tube, 1-D (periodic [0, 2], gamma 1.4, t 0.2)",

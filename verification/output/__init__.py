@@ -1,0 +1,1 @@
+"""Writing results: atomic files and JSON, plots (Agg backend), progress bars."""
