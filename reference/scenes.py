@@ -175,7 +175,13 @@ class Sod(Scene):
     tube [-0.5, 0.5] with reflecting walls, diaphragm at 0, compared on |x| <= 0.4;
     ``length`` lengthens that tube (walls at +-length/2, same region) so that waves
     reflected by the walls stay out of the region in fast problems (Toro's test 5).
-    In 2-D/3-D the tube is periodic across (width ``width``)."""
+    In 2-D/3-D the tube is periodic across (width ``width``).
+
+    ``masses="equal"`` (default): equal masses, the density contrast made by the spacing
+    (SWIFT's SodShock_1D and PySPH's sod_shocktube, whose files hold 400 + 50 and
+    640 + 80 equal-mass particles). ``masses="spacing"``: equal spacing ``1/n`` on both
+    sides and masses in the ratio of the densities (8 for Sod), the other common
+    set-up; it makes every ``m_i``/``m_j`` and ``rho_i``/``rho_j`` slip visible."""
 
     dim: int = 1
     n: int = 400
@@ -186,9 +192,12 @@ class Sod(Scene):
     layout: str = "periodic"
     width: float = 0.1
     length: float = 1.0
+    masses: str = "equal"
 
     def __post_init__(self):
         super().__post_init__()
+        if self.masses not in ("equal", "spacing"):
+            raise ValueError(f"sod: masses must be 'equal' or 'spacing', got {self.masses!r}")
         if self.layout not in ("periodic", "walls"):
             raise ValueError(f"sod: layout must be 'periodic' or 'walls', got {self.layout!r}")
         for s in (self.left, self.right):
@@ -219,8 +228,16 @@ class Sod(Scene):
         a, b = dom.lower[0], dom.upper[0]
         x0 = self.x0
         m = self.left[0] / self.n**self.dim  # dense spacing 1/n in every dimension
-        blocks = []
+        blocks, masses = [], []
         for (lo, hi), rho in (((a, x0), self.left[0]), ((x0, b), self.right[0])):
+            if self.masses == "spacing":  # the dense state's lattice on both sides
+                nt = max(1, round(self.width * self.n))
+                kx = max(1, round((hi - lo) * self.n))
+                block = _lattice([kx] + [nt] * (self.dim - 1), [lo] + [0.0] * (self.dim - 1),
+                                 [hi] + [self.width] * (self.dim - 1))
+                blocks.append(block)
+                masses.append(np.full(block.shape[0], rho * (hi - lo) * self.width ** (self.dim - 1) / block.shape[0]))
+                continue
             if self.dim == 1:
                 k = max(1, round(rho / m * (hi - lo)))
                 blocks.append(_lattice([k], [lo], [hi]))
@@ -232,12 +249,12 @@ class Sod(Scene):
                 blocks.append(_lattice([kx] + [nt] * (self.dim - 1), [lo] + [0.0] * (self.dim - 1),
                                        [hi] + [self.width] * (self.dim - 1)))
         x = np.concatenate(blocks)
+        mm = np.concatenate(masses) if masses else np.full(x.shape[0], m)
         left = x[:, 0] < x0
         rho = np.where(left, self.left[0], self.right[0])
         v = np.zeros_like(x)
         v[:, 0] = np.where(left, self.left[1], self.right[1])
         P = np.where(left, self.left[2], self.right[2])
-        mm = np.full(x.shape[0], m)
         return InitialConditions(dom, x, v, mm, _h_guess(mm, rho, self.dim), P / rho**self.gamma, self.gamma)
 
     def exact_at(self, s, t):

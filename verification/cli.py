@@ -8,7 +8,7 @@ import importlib
 import re
 import sys
 
-COMMANDS = ("exact", "run", "check", "conserve", "suite", "properties", "stress")
+COMMANDS = ("exact", "run", "check", "converge", "conserve", "suite", "properties", "stress")
 
 
 class UsageError(ValueError):

@@ -17,22 +17,43 @@ An adapter is an object with
 
   returning densities ``rho``, smoothing lengths ``h`` (code convention),
   accelerations ``a`` (N, dim) and the time derivatives ``du_dt`` of the specific
-  internal energy (adiabatic plus viscous part) and ``dA_dt`` of the entropic function.
+  internal energy (adiabatic plus viscous part) and ``dA_dt`` of the entropic function;
+  optionally ``v_sig`` (N,), each particle's largest signal speed, which the harness's
+  time-step uses when given.
 
-:class:`ReferenceCode` is the reference solver behind this protocol. A code that
-integrates in time itself may also offer ``step``; the integration properties use a
-standard kick-drift-kick driver around ``derivatives`` instead, so they test the
-derivatives every code has.
+Optional parts:
+
+* ``formulations``: a tuple naming the formulations the code offers (``"entropy"``,
+  ``"energy"``); with ``"energy"``, ``derivatives(..., formulation="energy")`` receives
+  the specific internal energies ``u`` in place of ``A`` (the code computes pressures
+  from ``u``). Codes without it are called without the keyword (entropy).
+* ``step(x, v, m, A, h, box, *, gamma, viscous, t, dt_max) -> StepResult``: one time
+  step of the code's own integrator and time-step choice, of length ``dt <= dt_max``,
+  from the state given; returns the new ``x, v, A, h, rho`` and the ``dt`` taken. With
+  it, ``sphverify suite --adapter`` runs the problems under the code's own time
+  integration; without it, under the harness's kick-drift-kick driver
+  (:mod:`.driver`). ``cfl`` (float) declares the code's Courant factor for the time-step
+  property.
+
+:class:`ReferenceCode` is the reference solver behind this protocol. Whatever an
+adapter returns is checked by :func:`call_derivatives` (shapes, finiteness); a code
+that raises or returns garbage fails with :class:`AdapterError` and a one-line message.
 """
 from __future__ import annotations
 
 import importlib
+import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["SPHCode", "Derivatives", "ReferenceCode", "load_adapter"]
+__all__ = ["SPHCode", "Derivatives", "StepResult", "ReferenceCode", "load_adapter", "call_derivatives",
+           "AdapterError"]
+
+
+class AdapterError(RuntimeError):
+    """An adapter that raised, or returned something that is not a valid result."""
 
 
 @dataclass
@@ -42,6 +63,59 @@ class Derivatives:
     a: np.ndarray
     du_dt: np.ndarray
     dA_dt: np.ndarray
+    v_sig: np.ndarray | None = None
+
+
+@dataclass
+class StepResult:
+    x: np.ndarray
+    v: np.ndarray
+    A: np.ndarray
+    h: np.ndarray
+    rho: np.ndarray
+    dt: float
+
+
+def _one_line(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0]}" if text else type(exc).__name__
+
+
+def call_derivatives(code, x, v, m, Q, h, box, *, gamma, viscous, formulation="entropy") -> Derivatives:
+    """``code.derivatives`` with its result checked: every field present, of the right
+    shape, finite. Raises :class:`AdapterError` (one line naming the code) otherwise."""
+    name = getattr(code, "name", type(code).__name__)
+    kw = {"gamma": gamma, "viscous": viscous}
+    if formulation != "entropy":
+        kw["formulation"] = formulation
+    try:
+        d = code.derivatives(x, v, m, Q, h, box, **kw)
+    except Exception as exc:  # the adapter's own failure, reported as that code failing
+        raise AdapterError(f"{name}: derivatives() raised {_one_line(exc)}") from None
+    if d is None:
+        raise AdapterError(f"{name}: derivatives() returned None")
+    n, dim = np.shape(x)
+    shapes = {"rho": (n,), "h": (n,), "a": (n, dim), "du_dt": (n,), "dA_dt": (n,)}
+    out = {}
+    for key, shape in shapes.items():
+        val = getattr(d, key, None)
+        if val is None:
+            raise AdapterError(f"{name}: derivatives() returned no {key}")
+        try:
+            arr = np.asarray(val, dtype=float)
+        except (TypeError, ValueError):
+            raise AdapterError(f"{name}: derivatives() returned a non-numeric {key}") from None
+        if arr.shape != shape:
+            raise AdapterError(f"{name}: derivatives() returned {key} of shape {arr.shape}, expected {shape}")
+        if not np.all(np.isfinite(arr)):
+            raise AdapterError(f"{name}: derivatives() returned non-finite values in {key}")
+        out[key] = arr
+    v_sig = getattr(d, "v_sig", None)
+    if v_sig is not None:
+        v_sig = np.asarray(v_sig, dtype=float)
+        if v_sig.shape != (n,) or not np.all(np.isfinite(v_sig)):
+            v_sig = None
+    return Derivatives(v_sig=v_sig, **out)
 
 
 @runtime_checkable
@@ -59,6 +133,8 @@ class ReferenceCode:
     """The reference solver as an :class:`SPHCode` (``h`` is the support radius)."""
 
     h_to_support = 1.0
+
+    formulations = ("entropy", "energy")
 
     def __init__(self, kernel="cubic", eta=None, viscosity="monaghan97", switch="none", h_tolerance=1e-12,
                  grad_h=True, antisymmetric=True):
@@ -79,7 +155,7 @@ class ReferenceCode:
 
         return get_kernel(self.kernel, dim).eta if self.eta is None else self.eta
 
-    def derivatives(self, x, v, m, A, h, box, *, gamma, viscous):
+    def derivatives(self, x, v, m, A, h, box, *, gamma, viscous, formulation="entropy"):
         from reference.domain import Domain
         from reference.simulation import Config, Simulation
         from reference.viscosity import Viscosity
@@ -92,33 +168,63 @@ class ReferenceCode:
             dom = Domain(tuple(lo), tuple(hi), ("open",) * dim)
         else:
             dom = Domain((0.0,) * dim, tuple(float(b) for b in box), ("periodic",) * dim)
-        cfg = Config(kernel=self.kernel, eta=self.eta, h_tolerance=self.h_tolerance,
+        cfg = Config(kernel=self.kernel, eta=self.eta, h_tolerance=self.h_tolerance, formulation=formulation,
                      viscosity=Viscosity(form=self.viscosity, switch=self.switch) if viscous else None,
                      grad_h=self.grad_h, antisymmetric=self.antisymmetric)
-        sim = Simulation(dom, x, v, m, h, gamma, cfg, A=A)
+        state = {"A": A} if formulation == "entropy" else {"u": A}  # the energy formulation is given u
+        sim = Simulation(dom, x, v, m, h, gamma, cfg, **state)
         s, d = sim.state, sim.derivs
-        return Derivatives(rho=s.rho, h=s.h, a=d.a, du_dt=d.du_dt, dA_dt=d.dA_dt)
+        return Derivatives(rho=s.rho, h=s.h, a=d.a, du_dt=d.du_dt, dA_dt=d.dA_dt, v_sig=d.v_sig)
 
 
 def load_adapter(spec: str):
     """``module:object`` -> the adapter (an instance, or a class/factory called with no
-    arguments). Raises ValueError with a clear message when it cannot be loaded."""
-    if ":" not in spec:
+    arguments). The current folder is searched first, as pytest finds conftest files,
+    so ``mycode_adapter:MyCode`` works from the folder holding ``mycode_adapter.py``.
+    Raises ValueError with one clear line when it cannot be loaded."""
+    import os
+    import sys
+    from typing import Protocol
+
+    if not isinstance(spec, str) or spec.count(":") != 1 or not all(spec.partition(":")[::2]):
         raise ValueError(f"adapter must be given as module:object, got {spec!r}")
     mod_name, _, attr = spec.partition(":")
+    cwd = os.getcwd()
+    if cwd not in sys.path and "" not in sys.path:
+        sys.path.insert(0, cwd)
     try:
         mod = importlib.import_module(mod_name)
     except ImportError as exc:
         raise ValueError(f"cannot import adapter module {mod_name!r}: {exc}") from None
+    except BaseException as exc:  # a syntax error or an exception raised by the module itself
+        if isinstance(exc, KeyboardInterrupt):
+            raise
+        raise ValueError(f"adapter module {mod_name!r} failed at import: {_one_line(exc)}") from None
     try:
         obj = getattr(mod, attr)
     except AttributeError:
         raise ValueError(f"module {mod_name!r} has no {attr!r}") from None
+    if isinstance(obj, type) and (obj is SPHCode or (issubclass(obj, Protocol) and getattr(obj, "_is_protocol", False))):
+        raise ValueError(f"{spec} is a Protocol class (an interface), not an adapter: give a class that implements it")
     if isinstance(obj, type) or (callable(obj) and not hasattr(obj, "derivatives")):
-        obj = obj()
-    if not hasattr(obj, "derivatives"):
+        try:
+            obj = obj()
+        except Exception as exc:
+            raise ValueError(f"{spec}: creating the adapter failed: {_one_line(exc)}") from None
+    if obj is None or not callable(getattr(obj, "derivatives", None)):
         raise ValueError(f"{spec} has no derivatives() method: it does not follow verification.adapter.SPHCode")
     for attr_name, default in (("name", spec), ("kernel", None), ("h_to_support", 1.0), ("eta", None)):
         if not hasattr(obj, attr_name):
-            setattr(obj, attr_name, default)
+            try:
+                setattr(obj, attr_name, default)
+            except (AttributeError, TypeError):
+                pass
+    if not isinstance(getattr(obj, "name", None), str):
+        try:
+            obj.name = spec
+        except (AttributeError, TypeError):
+            pass
+    k = getattr(obj, "h_to_support", 1.0)
+    if not (isinstance(k, (int, float)) and math.isfinite(k) and k > 0):
+        raise ValueError(f"{spec}: h_to_support must be a positive number, got {k!r}")
     return obj

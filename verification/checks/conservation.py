@@ -69,20 +69,15 @@ def conservation_report(snaps, *, tol_mass=1e-12, tol_momentum=1e-10, tol_angula
 
 def junit_xml(report: dict, name="sphverify.conserve") -> str:
     """JUnit XML with one test case per conserved quantity."""
-    from xml.sax.saxutils import escape, quoteattr
+    from verification.output.junit import Case, junit_xml as write
 
     cases = []
-    failures = 0
     for q, ok in report["passed"].items():
         d, tol = report["drift"][q], report["tolerance"][q]
-        body = ""
         if ok is False:
-            failures += 1
-            body = f'<failure message={quoteattr(f"{q} drift {d:.3e} exceeds {tol:.3e}")}/>'
+            cases.append(Case(q, "fail", f"{q} drift {d:.3e} exceeds {tol:.3e}", f"drift = {d!r}"))
         elif ok is None:
-            body = f'<skipped message={quoteattr(f"{q} drift {d:.3e} (no tolerance)")}/>'
-        cases.append(f'  <testcase classname="{name}" name="{q}" time="0">{body}'
-                     f'<system-out>{escape(f"drift = {d!r}")}</system-out></testcase>')
-    head = (f'<?xml version="1.0" encoding="utf-8"?>\n<testsuite name="{name}" tests="{len(cases)}" '
-            f'failures="{failures}" errors="0">')
-    return "\n".join([head] + cases + ["</testsuite>", ""])
+            cases.append(Case(q, "skip", f"{q} drift {d:.3e} (no tolerance)", f"drift = {d!r}"))
+        else:
+            cases.append(Case(q, "pass", "", f"drift = {d!r}"))
+    return write(cases, name)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["particle_errors", "binned_l1"]
+__all__ = ["particle_errors", "binned_l1", "scene_errors", "shock_position"]
 
 
 def particle_errors(q, q_exact, V, region=None) -> dict:
@@ -43,6 +43,18 @@ def binned_l1(s, q, V, exact_fn, region, bins=64) -> float:
     centres = 0.5 * (edges[:-1] + edges[1:])
     mean = qsum[full] / wsum[full]
     return float(np.mean(np.abs(mean - exact_fn(centres[full]))))
+
+
+def shock_position(r, rho, V, region, bins=64) -> float:
+    """Radius of a blast's shock as the particles show it: the centre of the bin where
+    the volume-weighted binned density profile peaks."""
+    r, rho, V = r[region], rho[region], V[region]
+    edges = np.linspace(0.0, r.max(), bins + 1)
+    idx = np.clip(np.searchsorted(edges, r, side="right") - 1, 0, bins - 1)
+    wsum = np.bincount(idx, V, bins)
+    mean = np.where(wsum > 0, np.bincount(idx, V * rho, bins) / np.where(wsum > 0, wsum, 1.0), -np.inf)
+    k = int(np.argmax(mean))
+    return float(0.5 * (edges[k] + edges[k + 1]))
 
 
 def scene_errors(scene, state) -> dict:

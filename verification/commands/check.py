@@ -2,12 +2,23 @@
 exact solution, with an exit status for CI (0 pass, 1 over threshold, 2 bad input)."""
 from __future__ import annotations
 
+import math
+
 from verification.cli import UsageError, parse_floats
 
 
 def add_parser(sub):
     p = sub.add_parser("check", help="compare a snapshot (SWIFT, GADGET, GIZMO, PySPH, Phantom, ...) with an exact solution")
     p.add_argument("snapshot")
+    add_problem_options(p)
+    p.add_argument("--max-l1", default=None, help="threshold E for all of l1_rho, l1_u, l1_p, or rho=E1,u=E2,p=E3")
+    p.add_argument("--plot", default=None, help="write a PNG of the particles over the exact profile")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=run)
+
+
+def add_problem_options(p):
+    """The problem and reader options shared by ``check`` and ``converge``."""
     p.add_argument("--problem", required=True, help="sod, sedov, noh, gresho or soundwave")
     p.add_argument("--gamma", default=None, help="adiabatic index (default: from the file, else the problem's)")
     p.add_argument("--left", default=None, help="sod left state RHO,U,P (default 1,0,1)")
@@ -26,10 +37,50 @@ def add_parser(sub):
                      help="treat the box as periodic (the default when the file has a BoxSize)")
     box.add_argument("--open", dest="periodic", action="store_const", const=False,
                      help="treat the domain as open or walled, not periodic")
-    p.add_argument("--max-l1", default=None, help="threshold E for all of l1_rho, l1_u, l1_p, or rho=E1,u=E2,p=E3")
-    p.add_argument("--plot", default=None, help="write a PNG of the particles over the exact profile")
-    p.add_argument("--json", action="store_true")
-    p.set_defaults(handler=run)
+
+
+def _finite(text, name, positive=False, count=None):
+    if text is None:
+        return None
+    vals = parse_floats(text, name, count or 1)
+    for v in vals:
+        if not math.isfinite(v):
+            raise UsageError(f"{name} must be a finite number, got {text!r}")
+        if positive and not v > 0:
+            raise UsageError(f"{name} must be positive, got {text!r}")
+    return vals if count else vals[0]
+
+
+def reader_kwargs(args) -> dict:
+    mass = _finite(args.mass, "--mass", positive=True)
+    dim = _finite(args.dim, "--dim")
+    if dim is not None and dim not in (1, 2, 3):
+        raise UsageError("--dim must be 1, 2 or 3")
+    return {"mass": mass, "dim": None if dim is None else int(dim),
+            "h_factor": _finite(args.h_factor, "--h-factor", positive=True)}
+
+
+def problem_kwargs(args) -> dict:
+    """Keyword arguments of :func:`verification.checks.check.check_snapshot` from the options."""
+    from verification.checks.check import PROBLEMS
+
+    if args.problem not in PROBLEMS:
+        raise UsageError(f"unknown problem {args.problem!r}; choose one of {', '.join(PROBLEMS)}")
+    centre = None
+    if args.centre is not None:
+        centre = parse_floats(args.centre, "--centre")
+        if len(centre) not in (1, 2, 3) or not all(math.isfinite(c) for c in centre):
+            raise UsageError(f"--centre: expected 1 to 3 finite coordinates, got {args.centre!r}")
+    region = _finite(args.region, "--region", count=2)
+    if region is not None and not (0 <= region[1] - region[0] and region[0] < region[1]):
+        raise UsageError(f"--region: expected A,B with A < B, got {args.region!r}")
+    gamma = _finite(args.gamma, "--gamma")
+    if gamma is not None and not gamma > 1:
+        raise UsageError(f"--gamma must be greater than 1, got {args.gamma!r}")
+    return dict(gamma=gamma, left=_finite(args.left, "--left", count=3), right=_finite(args.right, "--right", count=3),
+                x0=_finite(args.x0, "--x0"), time=_finite(args.time, "--time", positive=True), region=region,
+                centre=centre, energy=_finite(args.energy, "--energy", positive=True),
+                rho0=_finite(args.rho0, "--rho0", positive=True), periodic=args.periodic)
 
 
 def _one(text, name):
@@ -37,12 +88,13 @@ def _one(text, name):
 
 
 def parse_thresholds(text):
+    """``E`` (all of rho, u, p) or ``rho=E1,u=E2,p=E3``; every threshold finite and >= 0."""
     if text is None:
         return {}
     if "=" not in text:
-        v = _one(text, "--max-l1")
+        v = _finite(text, "--max-l1")
         if not v >= 0:
-            raise UsageError("--max-l1 must not be negative")
+            raise UsageError(f"--max-l1 must not be negative, got {text!r}")
         return {"rho": v, "u": v, "p": v}
     out = {}
     for part in text.split(","):
@@ -50,36 +102,28 @@ def parse_thresholds(text):
         k = k.strip()
         if k not in ("rho", "u", "p"):
             raise UsageError(f"--max-l1: unknown quantity {k!r} (use rho, u, p)")
-        out[k] = _one(val, f"--max-l1 {k}")
+        if k in out:
+            raise UsageError(f"--max-l1: {k} given twice")
+        v = _finite(val, f"--max-l1 {k}")
+        if not v >= 0:
+            raise UsageError(f"--max-l1 {k} must not be negative, got {val!r}")
+        out[k] = v
     return out
 
 
 def run(args):
-    from verification.checks.check import PROBLEMS, check_snapshot, plot_check
-    from verification.output.jsonio import dumps
+    from verification.checks.check import check_snapshot, plot_check
+    from verification.output.jsonio import check_output_path, dumps
     from verification.readers.snapshots import read_snapshot
 
-    if args.problem not in PROBLEMS:
-        raise UsageError(f"unknown problem {args.problem!r}; choose one of {', '.join(PROBLEMS)}")
+    kw = problem_kwargs(args)
     thresholds = parse_thresholds(args.max_l1)
-    mass = _one(args.mass, "--mass")
-    if mass is not None and not mass > 0:
-        raise UsageError("--mass must be positive")
-    dim = _one(args.dim, "--dim")
-    if dim is not None and dim not in (1, 2, 3):
-        raise UsageError("--dim must be 1, 2 or 3")
-    snap = read_snapshot(args.snapshot, mass=mass, dim=None if dim is None else int(dim),
-                         h_factor=_one(args.h_factor, "--h-factor"))
-    res = check_snapshot(
-        snap, args.problem, gamma=_one(args.gamma, "--gamma"),
-        left=None if args.left is None else parse_floats(args.left, "--left", 3),
-        right=None if args.right is None else parse_floats(args.right, "--right", 3),
-        x0=_one(args.x0, "--x0"), time=_one(args.time, "--time"),
-        region=None if args.region is None else parse_floats(args.region, "--region", 2),
-        centre=None if args.centre is None else parse_floats(args.centre, "--centre"),
-        energy=_one(args.energy, "--energy"), rho0=_one(args.rho0, "--rho0"), periodic=args.periodic)
+    if args.plot:
+        check_output_path(args.plot)
+    snap = read_snapshot(args.snapshot, **reader_kwargs(args))
+    res = check_snapshot(snap, args.problem, **kw)
     sm = res.summary
-    failed = {k: sm[f"l1_{k}"] for k, v in thresholds.items() if sm[f"l1_{k}"] > v}
+    failed = {k: sm[f"l1_{k}"] for k, v in thresholds.items() if not sm[f"l1_{k}"] <= v}
     sm["thresholds"] = {f"l1_{k}": v for k, v in thresholds.items()}
     sm["passed"] = not failed
     if args.plot:
@@ -94,6 +138,9 @@ def run(args):
             flag = "  FAIL" if k in failed else ""
             print(f"  l1_{k} = {sm['l1_' + k]:.4e}{flag}")
         print("  (volume-weighted: sum V_i |q_i - q_exact| / sum V_i, V_i = m_i / rho_i)")
+        for key, item in sm.get("consistency", {}).items():
+            if not item["passed"]:
+                print(f"  thermodynamics FAIL: {item['message']}")
         for note in sm["notes"]:
             print(f"  note: {note}")
-    return 1 if failed else 0
+    return 1 if failed or not sm.get("consistent", True) else 0

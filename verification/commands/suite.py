@@ -1,21 +1,37 @@
-"""``sphverify suite``: the main job (see :mod:`verification.suite`)."""
+"""``sphverify suite``: the main job (see :mod:`verification.studies.suite`), with
+verdicts: exit 0 when every row passes, 1 when one fails, 2 for bad input."""
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
 
-from verification.cli import UsageError
+from verification.cli import UsageError, parse_floats
+
+DEFAULT_OUT = os.path.join("runs", "suite-{tier}")
 
 
 def add_parser(sub):
-    p = sub.add_parser("suite", help="convergence study of every standard problem, with a report")
+    p = sub.add_parser("suite", help="convergence study of every standard problem, with verdicts and a report")
     tier = p.add_mutually_exclusive_group()
-    tier.add_argument("--quick", action="store_true", help="the quick tier (default, under 3 minutes on 2 cores)")
-    tier.add_argument("--full", action="store_true", help="longer ladders")
-    p.add_argument("--problems", default=None, help="comma-separated subset")
-    p.add_argument("--out", default=None, help="output folder (default reports/quick or reports/full)")
-    p.add_argument("--jobs", type=int, default=None, help="parallel runs (default: the number of cores)")
+    tier.add_argument("--quick", action="store_true",
+                      help="the quick tier (default; about 2 minutes on 2 idle cores, longer on a loaded machine)")
+    tier.add_argument("--full", action="store_true", help="longer ladders (tens of minutes)")
+    p.add_argument("--problems", default=None, help="comma-separated subset of the problems")
+    p.add_argument("--out", default=None,
+                   help="output folder (default runs/suite-quick or runs/suite-full; the committed report in "
+                        "reports/quick is regenerated only with --out reports/quick)")
+    p.add_argument("--adapter", default=None,
+                   help="module:object of another code's adapter: run the problems with its derivatives "
+                        "(or its own step) instead of the reference solver")
+    p.add_argument("--baseline", default=None, help="a results.json to compare every run with (regressions fail)")
+    p.add_argument("--regression-tolerance", default="0.02",
+                   help="relative growth of an L1 over the baseline that fails (default 0.02: the reference is "
+                        "deterministic; 2%% allows for floating-point differences between platforms and library "
+                        "versions, amplified at shocks)")
+    p.add_argument("--junit", default=None, help="write JUnit XML: a test case per problem row and per baseline comparison")
+    p.add_argument("--jobs", default=None, help="parallel runs (default: the number of cores)")
     p.add_argument("--executor", default="local", choices=["local", "dask"])
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (with --executor dask)")
     p.add_argument("--json", action="store_true", help="print results.json to stdout")
@@ -23,21 +39,50 @@ def add_parser(sub):
     p.set_defaults(handler=run)
 
 
+def _jobs(text):
+    if text is None:
+        return os.cpu_count() or 1
+    try:
+        jobs = int(text)
+    except ValueError:
+        raise UsageError(f"--jobs: expected a whole number, got {text!r}") from None
+    if not 1 <= jobs <= 256:
+        raise UsageError(f"--jobs must be between 1 and 256, got {jobs}")
+    return jobs
+
+
+def _baseline(path):
+    try:
+        with open(path) as fh:
+            doc = json.load(fh)
+    except FileNotFoundError:
+        raise UsageError(f"--baseline {path}: no such file") from None
+    except IsADirectoryError:
+        raise UsageError(f"--baseline {path}: is a folder; give its results.json") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UsageError(f"--baseline {path}: not a readable results.json ({type(exc).__name__})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("runs"), list):
+        raise UsageError(f"--baseline {path}: not a suite results.json (no list of runs)")
+    return doc
+
+
 def run(args):
-    from verification.output.jsonio import dumps
+    from verification.output.jsonio import atomic_write_text, check_output_path, dumps
+    from verification.output.junit import Case, junit_xml
     from verification.studies.report import write_report
-    from verification.studies.suite import PROBLEMS, run_suite, study
+    from verification.studies.suite import PROBLEMS, adapter_study, run_suite, study
+    from verification.studies.verdicts import compare_baseline
 
     tier = "full" if args.full else "quick"
     problems = None
-    if args.problems:
+    if args.problems is not None:
         problems = [p.strip() for p in args.problems.split(",") if p.strip()]
+        if not problems:
+            raise UsageError(f"--problems: no problem named; choose from {', '.join(PROBLEMS)}")
         bad = [p for p in problems if p not in PROBLEMS]
         if bad:
             raise UsageError(f"unknown problems {', '.join(bad)}; choose from {', '.join(PROBLEMS)}")
-    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
-    if jobs < 1:
-        raise UsageError("--jobs must be at least 1")
+    jobs = _jobs(args.jobs)
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler needs --executor dask")
     if args.executor == "dask":
@@ -45,19 +90,51 @@ def run(args):
             import distributed  # noqa: F401
         except ImportError:
             raise UsageError("--executor dask needs dask.distributed: pip install 'sphverify[dask]'") from None
-    out = args.out or os.path.join("reports", tier)
-    specs = study(tier, problems)
+    tol = parse_floats(args.regression_tolerance, "--regression-tolerance", 1)[0]
+    if not 0 <= tol < 10:
+        raise UsageError(f"--regression-tolerance must be a fraction in [0, 10), got {args.regression_tolerance!r}")
+    baseline = _baseline(args.baseline) if args.baseline else None
+    if args.junit:
+        check_output_path(args.junit)
+    if args.adapter:
+        from verification.adapters.protocol import load_adapter
+
+        load_adapter(args.adapter)  # fails now, with one line, if it cannot be loaded
+    out = args.out or DEFAULT_OUT.format(tier=tier)
+    specs = adapter_study(tier, problems) if args.adapter else study(tier, problems)
+    if not specs:
+        raise UsageError("no run of the problems asked for can be done through an adapter (walled tubes need the reference)")
     t0 = time.perf_counter()
     results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
-                        progress=not args.no_progress)
-    doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor)
+                        progress=not args.no_progress, adapter=args.adapter)
+    comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
+    doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
+                       adapter=args.adapter, baseline=comparisons)
+    if args.junit:
+        cases = []
+        for v in doc["verdicts"]:
+            fails = [c["message"] for c in v["checks"] if c["status"] == "fail"]
+            waits = [c["message"] for c in v["checks"] if c["status"] == "not asymptotic"]
+            body = "\n".join(f"{c['name']}: {c['status']}: {c['message']}" for c in v["checks"])
+            status = "fail" if fails else ("skip" if waits else "pass")
+            cases.append(Case(f"{v['problem']}/{v['label']}", status, "; ".join(fails or waits[:1]), body))
+        for c in comparisons or []:
+            cases.append(Case(c["name"], c["status"], c["message"], c["message"]))
+        atomic_write_text(args.junit, junit_xml(cases, "sphverify.suite"))
     if args.json:
         print(dumps(doc))
     else:
-        print(f"sphverify suite ({tier}): {len(results)} runs in {doc['wall_s']:.0f} s; report in {out}/index.md",
-              file=sys.stdout)
-        for k, v in doc["orders"].items():
-            if v.get("order_rho") is not None:
-                print(f"  {k:32s} L1(rho) order {v['order_rho']:.2f}")
-    failed = [r for r in results if "failed" in r]
-    return 1 if failed else 0
+        print(f"sphverify suite ({tier}{', ' + args.adapter if args.adapter else ''}): {len(results)} runs in "
+              f"{doc['wall_s']:.0f} s; report in {out}/index.md")
+        for v in doc["verdicts"]:
+            order = v["orders"].get("energy") or v["orders"].get("rho") or v["orders"].get("u") or {}
+            txt = f"order {order['order']:.2f}" if order.get("order") is not None else ""
+            print(f"  {v['problem'] + '/' + v['label']:32s} {txt:12s} {v['verdict'].upper() if v['verdict'] == 'fail' else v['verdict']}")
+            for c in v["checks"]:
+                if c["status"] == "fail":
+                    print(f"      {c['name']}: {c['message']}")
+        for c in comparisons or []:
+            if c["status"] == "fail":
+                print(f"  REGRESSION {c['name']}: {c['message']}")
+        print(f"verdict: {'pass' if doc['passed'] else 'FAIL'}")
+    return 0 if doc["passed"] else 1

@@ -32,15 +32,72 @@ def dumps(obj, indent=2) -> str:
     return json.dumps(plain(obj), indent=indent, allow_nan=False)
 
 
-def atomic_write_text(path, text: str) -> None:
-    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename."""
+class OutputError(ValueError):
+    """An output path that cannot be written (reported as bad input, exit status 2)."""
+
+
+def _umask_mode() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+def check_output_path(path) -> Path:
+    """``path`` as a :class:`Path` after checking that a regular file may be written there:
+    an existing target must be a regular file (never a device, FIFO, folder or symlink,
+    which a rename would replace), and its folder must exist or be creatable."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    if str(path) == "" or path.name in ("", ".", ".."):
+        raise OutputError(f"{str(path)!r} is not a file name")
+    if path.is_symlink():
+        raise OutputError(f"{path}: is a symbolic link; give the path of a regular file")
+    if path.exists() and not path.is_file():
+        kind = "a folder" if path.is_dir() else "not a regular file (a device, FIFO or socket)"
+        raise OutputError(f"{path}: is {kind}; refusing to replace it")
+    ensure_folder(path.parent)
+    return path
+
+
+def ensure_folder(folder) -> Path:
+    """Create ``folder`` (and parents) or raise :class:`OutputError` saying why not."""
+    folder = Path(folder)
     try:
-        with os.fdopen(fd, "w") as fh:
+        folder.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise OutputError(f"{folder}: exists and is not a folder") from None
+    except OSError as exc:
+        raise OutputError(f"{folder}: cannot create the folder ({exc.strerror or exc})") from None
+    if not folder.is_dir():
+        raise OutputError(f"{folder}: exists and is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise OutputError(f"{folder}: the folder is not writable")
+    return folder
+
+
+def _temp_sibling(path: Path) -> str:
+    try:
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name[:100]}.", suffix=".tmp")
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
+    os.close(fd)
+    os.chmod(tmp, _umask_mode())  # the usual mode for new files, not mkstemp's 0600
+    return tmp
+
+
+def atomic_write_text(path, text: str) -> None:
+    """Write ``text`` to ``path`` via a temporary file in the same folder and a rename
+    (a reader never sees a partial file; see :func:`check_output_path` for the targets
+    refused)."""
+    path = check_output_path(path)
+    tmp = _temp_sibling(path)
+    try:
+        with open(tmp, "w") as fh:
             fh.write(text)
         os.replace(tmp, path)
+    except OSError as exc:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
     except BaseException:
         if os.path.exists(tmp):
             os.unlink(tmp)
@@ -49,8 +106,5 @@ def atomic_write_text(path, text: str) -> None:
 
 def atomic_path(path):
     """A temporary sibling path to write into; ``os.replace(tmp, path)`` to publish it."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    os.close(fd)
-    return Path(tmp)
+    path = check_output_path(path)
+    return Path(_temp_sibling(path))

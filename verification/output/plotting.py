@@ -19,7 +19,11 @@ def pyplot():
 def save_png(fig, path, dpi=100):
     """Write ``fig`` to ``path`` as PNG via a temporary sibling file, then close it."""
     tmp = atomic_path(path)
-    fig.savefig(tmp, dpi=dpi, format="png")
-    pyplot().close(fig)
-    os.replace(tmp, path)
+    try:
+        fig.savefig(tmp, dpi=dpi, format="png")
+        os.replace(tmp, path)
+    finally:
+        pyplot().close(fig)
+        if os.path.exists(tmp):
+            os.unlink(tmp)
     return path

@@ -10,41 +10,42 @@ from pathlib import Path
 
 import numpy as np
 
-from verification.output.jsonio import atomic_write_text, dumps
+from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.output.plotting import pyplot, save_png
-from verification.studies.suite import fit_order
+from verification.studies.verdicts import PYSPH_SOD, SWIFT_SOD, expectation, fit_order, judge_row, local_orders
 
 TITLES = {
     "sod": "Sod shock tube, 1-D (periodic [0, 2], gamma 1.4, t 0.2)",
+    "sod_masses": "Sod shock tube, 1-D, equal spacing and unequal masses (ratio 8; periodic [0, 2], gamma 1.4, t 0.2)",
     "sod_vs_pysph": "Sod in PySPH's setup (walls at +-0.5, gamma 1.4, t 0.15, |x| <= 0.4)",
     "sod_vs_swift": "Sod in SWIFT's SodShock_1D setup (periodic [0, 2], gamma 5/3, t 0.2)",
     "sedov2d": "Sedov-Taylor blast, 2-D (gamma 5/3, shock at r = 0.3)",
+    "sedov2d_dt": "Sedov-Taylor blast, 2-D, n = 24: energy error against the time step (CFL 0.1, 0.05, 0.025)",
     "sedov3d": "Sedov-Taylor blast, 3-D (gamma 5/3, shock at r = 0.3)",
     "noh1d": "Noh implosion, 1-D (gamma 5/3, t 0.6)",
     "noh2d": "Noh implosion, 2-D (gamma 5/3, t 0.6)",
     "gresho": "Gresho-Chan vortex, 2-D (gamma 5/3)",
-    "soundwave1d": "Linear sound wave, 1-D (amplitude 1e-4, one period)",
+    "soundwave1d": "Linear sound wave, 1-D (amplitude 1e-6, one period)",
     "soundwave2d": "Linear sound wave, 2-D (amplitude 1e-4, one period)",
     "uniform": "Uniform lattice, 2-D: E0 error at rest and perturbed",
 }
 
 # measured with other codes on this machine (issue: "Numbers to beat")
-OTHER_CODES = {
-    "sod_vs_pysph": [("PySPH (best schemes)", 720, 2.9e-3), ("PySPH (best schemes)", 2880, 8.0e-4)],
-    "sod_vs_swift": [("SWIFT SPHENIX", 900, 3.3e-3), ("SWIFT SPHENIX", 3600, 1.1e-3)],
-}
+OTHER_CODES = {"sod_vs_pysph": list(PYSPH_SOD), "sod_vs_swift": list(SWIFT_SOD)}
 
 # what the literature reports for these schemes, for the convergence-order column
 LITERATURE = {
     "sod": "L1(rho) order ~0.8-1 for shock-capturing SPH (Price 2012, JCP 231, 759; Borrow et al. 2022 for SPHENIX ~0.85); first order is the limit at discontinuities",
+    "sod_masses": "as Sod: first order; equal spacing with masses in the density ratio is the set-up in which an m_i/m_j or rho_i/rho_j index slip changes the answer",
     "sod_vs_pysph": "PySPH's schemes: 0.9-1.0 (measured, issue 5)",
+    "sedov2d_dt": "the leapfrog's energy error falls as dt^2 (the order shown is the order in dt); entropy and thermal-energy formulations both. CFL 0.3 is pre-asymptotic for the thermal-energy formulation (measured local orders 0.9, 1.6, 1.8, 1.9 from CFL 0.3 to 0.019), hence the ladder 0.1-0.025",
     "sod_vs_swift": "SWIFT SPHENIX: ~0.85 (measured, issue 5)",
     "sedov2d": "~1 or below in density L1 (shock-dominated; e.g. Rosswog 2015)",
     "sedov3d": "~1 or below (shock-dominated); the quick tier's 12-24 particles per unit length put only 3-7 kernel supports inside the shock radius, which is pre-asymptotic (the fitted order there is not meaningful; `--full` goes to 48)",
     "noh1d": "~1 with wall heating at the centre (Noh 1987; Rosswog 2015)",
     "noh2d": "<= 1 (wall heating, strong shock)",
     "gresho": "slow in SPH: ~0.5-1 in v_phi L1 (the `u` column), limited by the E0 error (Springel 2010, MNRAS 401, 791; Dehnen & Aly 2012, MNRAS 425, 1068); the exact density is uniform, so L1 rho measures particle noise. The default run is inviscid (the scene has no shocks)",
-    "soundwave1d": "up to 2 for a smooth inviscid flow (lattice, no E0 error in 1-D), until the O(A^2) nonlinear floor",
+    "soundwave1d": "up to 2 for a smooth inviscid flow (lattice, no E0 error in 1-D), until the O(A^2) nonlinear floor (at amplitude 1e-4 it floored the velocity error at n = 128; the suite uses 1e-6)",
     "soundwave2d": "up to 2 in principle, but measured here ~0.4: compressing a square lattice along x changes its aspect ratio and with it the SPH density's lattice bias, which raises the sound speed by ~2% whatever the resolution (phase error 0.20 rad at n = 16, 0.15 at n = 32, against 0.014 and 0.003 in 1-D); it is SPH's zeroth-order error in another guise, which more neighbours reduce (Dehnen & Aly 2012 find the Wendland/quintic kernels at large N converge best)",
 }
 
@@ -160,14 +161,48 @@ def _fmt(v, spec=".3e"):
     return "-" if v is None else format(v, spec)
 
 
-def write_report(results, out_dir, *, tier, wall_s, jobs, executor):
-    out_dir = Path(out_dir)
-    plots = out_dir / "plots"
-    plots.mkdir(parents=True, exist_ok=True)
+def baseline_source(comparisons):
+    return comparisons[0].get("baseline", "?") if comparisons else "?"
+
+
+def judge_all(results):
+    """A :class:`~verification.studies.verdicts.RowVerdict` per problem and configuration
+    (the uniform lattice's perturbations form one row)."""
     by = _group(results)
-    lines = [f"# sphverify suite: {tier} tier", "",
+    rows = []
+    for prob in [p for p in TITLES if p in by]:
+        if prob == "uniform":
+            runs = sorted((r for rr in by[prob].values() for r in rr), key=lambda r: r.get("perturbation", 0.0))
+            rows.append(judge_row(prob, "lattice", runs))
+            continue
+        for label, runs in sorted(by[prob].items()):
+            rows.append(judge_row(prob, label, runs))
+    return rows
+
+
+def _order_text(o):
+    if not o or o.get("order") is None:
+        return "-"
+    return f"{o['order']:.2f}" + (f" ± {o['se']:.2f}" if o.get("se") is not None else "")
+
+
+def _local_text(o):
+    loc = [v for v in (o or {}).get("local", []) if v is not None]
+    return ", ".join(f"{v:.2f}" for v in loc) if loc else "-"
+
+
+def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None):
+    """``index.md``, ``results.json`` and plots of a suite; returns the results document
+    (with ``verdicts``, ``baseline`` comparisons and ``passed``)."""
+    out_dir = Path(out_dir)
+    plots = ensure_folder(out_dir / "plots")
+    by = _group(results)
+    verdicts = judge_all(results)
+    who = f"the adapter `{adapter}`" if adapter else "the reference solver"
+    command = f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
+    lines = [f"# sphverify suite: {tier} tier" + (f" on {adapter}" if adapter else ""), "",
              f"Generated {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC} on "
-             f"{platform.machine()} ({os.cpu_count()} cores) by `sphverify suite{' --full' if tier == 'full' else ''}`: "
+             f"{platform.machine()} ({os.cpu_count()} cores) by `{command}` with {who}: "
              f"{len(results)} runs taking {sum(r.get('wall_s', 0.0) for r in results):.0f} s of solver time in all; "
              f"this invocation took {wall_s:.0f} s with {jobs} job(s) ({executor} executor)"
              + (f" and reused {n_cached} cached runs" if (n_cached := sum(bool(r.get('from_cache')) for r in results)) else "")
@@ -179,29 +214,63 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor):
              "* **binned L1**: the particles' volume-weighted mean in 64 equal bins of the profile coordinate, "
              "against the exact value at the bin centre, averaged over the bins.",
              "* **order**: minus the least-squares slope of log(L1) against log(n), with its standard error "
-             "from the residuals (n = particles per unit length along one dimension; for sod, in the dense state).",
+             "from the residuals (n = particles per unit length along one dimension; for sod, in the dense state; "
+             "for the `*_dt` rows, 1/CFL, so the order is the order in the time step). **local orders**: the "
+             "observed order between successive resolutions; orders that drift along the ladder are pre-asymptotic.",
              "* **drifts**: energy `max |E - E0| / |E0|`; momentum and angular momentum `max |P - P0|` over `sum m|v|` "
              "at the end. The solver conserves momentum to round-off and energy to the integrator's error.",
-             "* velocity `u`: `v_x` (sod, sound wave), radial `v_r` (sedov, noh), azimuthal `v_phi` (gresho).", "",
+             "* velocity `u`: `v_x` (sod, sound wave), radial `v_r` (sedov, noh), azimuthal `v_phi` (gresho).",
+             "* **verdict**: every fitted order inside the band expected from the physics and the literature "
+             "(within min(2 se, 0.2)), conservation to round-off where the method conserves exactly, and no run "
+             "failing; `not asymptotic` where the ladder is too coarse for the band to apply (the reason is given "
+             "below). The bands and their sources are in `verification/studies/verdicts.py`.", "",
              "## Summary", "",
-             "| problem | configuration | finest n | N | L1 rho | order rho | order u | order p | energy drift | wall s |",
-             "|---|---|---|---|---|---|---|---|---|---|"]
+             "| problem | configuration | finest n | N | L1 rho | order rho | order u | order p | local orders (rho) "
+             "| energy drift | wall s | verdict |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     summary = {}
-    for prob in [p for p in TITLES if p in by and p != "uniform"]:
-        for label, runs in sorted(by[prob].items()):
-            ok = [r for r in runs if "errors" in r]
-            if not ok:
-                continue
-            fin = ok[-1]
-            o = {k: _orders(ok, f"l1_{k}") for k in ("rho", "u", "p")}
-            summary[f"{prob}/{label}"] = {f"order_{k}": v[0] for k, v in o.items()} | \
-                {f"order_{k}_se": v[1] for k, v in o.items()}
-            def ords(k):
-                val, se = o[k]
-                return "-" if val is None else (f"{val:.2f}" + (f" ± {se:.2f}" if se is not None else ""))
-            lines.append(f"| {prob} | {label} | {fin['resolution']:g} | {fin['n']} | {fin['errors']['l1_rho']:.3e} | "
-                         f"{ords('rho')} | {ords('u')} | {ords('p')} | {fin['conservation']['energy']:.1e} | "
-                         f"{sum(r['wall_s'] for r in runs):.1f} |")
+    for v in verdicts:
+        runs = by[v.problem].get(v.label, []) if v.problem != "uniform" else \
+            [r for rr in by["uniform"].values() for r in rr]
+        ok = [r for r in runs if "errors" in r]
+        o = {k: _orders(ok, f"l1_{k}") for k in ("rho", "u", "p")} if v.problem != "uniform" else {}
+        summary[f"{v.problem}/{v.label}"] = {f"order_{k}": val[0] for k, val in o.items()} | \
+            {f"order_{k}_se": val[1] for k, val in o.items()} | {"verdict": v.verdict}
+        mark = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic"}.get(v.verdict, v.verdict)
+        if not ok:
+            lines.append(f"| {v.problem} | {v.label} | - | - | - | - | - | - | - | - | "
+                         f"{sum(r.get('wall_s', 0) for r in runs):.1f} | {mark} |")
+            continue
+        fin = ok[-1]
+        if v.problem == "uniform":
+            lines.append(f"| uniform | {v.label} | {fin['resolution']:g} | {fin['n']} | - | - | - | - | - | - | "
+                         f"{sum(r['wall_s'] for r in runs):.1f} | {mark} |")
+            continue
+        ords = {k: _order_text({"order": val[0], "se": val[1]}) for k, val in o.items()}
+        if "energy" in v.orders:
+            ords["rho"] = f"{_order_text(v.orders['energy'])} (energy in dt)"
+        local = _local_text(v.orders.get("energy") or v.orders.get("rho") or
+                            {"local": local_orders([r["resolution"] for r in ok], [r["errors"]["l1_rho"] for r in ok])})
+        lines.append(f"| {v.problem} | {v.label} | {fin['resolution']:g} | {fin['n']} | {fin['errors']['l1_rho']:.3e} | "
+                     f"{ords['rho']} | {ords['u']} | {ords['p']} | {local} | {fin['conservation']['energy']:.1e} | "
+                     f"{sum(r['wall_s'] for r in runs):.1f} | {mark} |")
+    failing = [v for v in verdicts if v.verdict == "fail"]
+    waiting = [v for v in verdicts if v.verdict == "not asymptotic"]
+    lines += ["", "## Verdicts", "",
+              f"{sum(v.verdict == 'pass' for v in verdicts)} rows pass, {len(failing)} fail, "
+              f"{len(waiting)} not asymptotic." + ("" if failing else " No row fails."), ""]
+    for v in failing:
+        for c in v.failures():
+            lines.append(f"* **FAIL** {v.problem} / {v.label}: {c.name}: {c.message}")
+    for v in waiting:
+        reasons = sorted({c.message for c in v.checks if c.status == "not asymptotic"})
+        lines.append(f"* not asymptotic: {v.problem} / {v.label}: {'; '.join(reasons)}")
+    if baseline is not None:
+        bad = [c for c in baseline if c["status"] == "fail"]
+        lines += ["", "## Against the baseline", "",
+                  f"{len(baseline)} comparisons with `{baseline_source(baseline)}`, {len(bad)} regressions "
+                  f"(L1 grown by more than the tolerance, or a drift grown more than 10x).", ""]
+        lines += [f"* **REGRESSION** {c['name']}: {c['message']}" for c in bad]
     lines += ["", "## Against other codes, in their setups", "",
               "| setup | code | particles | L1 rho |", "|---|---|---|---|"]
     for prob, rows in OTHER_CODES.items():
@@ -211,9 +280,9 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor):
             lines.append(f"| {prob} | sphverify reference (cubic, Monaghan 97 alpha=1) | {r['n']} | {r['errors']['l1_rho']:.2e} |")
     lines += ["", "The other codes' numbers were measured on this machine and given to us (issue 5); ours are run "
               "here in the same setups and measured with the same L1."]
-    if by.get("uniform"):
-        runs = sorted(by["uniform"]["default"] if "default" in by["uniform"] else
-                      [r for rr in by["uniform"].values() for r in rr], key=lambda r: float(r["label"].split("=")[1]))
+    if any("errors" in r for rr in by.get("uniform", {}).values() for r in rr):
+        runs = sorted((r for rr in by["uniform"].values() for r in rr if "errors" in r),
+                      key=lambda r: float(r["label"].split("=")[1]))
         plot_uniform(runs, plots / "uniform_e0.png")
         lines += ["", "## Uniform lattice: E0 error", "", "| perturbation (spacings) | mean E0 | max E0 | max v after run |",
                   "|---|---|---|---|"]
@@ -230,6 +299,10 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor):
         lines += [f"## {TITLES[prob]}", ""]
         if prob in LITERATURE:
             lines += [f"Literature: {LITERATURE[prob]}.", ""]
+        if prob == "sod_vs_pysph":
+            lines += ["Momentum is not conserved here: the walls push the gas (the mirrored ghosts exert the "
+                      "walls' force), so the momentum drift is the momentum exchanged with the walls and is "
+                      "not judged.", ""]
         lines += ["| configuration | n | N | steps | wall s | L1 rho | L1 u | L1 p | binned L1 rho | energy drift | momentum drift |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
         for label, runs in sorted(labels.items()):
@@ -238,9 +311,10 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor):
                     lines.append(f"| {label} | {r['resolution']:g} | - | - | {r['wall_s']:.2f} | failed: {r.get('failed', '?')} |||||| ")
                     continue
                 e, c = r["errors"], r["conservation"]
+                mom = f"{c['momentum']:.1e}" if expectation(prob).momentum else "(walls)"
                 lines.append(f"| {label} | {r['resolution']:g} | {r['n']} | {r['steps']} | {r['wall_s']:.2f} | "
                              f"{e['l1_rho']:.3e} | {e['l1_u']:.3e} | {e['l1_p']:.3e} | {e['binned_l1_rho']:.3e} | "
-                             f"{c['energy']:.1e} | {c['momentum']:.1e} |")
+                             f"{c['energy']:.1e} | {mom} |")
         default = labels.get("default") or next(iter(labels.values()))
         finest = [r for r in default if "profile" in r]
         if finest:
@@ -252,13 +326,15 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor):
             plot_work_precision(prob, labels, plots / f"work_precision_{prob}.png")
             lines += ["", f"![work-precision](plots/work_precision_{prob}.png)"]
         lines.append("")
-    lines += ["## Reproduce", "", f"`sphverify suite{' --full' if tier == 'full' else ''} --out {out_dir}` "
+    lines += ["## Reproduce", "", f"`{command} --out {out_dir}` "
               "(finished runs are cached in `cache/` and reused; delete it to recompute)."]
     atomic_write_text(out_dir / "index.md", "\n".join(lines) + "\n")
     slim = [{k: v for k, v in r.items() if k not in ("profile", "exact_profile", "from_cache")} for r in results]
     doc = {"tier": tier, "wall_s": wall_s, "solver_s": sum(r.get("wall_s", 0.0) for r in results),
            "cached_runs": sum(bool(r.get("from_cache")) for r in results), "jobs": jobs, "executor": executor,
-           "orders": summary, "runs": slim,
+           "adapter": adapter, "orders": summary, "runs": slim,
+           "verdicts": [v.as_dict() for v in verdicts], "baseline": baseline,
+           "passed": not failing and not any(c["status"] == "fail" for c in (baseline or [])),
            "other_codes": {k: [dict(code=c, particles=n, l1_rho=v) for c, n, v in rows] for k, rows in OTHER_CODES.items()},
            "definitions": {"l1": "sum_i V_i |q_i - q_exact(x_i)| / sum_i V_i, V_i = m_i/rho_i, over the region",
                            "order": "-slope of least squares log(L1) vs log(n)"}}

@@ -21,14 +21,15 @@ from pathlib import Path
 
 import numpy as np
 
-from verification.output.jsonio import atomic_write_text, dumps
+from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
+from verification.studies.verdicts import fit_order
 
-__all__ = ["RunSpec", "study", "execute", "run_suite", "fit_order", "PROBLEMS"]
+__all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 5  # bump to invalidate caches when the solver changes results
+VERSION = 6  # bump to invalidate caches when the solver changes results
 
-PROBLEMS = ("sod", "sedov2d", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d", "soundwave2d", "uniform",
-            "sod_vs_pysph", "sod_vs_swift")
+PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
+            "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")
 
 
 @dataclass(frozen=True)
@@ -40,8 +41,10 @@ class RunSpec:
     label: str = "default"
     resolution: float = 0.0  # the ladder coordinate (n per unit length)
 
-    def key(self) -> str:
-        blob = json.dumps([VERSION, self.scene, self.params, self.config], sort_keys=True, default=str)
+    def key(self, adapter: str | None = None) -> str:
+        """Cache key: the spec (and the adapter's ``module:object``, when one runs it)."""
+        parts = [VERSION, self.scene, self.params, self.config] + ([adapter] if adapter else [])
+        blob = json.dumps(parts, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
     def describe(self) -> str:
@@ -58,11 +61,22 @@ CONFIGS = {  # the small set of configurations compared on each problem
     "balsara": {"viscosity": "balsara"},
     "cullen_dehnen": {"viscosity": "cullen_dehnen"},
     "wendland4": {"kernel": "wendland4"},
+    "energy": {"formulation": "energy"},
 }
+
+# relative amplitude of the sound waves, per dimension, chosen so that two floors lie far
+# below the finest run's error: the nonlinear distortion after one period (an absolute
+# error ~2.6 A^2 c in v, which at A = 1e-4 floored the 1-D velocity error at n = 128)
+# and the kernel's density bias on a lattice, which does not scale with A (~1.5e-7 for
+# the 2-D cubic spline at eta 2.3718; it would dominate a 2-D wave of amplitude 1e-6)
+WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4}
+
+# configurations an adapter can run (the protocol has one viscosity on/off and entropy)
+ADAPTER_LABELS = ("default",)
 
 
 def study(tier="quick", problems=None) -> list[RunSpec]:
-    """The runs of a tier. ``quick`` (default) fits in about 3 minutes on 2 cores."""
+    """The runs of a tier. ``quick`` (default) takes about 2 minutes on 2 cores."""
     full = tier == "full"
     specs: list[RunSpec] = []
     want = set(problems or PROBLEMS)
@@ -71,33 +85,43 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
         for label in ("default", "balsara", "cullen_dehnen", "wendland4"):
             ladder = sod_ladder if label == "default" or full else sod_ladder[:3]
             specs += [_spec("sod", "sod", label, CONFIGS[label], n=n) for n in ladder]
-        specs += [_spec("sod", "sod", "energy", {"formulation": "energy"}, n=n) for n in sod_ladder[:3]]
+        specs += [_spec("sod", "sod", "energy", CONFIGS["energy"], n=n) for n in sod_ladder[:3]]
+    if "sod_masses" in want:  # equal spacing, unequal masses: an m_i/m_j slip shows here
+        specs += [_spec("sod_masses", "sod", "default", {}, n=n, masses="spacing") for n in sod_ladder[:3]]
     if "sod_vs_pysph" in want:  # PySPH's setup: walls at +-0.5, gamma 1.4, t 0.15, |x| <= 0.4
-        for total in ((720, 2880) if full else (720, 2880)):
+        for total in (720, 2880):
             specs.append(_spec("sod_vs_pysph", "sod", "default", {}, n=total * 16 // 9, layout="walls", t_end=0.15))
     if "sod_vs_swift" in want:  # SWIFT's SodShock_1D: periodic [0, 2], gamma 5/3, t 0.2
         for total in (900, 3600):
             specs.append(_spec("sod_vs_swift", "sod", "default", {}, n=total * 8 // 9, gamma=5.0 / 3.0))
     if "sedov2d" in want:
-        for label in ("default", "balsara"):
+        for label in ("default", "balsara", "energy"):
             specs += [_spec("sedov2d", "sedov", label, CONFIGS[label], dim=2, n=n)
                       for n in ((24, 32, 48, 64, 96) if full else (24, 32, 48))]
+    if "sedov2d_dt" in want:  # the energy error against the time step (CFL factor) at fixed n
+        for label in ("default", "energy"):
+            for cfl in (0.1, 0.05, 0.025):
+                specs.append(RunSpec("sedov2d_dt", "sedov", (("dim", 2), ("n", 24)),
+                                     tuple(sorted({**CONFIGS[label], "cfl": cfl}.items())), label, 1.0 / cfl))
     if "sedov3d" in want:
         specs += [_spec("sedov3d", "sedov", "default", {}, dim=3, n=n) for n in ((16, 24, 32, 48) if full else (12, 16, 24))]
     if "noh1d" in want:
-        specs += [_spec("noh1d", "noh", "default", {}, dim=1, n=n) for n in ((50, 100, 200, 400) if full else (50, 100, 200))]
+        for label in ("default", "energy"):
+            specs += [_spec("noh1d", "noh", label, CONFIGS[label], dim=1, n=n)
+                      for n in ((50, 100, 200, 400) if full else (50, 100, 200))]
     if "noh2d" in want:
-        specs += [_spec("noh2d", "noh", "default", {}, dim=2, n=n) for n in ((20, 30, 40, 60) if full else (16, 24))]
+        specs += [_spec("noh2d", "noh", "default", {}, dim=2, n=n) for n in ((20, 30, 40, 60) if full else (16, 24, 32))]
     if "gresho" in want:
         t_end = 1.0 if full else 0.5
-        for label in ("default", "cullen_dehnen", "wendland4"):
+        for label in ("default", "cullen_dehnen", "wendland4", "energy"):
             specs += [_spec("gresho", "gresho", label, CONFIGS[label], n=n, t_end=t_end)
                       for n in ((16, 32, 64, 128) if full else (16, 24, 32))]
     if "soundwave1d" in want:
-        specs += [_spec("soundwave1d", "soundwave", "default", {}, dim=1, n=n, amplitude=1e-4)
-                  for n in ((16, 32, 64, 128, 256) if full else (16, 32, 64, 128))]
+        for label in ("default", "energy"):
+            specs += [_spec("soundwave1d", "soundwave", label, CONFIGS[label], dim=1, n=n, amplitude=WAVE_AMPLITUDE[1])
+                      for n in ((16, 32, 64, 128, 256) if full else (16, 32, 64, 128))]
     if "soundwave2d" in want:
-        specs += [_spec("soundwave2d", "soundwave", "default", {}, dim=2, n=n, amplitude=1e-4)
+        specs += [_spec("soundwave2d", "soundwave", "default", {}, dim=2, n=n, amplitude=WAVE_AMPLITUDE[2])
                   for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
     if "uniform" in want:
         for perturb in (0.0, 0.05, 0.1, 0.2):
@@ -106,25 +130,11 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
     return specs
 
 
-def fit_order(n, err):
-    """Least-squares slope of ``log err`` against ``log n`` (order = -slope) and its
-    standard error (from the residuals; None with two points)."""
-    n, err = np.asarray(n, float), np.asarray(err, float)
-    ok = (n > 0) & (err > 0) & np.isfinite(err)
-    n, err = n[ok], err[ok]
-    if n.size < 2:
-        return None, None
-    X, Y = np.log(n), np.log(err)
-    A = np.vstack([X, np.ones_like(X)]).T
-    coef, *_ = np.linalg.lstsq(A, Y, rcond=None)
-    slope = coef[0]
-    if n.size > 2:
-        resid = Y - A @ coef
-        s2 = float(resid @ resid) / (n.size - 2)
-        se = math.sqrt(s2 / float(((X - X.mean()) ** 2).sum()))
-    else:
-        se = None
-    return float(-slope), se
+def adapter_study(tier="quick", problems=None) -> list[RunSpec]:
+    """The runs an adapter can do: the default configuration of every problem whose
+    domain is periodic or open (not PySPH's walled tube)."""
+    return [s for s in study(tier, problems) if s.label in ADAPTER_LABELS
+            and dict(s.params).get("layout", "periodic") != "walls"]
 
 
 def _e0_error(sim):
@@ -138,27 +148,69 @@ def _e0_error(sim):
     return float(np.mean(e0)), float(np.max(e0))
 
 
-def execute(spec: RunSpec) -> dict:
-    """Run one spec with the reference solver and measure it (no files written)."""
+def _e0_adapter(code, s, box):
+    """E0 through an adapter: the accelerations of the state at its mean pressure."""
+    from verification.adapters.protocol import call_derivatives
+
+    k = float(getattr(code, "h_to_support", 1.0) or 1.0)
+    P = float(np.mean(s.P))
+    A = P / s.rho**s.gamma
+    d = call_derivatives(code, s.x, np.zeros_like(s.v), s.m, A, s.h / k, box, gamma=s.gamma, viscous=False)
+    e0 = np.sqrt((d.a**2).sum(1)) * d.rho * d.h * k / P
+    return float(np.mean(e0)), float(np.max(e0))
+
+
+def _run_reference(scene, cfg):
+    from reference import runner
+
+    res = runner.run_scene(scene, cfg)
+    s = res.state
+    extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations}
+    e0 = _e0_error(res.simulation) if scene.name == "uniform" else None
+    return s, res.record, res.steps, res.wall_s, extra, e0, float(res.simulation.kernel.eta)
+
+
+def _run_adapter(scene, cfg, adapter):
+    from reference.kernels import get_kernel
+    from reference.scenes import end_time
+
+    from verification.adapters.driver import domain_box, run_adapter
+    from verification.adapters.protocol import load_adapter
+
+    code = load_adapter(adapter)
+    ic = scene.initial_conditions()
+    res = run_adapter(code, ic, end_time(scene), viscous=cfg.viscosity is not None, cfl=cfg.cfl)
+    e0 = _e0_adapter(code, res.state, domain_box(ic.domain)) if scene.name == "uniform" else None
+    eta = getattr(code, "eta", None) or get_kernel(getattr(code, "kernel", None) or "cubic", scene.dim).eta
+    return res.state, res.record, res.steps, res.wall_s, {"adapter": adapter, "code": code.name}, e0, float(eta)
+
+
+def execute(spec: RunSpec, adapter: str | None = None) -> dict:
+    """Run one spec with the reference solver, or with the adapter ``module:object``
+    under the harness's driver (or its own ``step``), and measure it (no files written)."""
     from reference import runner, scenes
     from reference.simulation import SimulationError
 
-    from verification.checks.errors import binned_l1, scene_errors
+    from verification.adapters.driver import AdapterRunError
+    from verification.adapters.protocol import AdapterError
+    from verification.checks.errors import binned_l1, scene_errors, shock_position
 
     params = dict(spec.params)
     scene = scenes.get_scene(spec.scene, **params)
     cfg = runner.make_config(scene, **dict(spec.config))
-    out = {"spec": asdict(spec), "key": spec.key(), "problem": spec.problem, "label": spec.label,
+    out = {"spec": asdict(spec), "key": spec.key(adapter), "problem": spec.problem, "label": spec.label,
            "resolution": spec.resolution}
+    if adapter:
+        out["adapter"] = adapter
     t0 = time.perf_counter()
     try:
-        res = runner.run_scene(scene, cfg)
-    except SimulationError as exc:
+        s, rec, steps, wall_s, extra, e0, eta = (_run_adapter(scene, cfg, adapter) if adapter
+                                                 else _run_reference(scene, cfg))
+    except (SimulationError, AdapterRunError, AdapterError, ValueError) as exc:
         out.update(failed=str(exc), wall_s=time.perf_counter() - t0)
         return out
-    s = res.state
-    out.update(n=s.n, steps=res.steps, wall_s=res.wall_s, t_end=s.t, neighbour_builds=res.neighbour_builds)
-    rec = res.record
+    out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
+    out["support_radius"] = eta / float(params.get("n", 1))  # the lattice's kernel support radius
     scale_p = max(float(np.sum(s.m * np.abs(s.v).sum(1))), 1e-300)
     out["conservation"] = {
         "mass": float(abs(rec["mass"][-1] - rec["mass"][0]) / rec["mass"][0]),
@@ -170,8 +222,8 @@ def execute(spec: RunSpec) -> dict:
     out["energy_history"] = {"t": rec["t"][::stride].tolist(),
                              "dE": ((rec["E_tot"][::stride] - rec["E_tot"][0]) / abs(rec["E_tot"][0])).tolist()}
     if spec.scene == "uniform":
-        sim = res.simulation
-        mean, mx = _e0_error(sim)
+        mean, mx = e0
+        out["perturbation"] = float(params.get("perturb", 0.0))
         out["errors"] = {"e0_mean": mean, "e0_max": mx, "vmax": float(np.abs(s.v).max())}
         return out
     errs = scene_errors(scene, s)
@@ -181,13 +233,15 @@ def execute(spec: RunSpec) -> dict:
     fn = lambda key: (lambda coord: scene.exact_at(coord, s.t)[column[key]])
     for key, q in (("rho", s.rho), ("u", c.u), ("p", s.P)):
         errs[f"binned_l1_{key}"] = binned_l1(c.s, q, V, fn(key), c.region)
+    if spec.scene == "sedov":
+        errs["shock_radius_exact"] = float(scene.exact().shock_radius(s.t))
+        errs["shock_radius"] = shock_position(c.s, s.rho, V, c.region)
     out["errors"] = errs
     # a profile for the plots: at most 3000 particles in the region
     idx = np.flatnonzero(c.region)
     if idx.size > 3000:
         idx = idx[np.linspace(0, idx.size - 1, 3000).astype(int)]
-    order = np.argsort(c.s[idx])
-    idx = idx[order]
+    idx = idx[np.argsort(c.s[idx])]
     out["profile"] = {"s": c.s[idx].tolist(), "rho": s.rho[idx].tolist(), "u": c.u[idx].tolist(),
                       "p": s.P[idx].tolist(), "coordinate": c.coordinate, "velocity": c.velocity}
     lo, hi = float(c.s[c.region].min()), float(c.s[c.region].max())
@@ -196,28 +250,90 @@ def execute(spec: RunSpec) -> dict:
     return out
 
 
-def _cached(cache_dir: Path, spec: RunSpec):
-    f = cache_dir / f"{spec.key()}.json"
-    if f.exists():
+_REQUIRED = ("spec", "key", "problem", "label", "resolution")
+
+
+def _cached(cache_dir: Path, spec: RunSpec, adapter=None):
+    """A finished run from the cache, or None; a damaged entry (unreadable, not a run
+    of this spec) is removed and redone."""
+    f = cache_dir / f"{spec.key(adapter)}.json"
+    if not f.exists():
+        return None
+    try:
+        hit = json.loads(f.read_text())
+        if not (isinstance(hit, dict) and all(k in hit for k in _REQUIRED) and hit["key"] == spec.key(adapter)
+                and ("errors" in hit or "failed" in hit)):
+            raise ValueError("not a run of this spec")
+        return hit
+    except (OSError, ValueError, UnicodeDecodeError):
         try:
-            return json.loads(f.read_text())
-        except (OSError, json.JSONDecodeError):
-            return None  # a damaged cache entry is simply redone
-    return None
+            f.unlink()
+        except OSError:
+            pass
+        return None
 
 
-def run_suite(specs, out_dir, *, jobs=None, executor="local", scheduler=None, progress=True, log=None):
-    """Execute ``specs`` (skipping cached ones) and return their results in order."""
+def _die_with_parent():
+    """Worker initialiser: exit when the suite's main process dies (Linux), and leave
+    Ctrl-C to the parent, which stops the workers itself."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        import ctypes
+
+        libc = ctypes.CDLL("libc.so.6", use_errno=True)
+        libc.prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+class SuiteLockedError(ValueError):
+    """Another suite is running on the same output folder."""
+
+
+class _FolderLock:
+    """An exclusive lock on ``OUT/cache/.lock``: two suites on one folder would both do
+    every run, so the second is refused at once with a message."""
+
+    def __init__(self, folder: Path):
+        self.path = folder / ".lock"
+        self.fh = None
+
+    def __enter__(self):
+        import fcntl
+
+        self.fh = open(self.path, "a+")
+        try:
+            fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.close()
+            raise SuiteLockedError(f"{self.path.parent.parent}: another sphverify suite is running on this folder; "
+                                   "wait for it or use another --out") from None
+        return self
+
+    def __exit__(self, *exc):
+        self.fh.close()
+
+
+def run_suite(specs, out_dir, *, jobs=None, executor="local", scheduler=None, progress=True, log=None,
+              adapter=None):
+    """Execute ``specs`` (skipping cached ones) and return their results in order.
+    Each run is cached as it finishes, so an interrupted suite loses nothing."""
     out_dir = Path(out_dir)
-    cache_dir = out_dir / "cache"
-    cache_dir.mkdir(parents=True, exist_ok=True)
+    cache_dir = ensure_folder(out_dir / "cache")
+    with _FolderLock(cache_dir):
+        return _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter)
+
+
+def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter):
     results: dict[str, dict] = {}
     todo = []
     for spec in specs:
-        hit = _cached(cache_dir, spec)
+        hit = _cached(cache_dir, spec, adapter)
         if hit is not None:
             hit["from_cache"] = True  # not stored: marks runs this invocation reused
-            results[spec.key()] = hit
+            results[spec.key(adapter)] = hit
         else:
             todo.append(spec)
     bar = None
@@ -228,8 +344,8 @@ def run_suite(specs, out_dir, *, jobs=None, executor="local", scheduler=None, pr
                    unit="run", dynamic_ncols=True)
 
     def finish(spec, res):
-        atomic_write_text(cache_dir / f"{spec.key()}.json", dumps(res, indent=None))
-        results[spec.key()] = res
+        atomic_write_text(cache_dir / f"{spec.key(adapter)}.json", dumps(res, indent=None))
+        results[spec.key(adapter)] = res
         if bar is not None:
             bar.set_postfix_str(spec.describe(), refresh=False)
             bar.update(1)
@@ -241,35 +357,54 @@ def run_suite(specs, out_dir, *, jobs=None, executor="local", scheduler=None, pr
         if not todo:
             pass
         elif executor == "dask":
-            from distributed import Client, LocalCluster, as_completed
-
-            cluster = None
-            if scheduler:
-                client = Client(scheduler)
-            else:
-                cluster = LocalCluster(n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1,
-                                       processes=True, dashboard_address=None)
-                client = Client(cluster)
-            try:
-                futures = {client.submit(execute, spec, pure=False, key=f"sphverify-{spec.key()}"): spec
-                           for spec in todo}
-                for fut in as_completed(futures):
-                    finish(futures[fut], fut.result())
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
+            _run_dask(todo, finish, jobs, scheduler, adapter)
         elif (jobs or 1) > 1 and len(todo) > 1:
-            from concurrent.futures import ProcessPoolExecutor, as_completed as cf_completed
-
-            with ProcessPoolExecutor(max_workers=jobs) as pool:
-                futures = {pool.submit(execute, spec): spec for spec in todo}
-                for fut in cf_completed(futures):
-                    finish(futures[fut], fut.result())
+            _run_processes(todo, finish, jobs, adapter)
         else:
             for spec in todo:
-                finish(spec, execute(spec))
+                finish(spec, execute(spec, adapter))
     finally:
         if bar is not None:
             bar.close()
-    return [results[s.key()] for s in specs]
+    return [results[s.key(adapter)] for s in specs]
+
+
+def _run_processes(todo, finish, jobs, adapter):
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    pool = ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent)
+    try:
+        futures = {pool.submit(execute, spec, adapter): spec for spec in todo}
+        for fut in as_completed(futures):
+            finish(futures[fut], fut.result())
+    except BaseException:
+        # Ctrl-C, SIGTERM or a failure: what finished is cached; stop the workers now
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        pool.shutdown(wait=False, cancel_futures=True)
+        raise
+    pool.shutdown(wait=True)
+
+
+def _run_dask(todo, finish, jobs, scheduler, adapter):
+    from distributed import Client, LocalCluster, as_completed
+
+    cluster = None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise ValueError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+    else:
+        cluster = LocalCluster(n_workers=jobs or os.cpu_count() or 1, threads_per_worker=1,
+                               processes=True, dashboard_address=None)
+        client = Client(cluster)
+    try:
+        futures = {client.submit(execute, spec, adapter, pure=False, key=f"sphverify-{spec.key(adapter)}"): spec
+                   for spec in todo}
+        for fut in as_completed(futures):
+            finish(futures[fut], fut.result())
+    finally:
+        client.close()
+        if cluster is not None:
+            cluster.close()

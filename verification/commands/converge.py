@@ -1,0 +1,102 @@
+"""``sphverify converge FILE FILE ... --problem P``: the order of accuracy of another
+code's runs at several resolutions, judged against the expected band (exit 0 pass,
+1 fail, 2 bad input)."""
+from __future__ import annotations
+
+import math
+
+from verification.cli import UsageError
+from verification.commands.check import add_problem_options, parse_thresholds, problem_kwargs, reader_kwargs
+
+
+def add_parser(sub):
+    p = sub.add_parser("converge", help="convergence study of another code's snapshots at several resolutions")
+    p.add_argument("snapshots", nargs="+", help="snapshots of one problem at increasing resolution (at least 2)")
+    add_problem_options(p)
+    p.add_argument("--expect-order", default=None,
+                   help="LO:HI, the band every judged order must lie in (default: the suite's band for the problem)")
+    p.add_argument("--quantity", default="rho,u,p", help="quantities whose orders are judged (default rho,u,p)")
+    p.add_argument("--max-l1", default=None, help="also require every file's L1 below E, or rho=E1,u=E2,p=E3")
+    p.add_argument("--out", default=None, help="write a report (index.md, results.json, plots) into this folder")
+    p.add_argument("--no-reference", action="store_true",
+                   help="with --out: skip running the reference solver's ladder in the same set-up")
+    p.add_argument("--junit", default=None, help="write JUnit XML: one test case per judged quantity")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(handler=run)
+
+
+def parse_band(text):
+    from verification.studies.verdicts import Band
+
+    lo, sep, hi = str(text).partition(":")
+    try:
+        lo_v, hi_v = float(lo), float(hi)
+    except ValueError:
+        raise UsageError(f"--expect-order: expected LO:HI such as 0.6:1.2, got {text!r}") from None
+    if not sep or not (math.isfinite(lo_v) and math.isfinite(hi_v)) or lo_v > hi_v:
+        raise UsageError(f"--expect-order: expected LO:HI with finite LO <= HI, got {text!r}")
+    return Band(lo_v, hi_v, ("rho", "u", "p"), "given with --expect-order")
+
+
+def run(args):
+    from verification.output.jsonio import atomic_write_text, check_output_path, dumps
+    from verification.output.junit import Case, junit_xml
+    from verification.readers.snapshots import read_snapshot
+    from verification.studies.converge import (QUANTITIES, converge, reference_ladder,
+                                               write_converge_report)
+
+    kw = problem_kwargs(args)
+    band = parse_band(args.expect_order) if args.expect_order is not None else None
+    quantities = [q.strip() for q in args.quantity.split(",") if q.strip()]
+    bad = [q for q in quantities if q not in QUANTITIES]
+    if not quantities or bad:
+        raise UsageError(f"--quantity: choose among rho, u, p, got {args.quantity!r}")
+    thresholds = parse_thresholds(args.max_l1)
+    if len(args.snapshots) < 2:
+        raise UsageError("give at least two snapshots (three for an order with an uncertainty)")
+    if len(set(args.snapshots)) < len(args.snapshots):
+        raise UsageError("the same snapshot is given twice")
+    if args.junit:
+        check_output_path(args.junit)
+    rk = reader_kwargs(args)
+    snaps = [read_snapshot(p, **rk) for p in args.snapshots]
+    study = converge(snaps, args.problem, band=band, quantities=tuple(quantities), max_l1=thresholds, **kw)
+    doc = study.as_dict()
+    if args.out:
+        from pathlib import Path
+
+        ref = None if args.no_reference else reference_ladder(study, snaps, Path(args.out) / "cache")
+        doc = write_converge_report(study, args.out, ref)
+    if args.junit:
+        cases = []
+        for q in quantities:
+            o = study.orders[q]
+            msg = [m for m in study.failures if m.startswith(f"order_{q}") or f"l1_{q}" in m]
+            text = f"order {o['order']!r} se {o['se']!r} local {o['local']!r}"
+            cases.append(Case(f"{args.problem}/order_{q}", "fail" if msg else "pass", "; ".join(msg), text))
+        atomic_write_text(args.junit, junit_xml(cases, "sphverify.converge"))
+    if args.json:
+        print(dumps(doc))
+    else:
+        print(f"{args.problem}: {len(study.files)} files, expected order [{study.band.lo:g}, {study.band.hi:g}] "
+              f"({study.band_source})")
+        for f in study.files:
+            print(f"  {f['file']}: N = {f['n_total']}, resolution {f['resolution']:.4g}, "
+                  f"l1_rho {f['l1_rho']:.4e}, l1_u {f['l1_u']:.4e}, l1_p {f['l1_p']:.4e}")
+        for q in QUANTITIES:
+            o = study.orders[q]
+            if o["order"] is None:
+                continue
+            sd = "" if o["se"] is None else f" ± {o['se']:.2f}"
+            loc = ", ".join("-" if v is None else f"{v:.2f}" for v in o["local"])
+            mark = "" if q not in quantities else ("  FAIL" if any(m.startswith(f"order_{q}") for m in study.failures)
+                                                  else "  pass")
+            print(f"  order_{q} = {o['order']:.3f}{sd} (local {loc}){mark}")
+        for m in study.failures:
+            print(f"  FAIL: {m}")
+        for n in study.notes:
+            print(f"  note: {n}")
+        if args.out:
+            print(f"  report in {args.out}/index.md")
+        print(f"verdict: {'pass' if study.passed else 'FAIL'}")
+    return 0 if study.passed else 1
