@@ -41,15 +41,25 @@ class Derivatives:
     v_sig: np.ndarray
 
 
+FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch_inverted")
+
+
 def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, c, gamma,
                         viscosity: Viscosity | None, alpha=None, balsara=None,
-                        grad_h: bool = True, antisymmetric: bool = True) -> Derivatives:
+                        grad_h: bool = True, antisymmetric: bool = True, fault: str | None = None) -> Derivatives:
     """Accelerations and heating of the real particles.
 
     ``viscosity=None`` skips the viscous terms entirely (isentropic scenes).
     ``grad_h=False`` sets ``f_i = 1`` and ``antisymmetric=False`` lets each particle of a
     pair feel only its own pressure (``2 f_i P_i/rho_i^2 dW_i``), so pair forces differ; both exist only as negative controls for the verification checks.
+    ``fault`` seeds one realistic bug, also only as a negative control: ``mass_slip``
+    (``m_i`` in place of ``m_j`` in each particle's acceleration), ``receding_viscosity``
+    (receding pairs feel viscosity as if approaching), ``entropy_from_total`` (``dA/dt``
+    from the whole ``du/dt``, adiabatic part included), ``switch_inverted`` (Balsara's
+    factor used as ``1 - B``).
     """
+    if fault not in FAULTS:
+        raise ValueError(f"unknown fault {fault!r}")
     ext, pairs = cache.ext, cache.pairs
     n, p = ext.n_real, ext.parent
     n_ext, dim = ext.x.shape
@@ -96,10 +106,12 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         m_i, m_j = Pi[K["m"]], Pj[K["m"]]
         if viscosity is not None:
             a_ij = alpha_const if alpha_const is not None else 0.5 * (Pi[K["alpha"]] + Pj[K["alpha"]])
-            Pi_ij, vs = viscosity.pi_ij(w, r, Pi[K["rho"]], Pj[K["rho"]], Pi[K["c"]], Pj[K["c"]],
+            w_visc = -np.abs(w) if fault == "receding_viscosity" else w
+            Pi_ij, vs = viscosity.pi_ij(w_visc, r, Pi[K["rho"]], Pj[K["rho"]], Pi[K["c"]], Pj[K["c"]],
                                         Pi[K["h"]], Pj[K["h"]], a_ij)
             if balsara is not None:
-                Pi_ij = Pi_ij * 0.5 * (Pi[K["balsara"]] + Pj[K["balsara"]])
+                B_ij = 0.5 * (Pi[K["balsara"]] + Pj[K["balsara"]])
+                Pi_ij = Pi_ij * ((1.0 - B_ij) if fault == "switch_inverted" else B_ij)
             V = 0.5 * Pi_ij * (dW_i + dW_j)
             T = T + V
             heat = 0.5 * V * w
@@ -111,8 +123,9 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
             T_on_i = T_on_j = T
         else:  # broken on purpose: each side feels only its own pressure
             T_on_i, T_on_j = T - T_j + T_i, T - T_i + T_j
-        scatter_add_vec(a, Ii, x_ij, -(m_j * T_on_i) * inv_r)   # e_ij = x_ij / r_ij
-        scatter_add_vec(a, Ij, x_ij, (m_i * T_on_j) * inv_r)
+        m_on_i, m_on_j = (m_i, m_j) if fault == "mass_slip" else (m_j, m_i)
+        scatter_add_vec(a, Ii, x_ij, -(m_on_i * T_on_i) * inv_r)   # e_ij = x_ij / r_ij
+        scatter_add_vec(a, Ij, x_ij, (m_on_j * T_on_j) * inv_r)
         scatter_add(du, Ii, m_j * w * T_i)
         scatter_add(du, Ij, m_i * w * T_j)
         vs = np.where((q_i < 1.0) | (q_j < 1.0), vs, 0.0)  # skin pairs do not interact
@@ -121,5 +134,5 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     v_sig = np.maximum(c, v_sig_ext[:n])
     du_visc = duv[:n]
     du_dt = du[:n] + du_visc
-    dA_dt = (gamma - 1.0) / rho ** (gamma - 1.0) * du_visc
+    dA_dt = (gamma - 1.0) / rho ** (gamma - 1.0) * (du_dt if fault == "entropy_from_total" else du_visc)
     return Derivatives(a=a[:n], du_dt=du_dt, dA_dt=dA_dt, du_dt_visc=du_visc, v_sig=v_sig)

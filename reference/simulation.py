@@ -45,6 +45,7 @@ class Config:
     fixed_h: bool = False
     grad_h: bool = True          # negative control when False (f_i = 1)
     antisymmetric: bool = True   # negative control when False
+    fault: str | None = None     # negative controls only: see reference.forces.FAULTS
 
     def __post_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -208,7 +209,7 @@ class Simulation:
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)
         return compute_derivatives(self.kernel, self._cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                    alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
-                                   antisymmetric=self.config.antisymmetric)
+                                   antisymmetric=self.config.antisymmetric, fault=self.config.fault)
 
     def evaluate(self, s: State | None = None):
         """Density, EOS and derivatives of ``s`` (the current state by default)."""

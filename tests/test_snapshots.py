@@ -13,9 +13,9 @@ from verification.checks.check import check_snapshot
 from verification.cli import main
 from verification.readers.snapshots import SnapshotError, read_snapshot
 
-SHARED = Path(__file__).resolve().parents[2] / "shared" / "data"
-SWIFT_FILE = SHARED / "swift" / "sodshock_1d_450.hdf5"
-PYSPH_FILE = SHARED / "pysph" / "sod_shocktube_adke_720.npz"
+DATA = Path(__file__).resolve().parent / "data"  # small copies of real files (../shared/data)
+SWIFT_FILE = DATA / "swift" / "sodshock_1d_450.hdf5"
+PYSPH_FILE = DATA / "pysph" / "sod_shocktube_adke_720.npz"
 
 
 def exact_sod_particles(n_dense=200, t=0.2, gamma=1.4, x0=0.0, a=-0.5, b=0.5):
@@ -275,7 +275,6 @@ def test_fuzz_readers_never_crash(tmp_path, data, cut, suffix):
             pass
 
 
-@pytest.mark.skipif(not SWIFT_FILE.exists(), reason="shared SWIFT file absent")
 def test_real_swift_sodshock():
     snap = read_snapshot(SWIFT_FILE)
     assert snap.code == "SWIFT" and snap.n == 450 and snap.gamma == 5 / 3 and snap.periodic
@@ -284,7 +283,6 @@ def test_real_swift_sodshock():
     assert 1e-3 < res.summary["l1_rho"] < 2e-2  # a real code: small but not zero
 
 
-@pytest.mark.skipif(not PYSPH_FILE.exists(), reason="shared PySPH file absent")
 def test_real_pysph_sodshock():
     snap = read_snapshot(PYSPH_FILE)
     assert snap.code == "PySPH" and snap.n == 720 and snap.time == pytest.approx(0.15)
@@ -306,8 +304,6 @@ def test_real_pysph_run_if_installed(tmp_path):
 
 
 def test_swift_units_are_kept():
-    if not SWIFT_FILE.exists():
-        pytest.skip("shared SWIFT file absent")
     snap = read_snapshot(SWIFT_FILE)
     assert snap.units["Unit length in cgs (U_L)"] == 1.0
     assert snap.units["to_cgs"]["Densities"] == 1.0

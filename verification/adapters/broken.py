@@ -6,11 +6,21 @@
 * :data:`asymmetric_force` -- each particle of a pair feels only its own pressure
   term, so pair forces are not equal and opposite: momentum is not conserved.
 
+* :data:`mass_slip` -- ``m_i`` where ``m_j`` belongs in the acceleration: invisible
+  with equal masses, caught with unequal ones (momentum, the unequal-mass Sod row).
+* :data:`receding_viscosity` -- receding pairs feel viscosity as if approaching:
+  viscous forces and cooling in a pure expansion, ``dA/dt < 0``.
+* :data:`entropy_from_total` -- ``dA/dt`` from the whole ``du/dt``: the entropy of an
+  inviscid flow changes.
+* :data:`switch_inverted` -- a Balsara switch used backwards: on in shear, off in
+  compression.
+
 Use them as ``--adapter verification.broken:no_grad_h``.
 """
 from verification.adapters.protocol import ReferenceCode
 
-__all__ = ["no_grad_h", "asymmetric_force"]
+__all__ = ["no_grad_h", "asymmetric_force", "mass_slip", "receding_viscosity", "entropy_from_total",
+           "switch_inverted"]
 
 
 def no_grad_h():
@@ -22,4 +32,28 @@ def no_grad_h():
 def asymmetric_force():
     code = ReferenceCode(antisymmetric=False)
     code.name = "broken: asymmetric pair force"
+    return code
+
+
+def _faulty(fault, **kw):
+    code = ReferenceCode(fault=fault, **kw)
+    code.name = f"broken: {fault.replace('_', ' ')}"
+    return code
+
+
+def mass_slip():
+    return _faulty("mass_slip")
+
+
+def receding_viscosity():
+    return _faulty("receding_viscosity")
+
+
+def entropy_from_total():
+    return _faulty("entropy_from_total")
+
+
+def switch_inverted():
+    code = _faulty("switch_inverted", switch="balsara")
+    code.switch = "balsara"
     return code

@@ -137,7 +137,7 @@ class ReferenceCode:
     formulations = ("entropy", "energy")
 
     def __init__(self, kernel="cubic", eta=None, viscosity="monaghan97", switch="none", h_tolerance=1e-12,
-                 grad_h=True, antisymmetric=True):
+                 grad_h=True, antisymmetric=True, fault=None):
         from reference.kernels import get_kernel
 
         self.kernel = kernel
@@ -147,6 +147,7 @@ class ReferenceCode:
         self.h_tolerance = h_tolerance
         self.grad_h = grad_h
         self.antisymmetric = antisymmetric
+        self.fault = fault
         self.name = f"reference[{kernel}]"
         get_kernel(kernel, 1)  # validates the name
 
@@ -170,7 +171,7 @@ class ReferenceCode:
             dom = Domain((0.0,) * dim, tuple(float(b) for b in box), ("periodic",) * dim)
         cfg = Config(kernel=self.kernel, eta=self.eta, h_tolerance=self.h_tolerance, formulation=formulation,
                      viscosity=Viscosity(form=self.viscosity, switch=self.switch) if viscous else None,
-                     grad_h=self.grad_h, antisymmetric=self.antisymmetric)
+                     grad_h=self.grad_h, antisymmetric=self.antisymmetric, fault=self.fault)
         state = {"A": A} if formulation == "entropy" else {"u": A}  # the energy formulation is given u
         sim = Simulation(dom, x, v, m, h, gamma, cfg, **state)
         s, d = sim.state, sim.derivs

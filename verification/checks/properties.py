@@ -22,12 +22,15 @@ system hypothesis finds (``hypothesis.find`` shrinks it).
 from __future__ import annotations
 
 import math
+import zlib
 from dataclasses import dataclass
 
 import numpy as np
 from hypothesis import HealthCheck, Phase, find, settings
 from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
+
+from verification.adapters.protocol import AdapterError, call_derivatives
 
 __all__ = ["System", "systems", "PROPERTIES", "INTEGRATION_PROPERTIES", "check_property", "check_all", "PROFILES"]
 
@@ -61,6 +64,7 @@ class System:
     gamma: float
     viscous: bool = False
     note: str = ""
+    formulation: str = "entropy"   # with "energy", A holds specific internal energies u
 
     @property
     def dim(self):
@@ -89,15 +93,23 @@ def systems(draw, dim=1, periodic=None, viscous=None):
     box = np.ones(dim) if periodic else None
     if periodic:
         x = np.mod(x, 1.0)
-    m_spread = draw(st.floats(0.0, 0.5))
-    m = (1.0 + m_spread * rng.uniform(-1, 1, N)) / N
+    ratio = draw(st.floats(1.0, 10.0))   # largest mass over smallest, up to 10
+    m = np.exp(rng.uniform(0.0, math.log(ratio), N)) / N
     v_scale = draw(st.floats(0.0, 2.0))
     v = v_scale * rng.normal(size=x.shape)
+    # organised flow on top of the noise: rotation, shear and expansion about the centre
+    omega, shear, expansion = (draw(st.floats(-2.0, 2.0)) for _ in range(3))
+    d = x - 0.5
+    if dim >= 2:
+        v[:, 0] += -omega * d[:, 1] + shear * d[:, 1]
+        v[:, 1] += omega * d[:, 0]
+    v += expansion * d
     A = draw(st.floats(0.2, 2.0)) * (1.0 + 0.5 * rng.uniform(-1, 1, N))
     gamma = draw(st.sampled_from([5.0 / 3.0, 1.4, 2.0]))
     h = 2.0 * (1.0 / N) ** (1.0 / dim) * np.ones(N)
     return System(x, v, m, A, h, box, gamma, viscous,
-                  note=f"lattice {n_side}^{dim}, jitter {jitter:.3f} spacings, seed {seed}")
+                  note=f"lattice {n_side}^{dim}, jitter {jitter:.3f} spacings, seed {seed}, mass ratio <= {ratio:.3g}, "
+                       f"rotation {omega:.3g}, shear {shear:.3g}, expansion {expansion:.3g}")
 
 
 @dataclass
@@ -108,13 +120,14 @@ class Outcome:
     message: str = ""
 
 
-def _derivs(code, s: System, x=None, v=None, perm=None):
+def _derivs(code, s: System, x=None, v=None, perm=None, viscous=None, box="same"):
     x = s.x if x is None else x
     v = s.v if v is None else v
     m, A, h = s.m, s.A, s.h
     if perm is not None:
         m, A, h = m[perm], A[perm], h[perm]
-    return code.derivatives(x, v, m, A, h, s.box, gamma=s.gamma, viscous=s.viscous)
+    return call_derivatives(code, x, v, m, A, h, s.box if box == "same" else box, gamma=s.gamma,
+                            viscous=s.viscous if viscous is None else viscous, formulation=s.formulation)
 
 
 def prop_momentum(code, s):
@@ -201,6 +214,109 @@ def prop_positive_density(code, s):
     return Outcome(ok, float(np.min(d.rho)), 0.0, "min density (must be > 0)")
 
 
+def _visc_heating(s, d_visc, d_inv):
+    """Viscous heating per particle: the difference of du/dt with and without viscosity."""
+    return d_visc.du_dt - d_inv.du_dt
+
+
+def prop_entropy(code, s):
+    """Entropy: ``dA/dt = 0`` for every particle without viscosity (A is constant on an
+    inviscid flow); with viscosity ``dA/dt >= 0`` (viscosity only raises entropy) and
+    ``dA/dt = (gamma-1)/rho^(gamma-1) du_visc/dt`` (the EOS), ``du_visc`` the difference
+    of the two evaluations' ``du/dt``."""
+    inv = _derivs(code, s, viscous=False)
+    vis = _derivs(code, s, viscous=True)
+    g = s.gamma
+    conv = (g - 1.0) / inv.rho ** (g - 1.0)
+    scale = float(np.max(np.abs(conv * inv.du_dt))) + float(np.max(np.abs(conv * vis.du_dt))) + 1e-300
+    leak = float(np.max(np.abs(inv.dA_dt))) / scale
+    negative = float(np.max(np.maximum(-vis.dA_dt, 0.0))) / scale
+    mismatch = float(np.max(np.abs(vis.dA_dt - conv * _visc_heating(s, vis, inv)))) / scale
+    value = max(leak, negative, mismatch)
+    worst = ["inviscid dA/dt != 0", "viscous dA/dt < 0", "dA/dt != (gamma-1) rho^(1-gamma) du_visc/dt"][
+        int(np.argmax([leak, negative, mismatch]))]
+    return Outcome(value <= 1e-10, value, 1e-10, f"entropy ({worst}): max violation / max |(gamma-1) rho^(1-gamma) du/dt|")
+
+
+def _flow_lattice(s, n2=12, n3=7):
+    """A jittered open lattice big enough for an interior (the switch and expansion
+    checks), drawn from the system's seed and jitter, with its masses' spread."""
+    dim = s.dim
+    k = {1: 24, 2: n2, 3: n3}[dim]
+    rng = np.random.default_rng(zlib.crc32(s.note.encode()))
+    g = (np.arange(k) + 0.5) / k
+    x = np.stack(np.meshgrid(*[g] * dim, indexing="ij"), -1).reshape(-1, dim)
+    x = x + 0.15 / k * rng.uniform(-1, 1, x.shape)
+    N = x.shape[0]
+    ratio = s.m.max() / s.m.min()
+    m = np.exp(rng.uniform(0.0, math.log(ratio), N)) / N
+    A = np.full(N, float(np.mean(s.A)))
+    h = 2.0 * (1.0 / N) ** (1.0 / dim) * np.ones(N)
+    inner = np.all(np.abs(x - 0.5) <= 0.5 - 2.5 / k, axis=1)
+    return System(x, np.zeros_like(x), m, A, h, None, s.gamma, True, s.note + f", flow lattice {k}^{dim}",
+                  s.formulation), inner
+
+
+def _subsonic_rate(s):
+    rho = float(np.sum(s.m))
+    c = math.sqrt(s.gamma * float(np.mean(s.A)) * rho ** (s.gamma - 1.0))
+    return 0.3 * c  # velocity differences across the unit box at Mach 0.3
+
+
+def prop_no_viscosity_without_approach(code, s):
+    """No viscous force or heating where no pair approaches: a pure expansion
+    ``v = H (x - c)`` and (2-D/3-D) a rigid rotation ``v = Omega x (x - c)``, where every
+    pair recedes or keeps its distance: viscous and inviscid evaluations agree."""
+    f, _ = _flow_lattice(s)
+    d = f.x - 0.5
+    H = _subsonic_rate(f)
+    flows = [("expansion", H * d)]
+    if f.dim >= 2:
+        rot = np.zeros_like(d)
+        rot[:, 0], rot[:, 1] = -H * d[:, 1], H * d[:, 0]
+        flows.append(("rotation", rot))
+    value, what = 0.0, ""
+    for name, v in flows:
+        vis = _derivs(code, f, v=v, viscous=True)
+        inv = _derivs(code, f, v=v, viscous=False)
+        da = float(np.max(np.abs(vis.a - inv.a))) / max(float(np.max(np.abs(inv.a))), 1e-300)
+        du = float(np.max(np.abs(vis.du_dt - inv.du_dt))) / max(float(np.max(np.abs(inv.du_dt))), 1e-300)
+        dA = float(np.max(np.abs(vis.dA_dt)))
+        conv = (f.gamma - 1.0) / inv.rho ** (f.gamma - 1.0)
+        dA /= max(float(np.max(np.abs(conv * inv.du_dt))), 1e-300)
+        worst = max(da, du, dA)
+        if worst >= value:
+            value, what = worst, name
+    return Outcome(value <= 1e-12, value, 1e-12, f"viscous minus inviscid a, du/dt, dA/dt in a {what} "
+                                                 "(relative to the inviscid magnitudes)")
+
+
+def prop_switch(code, s):
+    """A declared instantaneous viscosity switch (``code.switch == "balsara"``) is off in
+    pure shear and on in pure compression: the viscous heating of the lattice's interior
+    in a shear ``v_x = S (y - c_y)`` is at most 0.1 of that in a compression
+    ``v = -S (x - c)`` of the same velocity gradient. Not applicable in 1-D or to codes
+    declaring no such switch (a time-dependent switch, Cullen & Dehnen's or Morris &
+    Monaghan's, has no state in one evaluation; the suite's runs test those)."""
+    if getattr(code, "switch", None) not in ("balsara",) or s.dim == 1:
+        return Outcome(True, 0.0, 0.1, "not applicable (no instantaneous switch declared, or 1-D)")
+    f, inner = _flow_lattice(s)
+    d = f.x - 0.5
+    S = _subsonic_rate(f)
+    shear = np.zeros_like(d)
+    shear[:, 0] = S * d[:, 1]
+    heat = {}
+    for name, v in (("shear", shear), ("compression", -S * d)):
+        vis = _derivs(code, f, v=v, viscous=True)
+        inv = _derivs(code, f, v=v, viscous=False)
+        heat[name] = float(np.sum((f.m * (vis.du_dt - inv.du_dt))[inner]))
+    if not heat["compression"] > 0:
+        return Outcome(False, math.inf, 0.1, f"no viscous heating in pure compression ({heat['compression']:.3e}): "
+                                             "the switch is off where it must be on")
+    value = abs(heat["shear"]) / heat["compression"]
+    return Outcome(value <= 0.1, value, 0.1, "viscous heating in shear / in compression (switch off in shear)")
+
+
 PROPERTIES = {
     "momentum": prop_momentum,
     "angular_momentum": prop_angular_momentum,
@@ -210,14 +326,21 @@ PROPERTIES = {
     "translation": prop_translation,
     "permutation": prop_permutation,
     "positive_density": prop_positive_density,
+    "entropy": prop_entropy,
+    "no_viscosity_without_approach": prop_no_viscosity_without_approach,
+    "switch": prop_switch,
 }
 
 
 # -- time integration -------------------------------------------------------------------
+def _internal(s, d, Q):
+    """Specific internal energy from the integrated variable (A, or u itself)."""
+    return Q if s.formulation == "energy" else Q * d.rho ** (s.gamma - 1.0) / (s.gamma - 1.0)
+
+
 def _energy(code, s, x, v, A):
-    d = code.derivatives(x, v, s.m, A, s.h, s.box, gamma=s.gamma, viscous=False)
-    u = A * d.rho ** (s.gamma - 1.0) / (s.gamma - 1.0)
-    return 0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * u), d
+    d = _derivs(code, s, x=x, v=v, viscous=False)
+    return 0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * _internal(s, d, A)), d
 
 
 def kdk(code, s, dt, steps, x=None, v=None, energies=None):
@@ -225,17 +348,23 @@ def kdk(code, s, dt, steps, x=None, v=None, energies=None):
     With a list ``energies``, the total energy after each step is appended to it."""
     x = s.x.copy() if x is None else x.copy()
     v = s.v.copy() if v is None else v.copy()
-    d = code.derivatives(x, v, s.m, s.A, s.h, s.box, gamma=s.gamma, viscous=False)
+    Q = s.A.copy()  # A (entropy formulation, constant without viscosity) or u (energy)
+    energy_form = s.formulation == "energy"
+    d = _derivs(code, s, x=x, v=v, viscous=False)
     for _ in range(steps):
         v += 0.5 * dt * d.a
+        Q_half = Q + 0.5 * dt * d.du_dt if energy_form else Q
         x += dt * v
         if s.box is not None:
             x = np.mod(x, s.box)
-        d = code.derivatives(x, v, s.m, s.A, s.h, s.box, gamma=s.gamma, viscous=False)
+        Q_pred = Q_half + 0.5 * dt * d.du_dt if energy_form else Q
+        d = call_derivatives(code, x, v + 0.5 * dt * d.a, s.m, Q_pred, s.h, s.box, gamma=s.gamma, viscous=False,
+                             formulation=s.formulation)
         v += 0.5 * dt * d.a
+        if energy_form:
+            Q = Q_half + 0.5 * dt * d.du_dt
         if energies is not None:
-            u = s.A * d.rho ** (s.gamma - 1.0) / (s.gamma - 1.0)
-            energies.append(0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * u))
+            energies.append(0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * _internal(s, d, Q)))
     return x, v
 
 
@@ -253,7 +382,8 @@ def _subsonic(s, mach=0.3):
     c = math.sqrt(s.gamma * float(np.min(s.A)) * rho ** (s.gamma - 1.0))
     vmax = float(np.abs(s.v).max())
     scale = min(1.0, mach * c / vmax) if vmax > 0 else 1.0
-    return System(s.x, s.v * scale, s.m, s.A, s.h, s.box, s.gamma, False, s.note + f", v scaled by {scale:.3g}")
+    return System(s.x, s.v * scale, s.m, s.A, s.h, s.box, s.gamma, False, s.note + f", v scaled by {scale:.3g}",
+                  s.formulation)
 
 
 def prop_energy_convergence(code, s):
@@ -308,11 +438,19 @@ class PropertyResult:
         return dict(self.__dict__)
 
 
-def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic=None, viscous=None):
+def formulations_of(code) -> tuple:
+    """The formulations an adapter offers (entropy only unless it declares more)."""
+    offered = getattr(code, "formulations", None) or ("entropy",)
+    return tuple(f for f in ("entropy", "energy") if f in offered) or ("entropy",)
+
+
+def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic=None, viscous=None,
+                   formulation="entropy"):
     """Run property ``name`` on ``code`` in ``dim`` dimensions under ``profile``.
 
     Returns a :class:`PropertyResult`; on failure it holds the smallest failing system
-    hypothesis found and the measured value against the tolerance."""
+    hypothesis found and the measured value against the tolerance. A code that raises or
+    returns an invalid result fails the property with its one-line error."""
     fn = PROPERTIES.get(name) or INTEGRATION_PROPERTIES.get(name)
     if fn is None:
         raise ValueError(f"unknown property {name!r}")
@@ -322,32 +460,55 @@ def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic
     if name in INTEGRATION_PROPERTIES:
         opts["max_examples"] = max(1, opts["max_examples"] // 3)
         viscous = False
-    strategy = systems(dim=dim, periodic=periodic, viscous=viscous)
-    seen = {"n": 0, "worst": 0.0, "tol": None, "msg": ""}
+    if name == "angular_momentum":
+        periodic = False  # conserved only in an open domain
+    base = systems(dim=dim, periodic=periodic, viscous=viscous)
+    strategy = base.map(lambda sys_: _with_formulation(sys_, formulation))
+    seen = {"n": 0, "worst": 0.0, "tol": None, "msg": "", "error": None}
+    label = name if formulation == "entropy" else f"{name}[{formulation}]"
 
     def fails(s):
         seen["n"] += 1
-        out = fn(code, s)
+        try:
+            out = fn(code, s)
+        except AdapterError as exc:
+            seen["error"] = str(exc)
+            return True
         seen["tol"], seen["msg"] = out.tolerance, out.message
-        if name != "positive_density" and name != "energy_convergence":
+        if name not in ("positive_density", "energy_convergence"):
             seen["worst"] = max(seen["worst"], out.value)
         return not out.ok
 
     try:
         bad = find(strategy, fails, settings=settings(**opts))
     except NoSuchExample:
-        return PropertyResult(name, dim, True, seen["n"], seen["worst"], seen["tol"], None, seen["msg"])
-    out = fn(code, bad)
-    return PropertyResult(name, dim, False, seen["n"], out.value, out.tolerance, bad.describe(),
+        return PropertyResult(label, dim, True, seen["n"], seen["worst"], seen["tol"], None, seen["msg"])
+    try:
+        out = fn(code, bad)
+    except AdapterError as exc:
+        return PropertyResult(label, dim, False, seen["n"], None, None, bad.describe(), str(exc))
+    return PropertyResult(label, dim, False, seen["n"], out.value, out.tolerance, bad.describe(),
                           f"{out.message} = {out.value:.3e} (tolerance {out.tolerance:.1e})")
 
 
-def check_all(code, dims=(1, 2, 3), *, profile="ci", max_examples=None, names=None, progress=None):
+def _with_formulation(s: System, formulation: str) -> System:
+    s.formulation = formulation
+    return s
+
+
+def check_all(code, dims=(1, 2, 3), *, profile="ci", max_examples=None, names=None, progress=None, viscous=None,
+              formulations=None):
+    """Every property (or ``names``) in every dimension and formulation the code offers.
+    ``viscous`` True/False fixes the viscosity of the per-evaluation properties (None:
+    hypothesis draws both)."""
     names = list(names or (list(PROPERTIES) + list(INTEGRATION_PROPERTIES)))
+    forms = formulations or formulations_of(code)
     results = []
     for dim in dims:
-        for name in names:
-            results.append(check_property(code, name, dim, profile=profile, max_examples=max_examples))
-            if progress is not None:
-                progress(results[-1])
+        for form in forms:
+            for name in names:
+                results.append(check_property(code, name, dim, profile=profile, max_examples=max_examples,
+                                              viscous=viscous, formulation=form))
+                if progress is not None:
+                    progress(results[-1])
     return results
