@@ -63,9 +63,37 @@ def _radial(snap: Snapshot, centre):
     return r, ur, vphi
 
 
+def thermodynamic_consistency(snap: Snapshot, gamma: float, stored: dict, tol=None) -> dict:
+    """How far the stored thermodynamic fields are from the ideal-gas relations
+    ``P = (gamma-1) rho u``, ``P = A rho^gamma``, ``c = sqrt(gamma P / rho)``, each only
+    where the file holds both sides: the largest relative deviation over the particles.
+    Judged (``passed``) only against a given ``tol``; codes write fields from different
+    stages of a step (SWIFT's SPHENIX Entropies deviate by ~1%, PySPH's adke p from
+    (gamma-1) rho e by ~2e-3 in the files here), so there is no universal default."""
+    out = {}
+    pairs = []
+    if stored["u"] and stored["P"]:
+        pairs.append(("P=(gamma-1)rho u", snap.P, (gamma - 1.0) * snap.rho * snap.u))
+    if "A" in snap.extra and snap.P is not None:
+        pairs.append(("P=A rho^gamma", snap.P, snap.extra["A"] * snap.rho**gamma))
+    if "c" in snap.extra and snap.P is not None:
+        with np.errstate(invalid="ignore"):
+            pairs.append(("c=sqrt(gamma P/rho)", snap.extra["c"], np.sqrt(gamma * snap.P / snap.rho)))
+    for name, a, b in pairs:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            dev = np.abs(a - b) / np.maximum(np.abs(a), np.abs(b))
+        dev = np.where(np.isfinite(dev), dev, np.where(a == b, 0.0, np.inf))
+        worst = float(np.max(dev)) if dev.size else 0.0
+        out[name] = {"max_relative_deviation": worst, "tolerance": tol,
+                     "passed": None if tol is None else bool(worst <= tol),
+                     "message": f"{name}: max relative deviation {worst:.3e}" +
+                                ("" if tol is None else f" (tolerance {tol:.1e})")}
+    return out
+
+
 def check_snapshot(snap: Snapshot, problem: str, *, gamma=None, left=None, right=None, x0=None, time=None,
                    region=None, centre=None, energy=1.0, rho0=1.0, amplitude=1e-4, p0=None,
-                   wavelength=1.0, periodic=None) -> CheckResult:
+                   wavelength=1.0, periodic=None, thermo_tol=None) -> CheckResult:
     """Compare ``snap`` with the exact solution of ``problem``; see the module docstring.
     ``periodic`` overrides what the file says (or what is assumed) about its box."""
     if periodic is not None:
@@ -77,6 +105,7 @@ def check_snapshot(snap: Snapshot, problem: str, *, gamma=None, left=None, right
         raise ValueError(f"{snap.path}: the file holds no time: give --time")
     if not t > 0 and problem not in ("gresho",):
         raise ValueError(f"{snap.path}: time must be positive to compare with the exact solution, got {t}")
+    stored = {"u": snap.u is not None, "P": snap.P is not None}
     g = float(gamma) if gamma is not None else (snap.gamma if snap.gamma is not None else DEFAULT_GAMMA[problem])
     gamma_source = "flag" if gamma is not None else ("file" if snap.gamma is not None else "default")
     if not g > 1:
@@ -185,6 +214,8 @@ def check_snapshot(snap: Snapshot, problem: str, *, gamma=None, left=None, right
                                 "sum_i V_i |q_i - q_exact(x_i)| / sum_i V_i, V_i = m_i / rho_i; "
                                 "l1_*_count is the plain particle mean")
     summary["notes"] = notes
+    summary["consistency"] = thermodynamic_consistency(snap, g, stored, thermo_tol)
+    summary["consistent"] = all(item["passed"] is not False for item in summary["consistency"].values())
     return CheckResult(summary=summary, s=s, values={"rho": snap.rho, "u": u, "p": snap.P},
                        exact={"rho": rho_e, "u": u_e, "p": p_e}, region=mask,
                        curve={"s": fine, "rho": cr, "u": cu, "p": cp})

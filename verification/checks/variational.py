@@ -109,7 +109,9 @@ def check_variational(code, dim, n=None, seed=0, gamma=5.0 / 3.0, tolerance=1e-8
     n = n or {1: 6, 2: 9, 3: 8}[dim]
     x, m, A, side = random_system(dim, n, seed)
     h_guess = np.full(len(m), 1.5 / side)
-    d = code.derivatives(x, np.zeros_like(x), m, A, h_guess / getattr(code, "h_to_support", 1.0), None,
+    from verification.adapters.protocol import call_derivatives
+
+    d = call_derivatives(code, x, np.zeros_like(x), m, A, h_guess / getattr(code, "h_to_support", 1.0), None,
                          gamma=gamma, viscous=False)
     h_sup = np.asarray(d.h) * getattr(code, "h_to_support", 1.0)
     eta_all = h_sup * (np.asarray(d.rho) / m) ** (1.0 / dim)

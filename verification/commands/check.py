@@ -13,6 +13,9 @@ def add_parser(sub):
     add_problem_options(p)
     p.add_argument("--max-l1", default=None, help="threshold E for all of l1_rho, l1_u, l1_p, or rho=E1,u=E2,p=E3")
     p.add_argument("--plot", default=None, help="write a PNG of the particles over the exact profile")
+    p.add_argument("--thermo-tol", default=None,
+                   help="fail (exit 1) when a stored field departs from P = (gamma-1) rho u, P = A rho^gamma or "
+                        "c = sqrt(gamma P / rho) by more than this relative amount (default: report only)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=run)
 
@@ -121,7 +124,10 @@ def run(args):
     if args.plot:
         check_output_path(args.plot)
     snap = read_snapshot(args.snapshot, **reader_kwargs(args))
-    res = check_snapshot(snap, args.problem, **kw)
+    thermo_tol = _finite(args.thermo_tol, "--thermo-tol")
+    if thermo_tol is not None and not thermo_tol >= 0:
+        raise UsageError(f"--thermo-tol must not be negative, got {args.thermo_tol!r}")
+    res = check_snapshot(snap, args.problem, thermo_tol=thermo_tol, **kw)
     sm = res.summary
     failed = {k: sm[f"l1_{k}"] for k, v in thresholds.items() if not sm[f"l1_{k}"] <= v}
     sm["thresholds"] = {f"l1_{k}": v for k, v in thresholds.items()}
@@ -139,8 +145,8 @@ def run(args):
             print(f"  l1_{k} = {sm['l1_' + k]:.4e}{flag}")
         print("  (volume-weighted: sum V_i |q_i - q_exact| / sum V_i, V_i = m_i / rho_i)")
         for key, item in sm.get("consistency", {}).items():
-            if not item["passed"]:
-                print(f"  thermodynamics FAIL: {item['message']}")
+            flag = {None: "", True: "  pass", False: "  FAIL"}[item["passed"]]
+            print(f"  thermodynamics: {item['message']}{flag}")
         for note in sm["notes"]:
             print(f"  note: {note}")
     return 1 if failed or not sm.get("consistent", True) else 0

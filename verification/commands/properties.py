@@ -9,29 +9,55 @@ def add_parser(sub):
     p.add_argument("--adapter", default="verification.adapter:ReferenceCode",
                    help="module:object following verification.adapter.SPHCode (default: the reference)")
     p.add_argument("--dim", default="1,2,3", help="dimensions, e.g. 1 or 1,2,3")
-    p.add_argument("--examples", type=int, default=None, help="hypothesis examples per property")
+    p.add_argument("--examples", default=None, help="hypothesis examples per property (1 to 10000)")
     p.add_argument("--profile", default="ci", choices=["ci", "thorough"])
     p.add_argument("--properties", default=None, help="comma-separated subset of the properties")
     p.add_argument("--no-variational", action="store_true", help="skip the mpmath variational check")
+    visc = p.add_mutually_exclusive_group()
+    visc.add_argument("--viscous", dest="viscous", action="store_const", const=True, default=None,
+                      help="evaluate with artificial viscosity only (default: hypothesis draws both)")
+    visc.add_argument("--inviscid", dest="viscous", action="store_const", const=False,
+                      help="evaluate without artificial viscosity only")
+    p.add_argument("--formulation", default=None,
+                   help="entropy, energy or entropy,energy (default: every formulation the adapter declares)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=run)
 
 
 def run(args):
-    from verification.adapters.protocol import load_adapter
+    from verification.adapters.protocol import AdapterError, load_adapter
     from verification.output.jsonio import dumps
     from verification.checks.properties import INTEGRATION_PROPERTIES, PROPERTIES, check_all
     from verification.checks.variational import check_variational
 
-    code = load_adapter(args.adapter)
     try:
         dims = [int(d) for d in args.dim.split(",")]
     except ValueError:
         raise UsageError(f"--dim: expected dimensions like 1,2,3, got {args.dim!r}") from None
-    if any(d not in (1, 2, 3) for d in dims):
+    if not dims or any(d not in (1, 2, 3) for d in dims):
         raise UsageError("--dim: dimensions must be 1, 2 or 3")
-    if args.examples is not None and args.examples < 1:
-        raise UsageError("--examples must be at least 1")
+    examples = None
+    if args.examples is not None:
+        try:
+            examples = int(args.examples)
+        except ValueError:
+            raise UsageError(f"--examples: expected a whole number, got {args.examples!r}") from None
+        if not 1 <= examples <= 10000:
+            raise UsageError(f"--examples must be between 1 and 10000, got {examples}")
+    code = load_adapter(args.adapter)
+    from verification.checks.properties import formulations_of
+
+    offered = formulations_of(code)
+    forms = offered
+    if args.formulation is not None:
+        forms = tuple(f.strip() for f in args.formulation.split(",") if f.strip())
+        bad = [f for f in forms if f not in ("entropy", "energy")]
+        if not forms or bad:
+            raise UsageError(f"--formulation: choose entropy, energy or both, got {args.formulation!r}")
+        missing = [f for f in forms if f not in offered]
+        if missing:
+            raise UsageError(f"{code.name} does not offer the {', '.join(missing)} formulation "
+                             f"(it declares {', '.join(offered)})")
     known = list(PROPERTIES) + list(INTEGRATION_PROPERTIES)
     names = known if args.properties is None else [s.strip() for s in args.properties.split(",")]
     bad = [n for n in names if n not in known]
@@ -42,18 +68,25 @@ def run(args):
         if not args.json:
             mark = "pass" if res.passed else "FAIL"
             line = f"  {res.dim}-D {res.name:20s} {mark}  ({res.examples} examples"
-            line += f", worst {res.worst:.2e})" if res.passed and res.worst else ")"
+            line += f", worst {res.worst:.2e})" if res.passed and res.worst is not None else ")"
             print(line, flush=True)
             if not res.passed:
                 print(f"      {res.message}\n      smallest failing example: {res.failing_example}", flush=True)
 
     if not args.json:
         print(f"properties of {code.name} (profile {args.profile})", flush=True)
-    results = [r.as_dict() for r in check_all(code, dims, profile=args.profile, max_examples=args.examples,
-                                               names=names, progress=show)]
+    results = [r.as_dict() for r in check_all(code, dims, profile=args.profile, max_examples=examples,
+                                               names=names, progress=show, viscous=args.viscous, formulations=forms)]
     if not args.no_variational and getattr(code, "kernel", None):
         for d in dims:
-            v = check_variational(code, d)
+            try:
+                v = check_variational(code, d)
+            except AdapterError as exc:
+                results.append({"name": "variational", "dim": d, "passed": False, "examples": 1, "worst": None,
+                                "tolerance": None, "failing_example": None, "message": str(exc)})
+                if not args.json:
+                    print(f"  {d}-D {'variational':20s} FAIL  ({exc})", flush=True)
+                continue
             results.append({"name": "variational", "dim": d, "passed": v.passed, "examples": 1,
                             "worst": v.rel_error, "tolerance": v.tolerance, "failing_example": None if v.passed else
                             f"{v.n} particles in {d}-D (verification.variational.random_system seed 0)",

@@ -66,6 +66,7 @@ class Snapshot:
     periodic: bool | None = None  # None: unknown (then treated as open)
     kernel: str | None = None
     units: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)  # other stored fields: "A" (entropic function), "c" (sound speed)
 
     @property
     def n(self) -> int:
@@ -275,11 +276,16 @@ def _read_hdf5(p, mass, h_factor):
         if factors:  # SWIFT's per-dataset factors: values are kept in internal units
             units["to_cgs"] = factors
         t = hd.get("Time")
+        extra = {}
+        for key, names in (("A", ("Entropies", "Entropy")), ("c", ("SoundSpeeds", "SoundSpeed"))):
+            val = get(*names, required=False)
+            if val is not None and val.shape == (n,):
+                extra[key] = val.astype(float)
         return Snapshot(path=str(p), code=code, x=x[:, :dim], v=v[:, :dim], m=m.astype(float),
                         rho=rho, u=None if u is None else u.astype(float), P=None if P is None else P.astype(float),
                         h=None if h is None else h.astype(float) * factor, ids=ids,
                         time=None if t is None else float(_scalar(t)), gamma=gamma, dim=dim, box=box,
-                        box_lower=lower, periodic=periodic, kernel=kernel, units=units)
+                        box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra)
 
 
 def _pysph_arrays(p, arrays, mass, h_factor, t, code):
@@ -308,9 +314,10 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
     get = lambda k: np.asarray(a[k], float)[keep] if k in a and np.asarray(a[k]).size == n else None
     h = get("h")
     factor = 2.0 if h_factor is None else float(h_factor)
+    cs = get("cs")
     return Snapshot(path=str(p), code=code, x=x[:, :dim], v=vel[:, :dim], m=m, rho=get("rho"), u=get("e"),
                     P=get("p"), h=None if h is None else h * factor, ids=get("pid"),
-                    time=t, dim=dim, periodic=None, kernel=None)
+                    time=t, dim=dim, periodic=None, kernel=None, extra={} if cs is None else {"c": cs})
 
 
 def _read_pysph_hdf5(p, f, mass, h_factor):
