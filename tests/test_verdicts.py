@@ -61,12 +61,14 @@ def test_not_asymptotic_blast_and_its_reason():
 
 def test_slack_is_two_standard_errors_at_most_0_2():
     n = np.array([100, 200, 400, 800])
-    noisy = n**-0.5 * np.array([1.0, 1.3, 0.8, 1.1])
+    noisy = n**-0.3 * np.array([1.0, 1.3, 0.8, 1.1])
     runs = [{"problem": "sod", "label": "x", "resolution": float(k), "n": int(k), "conservation": {},
              "errors": {"l1_rho": e, "l1_u": k**-1.0, "l1_p": k**-1.0}} for k, e in zip(n, noisy)]
     v = judge_row("sod", "x", runs)
     o = v.orders["rho"]
-    assert o["se"] > 0.1 and v.verdict == "fail"  # 0.5 +- se is still below 0.6 - 0.2
+    assert o["se"] > 0.1 and v.verdict == "fail"  # 0.3 + min(2 se, 0.2) is still below 0.6
+    ok = [dict(r, errors=dict(r["errors"], l1_rho=r["errors"]["l1_rho"] * r["resolution"] ** -0.3)) for r in runs]
+    assert judge_row("sod", "x", ok).verdict == "pass"  # 0.6 with the same noise: inside
 
 
 def test_local_orders():

@@ -91,7 +91,14 @@ def test_properties_cli(capsys):
     assert "FAIL" in out and "smallest failing example" in out
     assert main(["properties", "--dim", "2", "--properties", "momentum,energy", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["passed"] and {r["name"] for r in d["results"]} == {"momentum", "energy", "variational"}
+    assert d["passed"] and {r["name"] for r in d["results"]} == {"momentum", "energy", "momentum[energy]",
+                                                                 "energy[energy]", "variational"}
+    assert main(["properties", "--dim", "1", "--properties", "entropy", "--formulation", "energy", "--inviscid",
+                 "--no-variational", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert [r["name"] for r in d["results"]] == ["entropy[energy]"]
+    for bad in (["--examples", "1e20"], ["--formulation", "lagrangian"], ["--dim", ""]):
+        assert main(["properties", *bad]) == 2
     assert main(["properties", "--adapter", "no.such.module:X"]) == 2
     assert main(["properties", "--dim", "4"]) == 2
 
@@ -122,3 +129,44 @@ def test_pytest_plugin(tmp_path, adapter, expected):
                           capture_output=True, text=True, cwd=tmp_path, timeout=600, env=env)
     assert proc.returncode == expected, proc.stdout[-2000:] + proc.stderr[-2000:]
     assert "passed" in proc.stdout
+
+
+@pytest.mark.parametrize("broken, prop, dim", [
+    ("mass_slip", "momentum", 1), ("mass_slip", "energy", 2), ("mass_slip", "angular_momentum", 2),
+    ("receding_viscosity", "entropy", 1), ("receding_viscosity", "no_viscosity_without_approach", 2),
+    ("entropy_from_total", "entropy", 1), ("entropy_from_total", "entropy", 3),
+    ("switch_inverted", "switch", 2), ("switch_inverted", "switch", 3),
+])
+def test_new_properties_catch_their_bug_class(broken, prop, dim):
+    from verification.adapters import broken as variants
+
+    res = check_property(getattr(variants, broken)(), prop, dim, profile="ci")
+    assert not res.passed and res.failing_example
+
+
+@pytest.mark.parametrize("prop", ["entropy", "no_viscosity_without_approach", "switch", "momentum", "energy"])
+@pytest.mark.parametrize("dim", [2, 3])
+def test_new_properties_hold_for_the_reference_with_balsara(prop, dim):
+    res = check_property(ReferenceCode(switch="balsara"), prop, dim, profile="ci")
+    assert res.passed, (res.message, res.failing_example)
+
+
+def test_properties_in_the_energy_formulation():
+    for prop in ("energy", "entropy", "energy_convergence"):
+        res = check_property(ReferenceCode(), prop, 2, profile="ci", formulation="energy")
+        assert res.passed and res.name.endswith("[energy]"), res.message
+
+
+def test_failing_adapter_is_one_line_per_property(tmp_path, capsys, monkeypatch):
+    (tmp_path / "flaky_adapter.py").write_text(
+        "class Boom:\n"
+        "    name = 'boom'\n"
+        "    def derivatives(self, x, v, m, A, h, box, *, gamma, viscous):\n"
+        "        raise RuntimeError('the code crashed\\nline two')\n")
+    monkeypatch.chdir(tmp_path)  # found in the current folder, without PYTHONPATH
+    assert main(["properties", "--adapter", "flaky_adapter:Boom", "--dim", "1", "--properties",
+                 "momentum,energy", "--json"]) == 1
+    d = json.loads(capsys.readouterr().out)
+    assert [r["passed"] for r in d["results"]] == [False, False]
+    assert all("RuntimeError: the code crashed" in r["message"] and "line two" not in r["message"]
+               for r in d["results"])

@@ -93,17 +93,26 @@ def systems(draw, dim=1, periodic=None, viscous=None):
     box = np.ones(dim) if periodic else None
     if periodic:
         x = np.mod(x, 1.0)
-    ratio = draw(st.floats(1.0, 10.0))   # largest mass over smallest, up to 10
+    # largest mass over smallest: up to 10, but 4 in the small periodic 3-D boxes, where a
+    # heavy particle's smoothing length would otherwise pass half the box (8 per side)
+    ratio = draw(st.floats(1.0, 4.0 if (periodic and dim == 3) else 10.0))
     m = np.exp(rng.uniform(0.0, math.log(ratio), N)) / N
     v_scale = draw(st.floats(0.0, 2.0))
     v = v_scale * rng.normal(size=x.shape)
-    # organised flow on top of the noise: rotation, shear and expansion about the centre
+    # organised flow on top of the noise: in an open domain rotation, shear and expansion
+    # about the centre; in a periodic box a periodic (sinusoidal) shear and rotation
     omega, shear, expansion = (draw(st.floats(-2.0, 2.0)) for _ in range(3))
     d = x - 0.5
-    if dim >= 2:
-        v[:, 0] += -omega * d[:, 1] + shear * d[:, 1]
-        v[:, 1] += omega * d[:, 0]
-    v += expansion * d
+    if periodic:
+        expansion = 0.0
+        if dim >= 2:
+            v[:, 0] += shear * np.sin(2 * np.pi * x[:, 1]) - omega * np.sin(2 * np.pi * d[:, 1]) / (2 * np.pi)
+            v[:, 1] += omega * np.sin(2 * np.pi * d[:, 0]) / (2 * np.pi)
+    else:
+        if dim >= 2:
+            v[:, 0] += -omega * d[:, 1] + shear * d[:, 1]
+            v[:, 1] += omega * d[:, 0]
+        v += expansion * d
     A = draw(st.floats(0.2, 2.0)) * (1.0 + 0.5 * rng.uniform(-1, 1, N))
     gamma = draw(st.sampled_from([5.0 / 3.0, 1.4, 2.0]))
     h = 2.0 * (1.0 / N) ** (1.0 / dim) * np.ones(N)

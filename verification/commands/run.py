@@ -1,6 +1,8 @@
 """``sphverify run SCENE``: run a scene of the reference solver and write snapshots."""
 from __future__ import annotations
 
+import math
+import os
 import sys
 from dataclasses import fields
 
@@ -10,25 +12,29 @@ from verification.cli import UsageError
 def add_parser(sub):
     p = sub.add_parser("run", help="run a scene with the reference solver")
     p.add_argument("scene", help="sod, sedov, noh, gresho, soundwave or uniform")
-    p.add_argument("--n", type=int, default=None,
-                   help="particles per unit length along one dimension (sod: in the dense state)")
-    p.add_argument("--dim", type=int, default=None)
-    p.add_argument("--gamma", type=float, default=None)
+    p.add_argument("--n", default=None,
+                   help="particles per unit length along one dimension (sod: in the dense state; SWIFT's current "
+                        "SodShock_1D makeIC.py makes 800 + 100 particles: --n 800)")
+    p.add_argument("--dim", default=None, help="dimension 1, 2 or 3 (default: the scene's)")
+    p.add_argument("--gamma", default=None, help="adiabatic index > 1 (default: the scene's)")
     p.add_argument("--kernel", default="cubic", help="cubic, quintic, wendland2, wendland4, wendland6")
     p.add_argument("--viscosity", default=None,
                    help="none (constant alpha), balsara, morris_monaghan, cullen_dehnen, or off")
     p.add_argument("--viscosity-form", default="monaghan97", help="monaghan97 or alphabeta")
     p.add_argument("--formulation", default="entropy", help="entropy or energy")
-    p.add_argument("--cfl", type=float, default=0.25)
+    p.add_argument("--cfl", default="0.25", help="Courant factor in (0, 2] (default 0.25)")
     p.add_argument("--layout", default=None, help="sod only: periodic (SWIFT) or walls (PySPH)")
     p.add_argument("--lattice", default=None, help="cubic or glass (sedov, noh, gresho, uniform)")
-    p.add_argument("--eta", type=float, default=None, help="h = eta (m/rho)^(1/dim), h the support radius")
-    p.add_argument("--t-end", type=float, default=None)
+    p.add_argument("--eta", default=None, help="h = eta (m/rho)^(1/dim), h the support radius (default: the kernel's)")
+    p.add_argument("--t-end", default=None, help="end time (default: the scene's)")
     p.add_argument("--out", default=None, help="output folder (default runs/SCENE)")
-    p.add_argument("--snapshots", type=int, default=1, help="snapshots after t = 0, the last at t-end")
+    p.add_argument("--snapshots", default="1", help="snapshots after t = 0, the last at t-end (0 to 10000)")
     p.add_argument("--resume", action="store_true",
                    help="continue from the last snapshot in --out (same scene and options) instead of starting again")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--overwrite", action="store_true",
+                   help="start a new run in an --out folder that holds another run's snapshots (they are removed)")
+    p.add_argument("--force", action="store_true", help="run even when the memory estimate exceeds the available memory")
+    p.add_argument("--json", action="store_true", help="print a JSON summary (errors, steps, time)")
     p.add_argument("--progress", action="store_true", help="force the progress bar on")
     p.set_defaults(handler=run)
 
@@ -43,22 +49,36 @@ def run(args):
 
     if args.scene not in scenes.SCENES:
         raise UsageError(f"unknown scene {args.scene!r}; choose one of {', '.join(sorted(scenes.SCENES))}")
-    if args.snapshots < 0:
-        raise UsageError("--snapshots must not be negative")
-    params = {"n": args.n, "dim": args.dim, "gamma": args.gamma, "t_end": args.t_end, "layout": args.layout,
-              "lattice": args.lattice}
+    n = _integer(args.n, "--n", 4, 10**7)
+    dim = _integer(args.dim, "--dim", 1, 3)
+    snapshots = _integer(args.snapshots, "--snapshots", 0, 10000)
+    gamma = _number(args.gamma, "--gamma")
+    if gamma is not None and not gamma > 1:
+        raise UsageError(f"--gamma must be greater than 1, got {args.gamma!r}")
+    t_end = _number(args.t_end, "--t-end")
+    if t_end is not None and not t_end > 0:
+        raise UsageError(f"--t-end must be positive, got {args.t_end!r}")
+    cfl = _number(args.cfl, "--cfl")
+    if not 0 < cfl <= 2:
+        raise UsageError(f"--cfl must be in (0, 2], got {args.cfl!r}")
+    eta = _number(args.eta, "--eta")
+    if eta is not None and not 0.5 <= eta <= 20:
+        raise UsageError(f"--eta must be between 0.5 and 20 (support radius over spacing), got {args.eta!r}")
+    params = {"n": n, "dim": dim, "gamma": gamma, "t_end": t_end, "layout": args.layout, "lattice": args.lattice}
     known = {f.name for f in fields(scenes.SCENES[args.scene])}
     for k in ("layout", "lattice"):
         if params[k] is not None and k not in known:
             raise UsageError(f"--{k} does not apply to scene {args.scene}")
     scene = scenes.get_scene(args.scene, **{k: v for k, v in params.items() if k in known})
     config = runner.make_config(scene, kernel=args.kernel, viscosity=args.viscosity, form=args.viscosity_form,
-                                formulation=args.formulation, cfl=args.cfl, eta=args.eta)
+                                formulation=args.formulation, cfl=cfl, eta=eta)
     out = args.out or f"runs/{args.scene}"
+    _check_memory(scene, force=args.force)
+    _check_out(out, resume=args.resume, overwrite=args.overwrite)
     t_end = scenes.end_time(scene)
     bar = TimeBar(t_end, desc=f"{args.scene}", enabled=True if args.progress else None)
     try:
-        result = runner.run_scene(scene, config, out_dir=out, snapshots=args.snapshots, progress=bar,
+        result = runner.run_scene(scene, config, out_dir=out, snapshots=snapshots, progress=bar,
                                   resume=args.resume)
     except SimulationError as exc:
         bar.close()
@@ -91,3 +111,75 @@ def run(args):
               f"particles (ids {', '.join(map(str, result.unconverged_ids[:10]))}"
               f"{', ...' if result.unconverged_ids.size > 10 else ''})", file=sys.stderr)
     return 0
+
+
+def _number(text, name):
+    if text is None:
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise UsageError(f"{name}: expected a number, got {text!r}") from None
+    if not math.isfinite(v):
+        raise UsageError(f"{name} must be a finite number, got {text!r}")
+    return v
+
+
+def _integer(text, name, lo, hi):
+    if text is None:
+        return None
+    try:
+        v = int(str(text))
+    except ValueError:
+        raise UsageError(f"{name}: expected a whole number, got {text!r}") from None
+    if not lo <= v <= hi:
+        raise UsageError(f"{name} must be between {lo} and {hi}, got {v}")
+    return v
+
+
+# bytes per particle of a run, measured (peak RSS over N) at 1e5-1e6 particles in 3-D
+# with ~60 neighbours: the pair list (indices, separations) dominates
+BYTES_PER_PARTICLE = {1: 2.0e3, 2: 2.5e3, 3: 3.0e3}
+
+
+def _particles(scene) -> int:
+    n, dim = scene.n, scene.dim
+    if scene.name == "sod":
+        return int(n**dim * 2.3 * (scene.width ** (dim - 1) if dim > 1 else 1.0)) + 1
+    if scene.name == "noh":
+        return int((2 * n) ** dim)
+    return int(n**dim)
+
+
+def _check_memory(scene, force=False):
+    """Refuse a run whose memory estimate exceeds the memory available, with the estimate."""
+    N = _particles(scene)
+    need = N * BYTES_PER_PARTICLE[scene.dim]
+    try:
+        avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return
+    if need > avail and not force:
+        raise UsageError(f"about {N:.3g} particles need about {need / 2**30:.1f} GiB, more than the "
+                         f"{avail / 2**30:.1f} GiB available: lower --n, or --force to try anyway")
+
+
+def _check_out(out, resume, overwrite):
+    """A new run must not mix its snapshots with another run's: refuse (or, with
+    --overwrite, remove the old snapshots) unless resuming."""
+    from pathlib import Path
+
+    from verification.output.jsonio import ensure_folder
+
+    folder = Path(out)
+    if folder.exists() and not folder.is_dir():
+        raise UsageError(f"--out {out}: exists and is not a folder")
+    ensure_folder(folder)
+    old = sorted(folder.glob("snapshot_[0-9][0-9][0-9][0-9].hdf5"))
+    if old and not resume:
+        if not overwrite:
+            raise UsageError(f"--out {out} already holds {len(old)} snapshots of an earlier run: "
+                             "--resume to continue it, --overwrite to replace it, or another --out")
+        for f in old + [folder / "conserved.csv"]:
+            if f.exists():
+                f.unlink()
