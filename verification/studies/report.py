@@ -247,11 +247,13 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
                          f"{sum(r['wall_s'] for r in runs):.1f} | {mark} |")
             continue
         ords = {k: _order_text({"order": val[0], "se": val[1]}) for k, val in o.items()}
-        if "energy" in v.orders:
-            ords["rho"] = f"{_order_text(v.orders['energy'])} (energy in dt)"
+        finest = f"{fin['resolution']:g}"
+        if "energy" in v.orders:  # a time-step ladder: the order is the energy error's in dt
+            ords = {"rho": f"{_order_text(v.orders['energy'])} (energy in dt)", "u": "-", "p": "-"}
+            finest = f"CFL {1.0 / fin['resolution']:g}"
         local = _local_text(v.orders.get("energy") or v.orders.get("rho") or
                             {"local": local_orders([r["resolution"] for r in ok], [r["errors"]["l1_rho"] for r in ok])})
-        lines.append(f"| {v.problem} | {v.label} | {fin['resolution']:g} | {fin['n']} | {fin['errors']['l1_rho']:.3e} | "
+        lines.append(f"| {v.problem} | {v.label} | {finest} | {fin['n']} | {fin['errors']['l1_rho']:.3e} | "
                      f"{ords['rho']} | {ords['u']} | {ords['p']} | {local} | {fin['conservation']['energy']:.1e} | "
                      f"{sum(r['wall_s'] for r in runs):.1f} | {mark} |")
     failing = [v for v in verdicts if v.verdict == "fail"]

@@ -31,6 +31,10 @@ radii, which must be a small part of ``R``. Runs with ``R < 8`` support radii ar
 out of the Sedov fits; a row left with fewer than two runs is "not asymptotic" (its
 band is not applied and the summary says so, with the numbers).
 
+Blasts are also judged where they are not asymptotic: the density peak of every run
+must lie within one kernel support radius of the exact shock radius (SPH spreads the
+shock over about that much; a wrong energy or equation of state moves it further).
+
 Conservation verdicts hold on every row that can have them: momentum to round-off
 accumulated over the steps (``1e-10`` of ``sum m|v|``) in periodic and open domains
 (not between walls, which push the gas), angular momentum likewise in open 2-D/3-D
@@ -250,6 +254,12 @@ def judge_row(problem, label, runs) -> RowVerdict:
             checks.append(Check(f"rest {r['label']}", "pass" if worst <= REST_TOL else "fail",
                                 f"unperturbed lattice: max E0 {e.get('e0_max'):.2e}, max |v| {e.get('vmax'):.2e} "
                                 f"(round-off: <= {REST_TOL:.0e})", worst))
+        R, R_sph, hs = r["errors"].get("shock_radius_exact"), r["errors"].get("shock_radius"), r.get("support_radius")
+        if R and R_sph is not None and hs:
+            off = abs(R_sph - R)
+            checks.append(Check(f"shock position {n}", "pass" if off <= hs else "fail",
+                                f"density peak at r = {R_sph:.4f} against the exact shock at {R:.4f}: "
+                                f"{off:.4f} off, within one kernel support radius ({hs:.4f}) required", off))
         for code, npart, l1 in exp.other_codes:
             if r.get("n") == npart:
                 mine = r["errors"]["l1_rho"]
