@@ -79,7 +79,29 @@ def plot_profiles(prob, run, path):
     save_png(fig, path)
 
 
+def plot_energy_dt(prob, labels, path):
+    """A time-step ladder: the energy error against 1/CFL, with the fitted order."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+    for k, (label, runs) in enumerate(sorted(labels.items())):
+        ok = [r for r in runs if "conservation" in r]
+        x = np.array([r["resolution"] for r in ok])
+        e = np.array([r["conservation"]["energy"] for r in ok])
+        order, se = fit_order(x, e)
+        ax.loglog(1.0 / x, e, "o-", color=f"C{k}", label=f"{label}: order {order:.2f} in dt" if order else label)
+    cfl = np.array(sorted({r["resolution"] for rr in labels.values() for r in rr}))
+    ax.loglog(1.0 / cfl, 2e-5 * (cfl / cfl[-1]) ** -2.0, ":", color="0.5", label="slope 2")
+    ax.set_xlabel("CFL factor (time step)")
+    ax.set_ylabel("max |E - E0| / |E0|")
+    ax.set_title(f"{TITLES.get(prob, prob)}", fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    save_png(fig, path)
+
+
 def plot_convergence(prob, labels, path):
+    if prob.endswith("_dt"):
+        return plot_energy_dt(prob, labels, path)
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
     for ax, key in zip(axes, ("l1_rho", "l1_u", "l1_p")):
