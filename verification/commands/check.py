@@ -2,9 +2,7 @@
 exact solution, with an exit status for CI (0 pass, 1 over threshold, 2 bad input)."""
 from __future__ import annotations
 
-import math
-
-from verification.cli import UsageError, parse_floats
+from verification.cli import UsageError, parse_floats, parse_integer, parse_number
 
 
 def add_parser(sub):
@@ -42,25 +40,9 @@ def add_problem_options(p):
                      help="treat the domain as open or walled, not periodic")
 
 
-def _finite(text, name, positive=False, count=None):
-    if text is None:
-        return None
-    vals = parse_floats(text, name, count or 1)
-    for v in vals:
-        if not math.isfinite(v):
-            raise UsageError(f"{name} must be a finite number, got {text!r}")
-        if positive and not v > 0:
-            raise UsageError(f"{name} must be positive, got {text!r}")
-    return vals if count else vals[0]
-
-
 def reader_kwargs(args) -> dict:
-    mass = _finite(args.mass, "--mass", positive=True)
-    dim = _finite(args.dim, "--dim")
-    if dim is not None and dim not in (1, 2, 3):
-        raise UsageError("--dim must be 1, 2 or 3")
-    return {"mass": mass, "dim": None if dim is None else int(dim),
-            "h_factor": _finite(args.h_factor, "--h-factor", positive=True)}
+    return {"mass": parse_number(args.mass, "--mass", positive=True), "dim": parse_integer(args.dim, "--dim", 1, 3),
+            "h_factor": parse_number(args.h_factor, "--h-factor", positive=True)}
 
 
 def problem_kwargs(args) -> dict:
@@ -72,22 +54,20 @@ def problem_kwargs(args) -> dict:
     centre = None
     if args.centre is not None:
         centre = parse_floats(args.centre, "--centre")
-        if len(centre) not in (1, 2, 3) or not all(math.isfinite(c) for c in centre):
+        if len(centre) not in (1, 2, 3):
             raise UsageError(f"--centre: expected 1 to 3 finite coordinates, got {args.centre!r}")
-    region = _finite(args.region, "--region", count=2)
+    region = None if args.region is None else parse_floats(args.region, "--region", 2)
     if region is not None and not (0 <= region[1] - region[0] and region[0] < region[1]):
         raise UsageError(f"--region: expected A,B with A < B, got {args.region!r}")
-    gamma = _finite(args.gamma, "--gamma")
+    gamma = parse_number(args.gamma, "--gamma")
     if gamma is not None and not gamma > 1:
         raise UsageError(f"--gamma must be greater than 1, got {args.gamma!r}")
-    return dict(gamma=gamma, left=_finite(args.left, "--left", count=3), right=_finite(args.right, "--right", count=3),
-                x0=_finite(args.x0, "--x0"), time=_finite(args.time, "--time", positive=True), region=region,
-                centre=centre, energy=_finite(args.energy, "--energy", positive=True),
-                rho0=_finite(args.rho0, "--rho0", positive=True), periodic=args.periodic)
-
-
-def _one(text, name):
-    return None if text is None else parse_floats(text, name, 1)[0]
+    states = {k: None if getattr(args, k) is None else parse_floats(getattr(args, k), f"--{k}", 3)
+              for k in ("left", "right")}
+    return dict(gamma=gamma, **states, x0=parse_number(args.x0, "--x0"),
+                time=parse_number(args.time, "--time", positive=True), region=region, centre=centre,
+                energy=parse_number(args.energy, "--energy", positive=True),
+                rho0=parse_number(args.rho0, "--rho0", positive=True), periodic=args.periodic)
 
 
 def parse_thresholds(text):
@@ -95,9 +75,7 @@ def parse_thresholds(text):
     if text is None:
         return {}
     if "=" not in text:
-        v = _finite(text, "--max-l1")
-        if not v >= 0:
-            raise UsageError(f"--max-l1 must not be negative, got {text!r}")
+        v = parse_number(text, "--max-l1", non_negative=True)
         return {"rho": v, "u": v, "p": v}
     out = {}
     for part in text.split(","):
@@ -107,10 +85,7 @@ def parse_thresholds(text):
             raise UsageError(f"--max-l1: unknown quantity {k!r} (use rho, u, p)")
         if k in out:
             raise UsageError(f"--max-l1: {k} given twice")
-        v = _finite(val, f"--max-l1 {k}")
-        if not v >= 0:
-            raise UsageError(f"--max-l1 {k} must not be negative, got {val!r}")
-        out[k] = v
+        out[k] = parse_number(val, f"--max-l1 {k}", non_negative=True)
     return out
 
 
@@ -124,9 +99,7 @@ def run(args):
     if args.plot:
         check_output_path(args.plot)
     snap = read_snapshot(args.snapshot, **reader_kwargs(args))
-    thermo_tol = _finite(args.thermo_tol, "--thermo-tol")
-    if thermo_tol is not None and not thermo_tol >= 0:
-        raise UsageError(f"--thermo-tol must not be negative, got {args.thermo_tol!r}")
+    thermo_tol = parse_number(args.thermo_tol, "--thermo-tol", non_negative=True)
     res = check_snapshot(snap, args.problem, thermo_tol=thermo_tol, **kw)
     sm = res.summary
     failed = {k: sm[f"l1_{k}"] for k, v in thresholds.items() if not sm[f"l1_{k}"] <= v}

@@ -1,7 +1,7 @@
 """``sphverify conserve SNAPSHOT...``: conservation across a time series, for CI."""
 from __future__ import annotations
 
-from verification.cli import UsageError, parse_floats
+from verification.cli import UsageError, parse_floats, parse_number
 
 
 def add_parser(sub):
@@ -21,10 +21,7 @@ def add_parser(sub):
 def _tol(text, name):
     if text is None or str(text).lower() == "none":
         return None
-    v = parse_floats(text, name, 1)[0]
-    if v < 0:
-        raise UsageError(f"{name} must not be negative")
-    return v
+    return parse_number(text, name, non_negative=True)
 
 
 def run(args):

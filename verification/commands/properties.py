@@ -1,7 +1,7 @@
 """``sphverify properties --adapter module:object``: every property on any SPH code."""
 from __future__ import annotations
 
-from verification.cli import UsageError
+from verification.cli import UsageError, parse_integer
 
 
 def add_parser(sub):
@@ -36,14 +36,7 @@ def run(args):
         raise UsageError(f"--dim: expected dimensions like 1,2,3, got {args.dim!r}") from None
     if not dims or any(d not in (1, 2, 3) for d in dims):
         raise UsageError("--dim: dimensions must be 1, 2 or 3")
-    examples = None
-    if args.examples is not None:
-        try:
-            examples = int(args.examples)
-        except ValueError:
-            raise UsageError(f"--examples: expected a whole number, got {args.examples!r}") from None
-        if not 1 <= examples <= 10000:
-            raise UsageError(f"--examples must be between 1 and 10000, got {examples}")
+    examples = parse_integer(args.examples, "--examples", 1, 10000)
     code = load_adapter(args.adapter)
     from verification.checks.properties import formulations_of
 

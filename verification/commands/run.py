@@ -1,12 +1,11 @@
 """``sphverify run SCENE``: run a scene of the reference solver and write snapshots."""
 from __future__ import annotations
 
-import math
 import os
 import sys
 from dataclasses import fields
 
-from verification.cli import UsageError
+from verification.cli import UsageError, parse_integer, parse_number
 
 
 def add_parser(sub):
@@ -49,19 +48,19 @@ def run(args):
 
     if args.scene not in scenes.SCENES:
         raise UsageError(f"unknown scene {args.scene!r}; choose one of {', '.join(sorted(scenes.SCENES))}")
-    n = _integer(args.n, "--n", 4, 10**7)
-    dim = _integer(args.dim, "--dim", 1, 3)
-    snapshots = _integer(args.snapshots, "--snapshots", 0, 10000)
-    gamma = _number(args.gamma, "--gamma")
+    n = parse_integer(args.n, "--n", 4, 10**7)
+    dim = parse_integer(args.dim, "--dim", 1, 3)
+    snapshots = parse_integer(args.snapshots, "--snapshots", 0, 10000)
+    gamma = parse_number(args.gamma, "--gamma")
     if gamma is not None and not gamma > 1:
         raise UsageError(f"--gamma must be greater than 1, got {args.gamma!r}")
-    t_end = _number(args.t_end, "--t-end")
+    t_end = parse_number(args.t_end, "--t-end")
     if t_end is not None and not t_end > 0:
         raise UsageError(f"--t-end must be positive, got {args.t_end!r}")
-    cfl = _number(args.cfl, "--cfl")
+    cfl = parse_number(args.cfl, "--cfl")
     if not 0 < cfl <= 2:
         raise UsageError(f"--cfl must be in (0, 2], got {args.cfl!r}")
-    eta = _number(args.eta, "--eta")
+    eta = parse_number(args.eta, "--eta")
     if eta is not None and not 0.5 <= eta <= 20:
         raise UsageError(f"--eta must be between 0.5 and 20 (support radius over spacing), got {args.eta!r}")
     params = {"n": n, "dim": dim, "gamma": gamma, "t_end": t_end, "layout": args.layout, "lattice": args.lattice}
@@ -111,30 +110,6 @@ def run(args):
               f"particles (ids {', '.join(map(str, result.unconverged_ids[:10]))}"
               f"{', ...' if result.unconverged_ids.size > 10 else ''})", file=sys.stderr)
     return 0
-
-
-def _number(text, name):
-    if text is None:
-        return None
-    try:
-        v = float(text)
-    except ValueError:
-        raise UsageError(f"{name}: expected a number, got {text!r}") from None
-    if not math.isfinite(v):
-        raise UsageError(f"{name} must be a finite number, got {text!r}")
-    return v
-
-
-def _integer(text, name, lo, hi):
-    if text is None:
-        return None
-    try:
-        v = int(str(text))
-    except ValueError:
-        raise UsageError(f"{name}: expected a whole number, got {text!r}") from None
-    if not lo <= v <= hi:
-        raise UsageError(f"{name} must be between {lo} and {hi}, got {v}")
-    return v
 
 
 # bytes per particle of a run, measured (peak RSS over N) at 1e5-1e6 particles in 3-D

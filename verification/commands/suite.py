@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import json
 import os
-import sys
 import time
 
-from verification.cli import UsageError, parse_floats
+from verification.cli import UsageError, parse_integer, parse_number
 
 DEFAULT_OUT = os.path.join("runs", "suite-{tier}")
 
@@ -37,18 +36,6 @@ def add_parser(sub):
     p.add_argument("--json", action="store_true", help="print results.json to stdout")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=run)
-
-
-def _jobs(text):
-    if text is None:
-        return os.cpu_count() or 1
-    try:
-        jobs = int(text)
-    except ValueError:
-        raise UsageError(f"--jobs: expected a whole number, got {text!r}") from None
-    if not 1 <= jobs <= 256:
-        raise UsageError(f"--jobs must be between 1 and 256, got {jobs}")
-    return jobs
 
 
 def _baseline(path):
@@ -82,7 +69,7 @@ def run(args):
         bad = [p for p in problems if p not in PROBLEMS]
         if bad:
             raise UsageError(f"unknown problems {', '.join(bad)}; choose from {', '.join(PROBLEMS)}")
-    jobs = _jobs(args.jobs)
+    jobs = parse_integer(args.jobs, "--jobs", 1, 256) or os.cpu_count() or 1
     if args.scheduler and args.executor != "dask":
         raise UsageError("--scheduler needs --executor dask")
     if args.executor == "dask":
@@ -90,7 +77,7 @@ def run(args):
             import distributed  # noqa: F401
         except ImportError:
             raise UsageError("--executor dask needs dask.distributed: pip install 'sphverify[dask]'") from None
-    tol = parse_floats(args.regression_tolerance, "--regression-tolerance", 1)[0]
+    tol = parse_number(args.regression_tolerance, "--regression-tolerance")
     if not 0 <= tol < 10:
         raise UsageError(f"--regression-tolerance must be a fraction in [0, 10), got {args.regression_tolerance!r}")
     baseline = _baseline(args.baseline) if args.baseline else None
