@@ -50,6 +50,10 @@ class DriverState:
         return self.x.shape[0]
 
     @property
+    def dim(self) -> int:
+        return self.x.shape[1]
+
+    @property
     def u(self):
         return self.A * self.rho ** (self.gamma - 1.0) / (self.gamma - 1.0)
 
@@ -78,23 +82,6 @@ def domain_box(domain):
     raise ValueError(f"the adapter protocol has periodic or open domains only, not {'/'.join(domain.boundary)}")
 
 
-def _totals(st: DriverState, centre):
-    m, v, x = st.m, st.v, st.x
-    mom = np.zeros(3)
-    mom[: x.shape[1]] = (m[:, None] * v).sum(0)
-    r = x - centre
-    if x.shape[1] == 2:
-        L = np.array([0.0, 0.0, np.sum(m * (r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0]))])
-    elif x.shape[1] == 3:
-        L = (m[:, None] * np.cross(r, v)).sum(0)
-    else:
-        L = np.zeros(3)
-    ekin = 0.5 * np.sum(m * np.einsum("nd,nd->n", v, v))
-    eth = float(np.sum(m * st.u))
-    return {"mass": float(m.sum()), "px": mom[0], "py": mom[1], "pz": mom[2], "Lx": L[0], "Ly": L[1], "Lz": L[2],
-            "E_kin": ekin, "E_th": eth, "E_tot": ekin + eth}
-
-
 def _signal_speed(d, st: DriverState):
     if getattr(d, "v_sig", None) is not None:
         return np.asarray(d.v_sig, float)
@@ -115,8 +102,9 @@ def _timestep(d, st, h_support, cfl):
 def run_adapter(code, ic, t_end, *, viscous, cfl=0.25, max_steps=1_000_000) -> DriverResult:
     """Advance the initial conditions ``ic`` (a :class:`reference.scenes.InitialConditions`)
     to ``t_end`` with ``code``: its ``step`` when it has one, else the driver above."""
+    from reference.simulation import conserved
+
     box = domain_box(ic.domain)
-    centre = 0.5 * (np.asarray(ic.domain.lower, float) + np.asarray(ic.domain.upper, float))
     k = float(getattr(code, "h_to_support", 1.0) or 1.0)
     gamma = float(ic.gamma)
     x = np.array(ic.x, float)
@@ -126,13 +114,13 @@ def run_adapter(code, ic, t_end, *, viscous, cfl=0.25, max_steps=1_000_000) -> D
     h_code = np.array(ic.h, float) / k
     d = call_derivatives(code, x, v, m, A, h_code, box, gamma=gamma, viscous=viscous)
     st = DriverState(0.0, x, v, m, A, d.h * k, d.rho, gamma)
-    record = {key: [] for key in ["step", "t", "dt"] + list(_totals(st, centre))}
+    record = {key: [] for key in ["step", "t", "dt"] + list(conserved(st, ic.domain))}
 
     def keep(step, dt):
         record["step"].append(step)
         record["t"].append(st.t)
         record["dt"].append(dt)
-        for key, val in _totals(st, centre).items():
+        for key, val in conserved(st, ic.domain).items():
             record[key].append(val)
 
     keep(0, 0.0)

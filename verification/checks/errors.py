@@ -30,36 +30,40 @@ def particle_errors(q, q_exact, V, region=None) -> dict:
             "linf": float(e.max()), "l1_count": float(e.mean())}
 
 
-def binned_l1(s, q, V, exact_fn, region, bins=64) -> float:
-    """L1 of the volume-weighted binned profile of ``q(s)`` against ``exact_fn(s)``."""
+def _binned_mean(s, q, V, region, bins, lo=None):
+    """Bin centres and the volume-weighted mean of ``q`` in ``bins`` equal bins of ``s``
+    over the region (from ``lo``, default the smallest ``s``, to the largest); NaN in
+    empty bins."""
     s, q, V = s[region], q[region], V[region]
     if s.size == 0:
         raise ValueError("no particles in the comparison region")
-    edges = np.linspace(s.min(), s.max(), bins + 1)
+    edges = np.linspace(s.min() if lo is None else lo, s.max(), bins + 1)
     idx = np.clip(np.searchsorted(edges, s, side="right") - 1, 0, bins - 1)
     wsum = np.bincount(idx, V, bins)
-    qsum = np.bincount(idx, V * q, bins)
-    full = wsum > 0
-    centres = 0.5 * (edges[:-1] + edges[1:])
-    mean = qsum[full] / wsum[full]
-    return float(np.mean(np.abs(mean - exact_fn(centres[full]))))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mean = np.bincount(idx, V * q, bins) / wsum
+    return 0.5 * (edges[:-1] + edges[1:]), np.where(wsum > 0, mean, np.nan)
+
+
+def binned_l1(s, q, V, exact_fn, region, bins=64) -> float:
+    """L1 of the volume-weighted binned profile of ``q(s)`` against ``exact_fn(s)``,
+    averaged over the bins that hold particles."""
+    centres, mean = _binned_mean(s, q, V, region, bins)
+    full = np.isfinite(mean)
+    return float(np.mean(np.abs(mean[full] - exact_fn(centres[full]))))
 
 
 def shock_position(r, rho, V, region, bins=64) -> float:
-    """Radius of a blast's shock as the particles show it: the centre of the bin where
-    the volume-weighted binned density profile peaks."""
-    r, rho, V = r[region], rho[region], V[region]
-    edges = np.linspace(0.0, r.max(), bins + 1)
-    idx = np.clip(np.searchsorted(edges, r, side="right") - 1, 0, bins - 1)
-    wsum = np.bincount(idx, V, bins)
-    mean = np.where(wsum > 0, np.bincount(idx, V * rho, bins) / np.where(wsum > 0, wsum, 1.0), -np.inf)
-    k = int(np.argmax(mean))
-    return float(0.5 * (edges[k] + edges[k + 1]))
+    """Radius of a blast's shock as the particles show it: the centre of the bin (over
+    ``[0, max r]``) where the volume-weighted binned density profile peaks."""
+    centres, mean = _binned_mean(r, rho, V, region, bins, lo=0.0)
+    return float(centres[int(np.nanargmax(mean))])
 
 
-def scene_errors(scene, state) -> dict:
-    """Errors of a final state of a :mod:`reference.scenes` scene (rho, u, p)."""
-    c = scene.compare(state.x, state.v, state.t)
+def scene_errors(scene, state, comparison=None) -> dict:
+    """Errors of a final state of a :mod:`reference.scenes` scene (rho, u, p);
+    ``comparison`` is ``scene.compare(...)`` of that state when the caller has it."""
+    c = scene.compare(state.x, state.v, state.t) if comparison is None else comparison
     V = state.m / state.rho
     out = {}
     for key, q, qe in (("rho", state.rho, c.rho_exact), ("u", c.u, c.u_exact), ("p", state.P, c.p_exact)):

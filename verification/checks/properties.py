@@ -1,8 +1,9 @@
 """Properties SPH claims (physics.md sec. 5), checked by hypothesis on any adapter.
 
 Strategies (:func:`systems`) draw particle systems: jittered lattices (so a minimum
-spacing holds) in periodic or open boxes, 1-3 dimensions, with masses, velocities and
-entropic functions. Each property is a plain function ``prop(code, system) ->
+spacing holds) in periodic or open boxes, 1-3 dimensions, with masses differing up to
+10x, noisy velocities carrying rotation, shear and (open boxes) expansion, and entropic
+functions (or internal energies in the energy formulation). Each property is a plain function ``prop(code, system) ->
 Outcome`` so pytest, the CLI and reports call the same code:
 
 one evaluation of the derivatives (inviscid and viscous)
@@ -12,6 +13,11 @@ one evaluation of the derivatives (inviscid and viscous)
     * ``galilean``, ``rotation``, ``translation``, ``permutation``: accelerations
       transform as they must (relative 1e-8 of max |a|)
     * ``positive_density``: all densities finite and positive
+    * ``entropy``: ``dA/dt = 0`` without viscosity, ``>= 0`` with it and equal to the
+      EOS's ``(gamma-1) rho^(1-gamma)`` times the viscous heating (tol 1e-10)
+    * ``no_viscosity_without_approach``: no viscous force or heating in a pure expansion
+      or a rigid rotation (round-off)
+    * ``switch``: a declared Balsara switch is off in shear and on in compression
 the time integration (a kick-drift-kick driver around ``derivatives``)
     * ``energy_convergence``: the energy error falls at second order in the step
     * ``reversibility``: run, flip velocities, run back: positions return to 1e-10
@@ -129,14 +135,20 @@ class Outcome:
     message: str = ""
 
 
-def _derivs(code, s: System, x=None, v=None, perm=None, viscous=None, box="same"):
+def _derivs(code, s: System, x=None, v=None, perm=None, viscous=None):
     x = s.x if x is None else x
     v = s.v if v is None else v
     m, A, h = s.m, s.A, s.h
     if perm is not None:
         m, A, h = m[perm], A[perm], h[perm]
-    return call_derivatives(code, x, v, m, A, h, s.box if box == "same" else box, gamma=s.gamma,
+    return call_derivatives(code, x, v, m, A, h, s.box, gamma=s.gamma,
                             viscous=s.viscous if viscous is None else viscous, formulation=s.formulation)
+
+
+def _with_and_without_viscosity(code, s: System, v=None):
+    """The viscous and the inviscid evaluation of the same state (their differences are
+    the viscous force and heating)."""
+    return _derivs(code, s, v=v, viscous=True), _derivs(code, s, v=v, viscous=False)
 
 
 def prop_momentum(code, s):
@@ -223,24 +235,18 @@ def prop_positive_density(code, s):
     return Outcome(ok, float(np.min(d.rho)), 0.0, "min density (must be > 0)")
 
 
-def _visc_heating(s, d_visc, d_inv):
-    """Viscous heating per particle: the difference of du/dt with and without viscosity."""
-    return d_visc.du_dt - d_inv.du_dt
-
-
 def prop_entropy(code, s):
     """Entropy: ``dA/dt = 0`` for every particle without viscosity (A is constant on an
     inviscid flow); with viscosity ``dA/dt >= 0`` (viscosity only raises entropy) and
     ``dA/dt = (gamma-1)/rho^(gamma-1) du_visc/dt`` (the EOS), ``du_visc`` the difference
     of the two evaluations' ``du/dt``."""
-    inv = _derivs(code, s, viscous=False)
-    vis = _derivs(code, s, viscous=True)
+    vis, inv = _with_and_without_viscosity(code, s)
     g = s.gamma
     conv = (g - 1.0) / inv.rho ** (g - 1.0)
     scale = float(np.max(np.abs(conv * inv.du_dt))) + float(np.max(np.abs(conv * vis.du_dt))) + 1e-300
     leak = float(np.max(np.abs(inv.dA_dt))) / scale
     negative = float(np.max(np.maximum(-vis.dA_dt, 0.0))) / scale
-    mismatch = float(np.max(np.abs(vis.dA_dt - conv * _visc_heating(s, vis, inv)))) / scale
+    mismatch = float(np.max(np.abs(vis.dA_dt - conv * (vis.du_dt - inv.du_dt)))) / scale
     value = max(leak, negative, mismatch)
     worst = ["inviscid dA/dt != 0", "viscous dA/dt < 0", "dA/dt != (gamma-1) rho^(1-gamma) du_visc/dt"][
         int(np.argmax([leak, negative, mismatch]))]
@@ -286,8 +292,7 @@ def prop_no_viscosity_without_approach(code, s):
         flows.append(("rotation", rot))
     value, what = 0.0, ""
     for name, v in flows:
-        vis = _derivs(code, f, v=v, viscous=True)
-        inv = _derivs(code, f, v=v, viscous=False)
+        vis, inv = _with_and_without_viscosity(code, f, v)
         da = float(np.max(np.abs(vis.a - inv.a))) / max(float(np.max(np.abs(inv.a))), 1e-300)
         du = float(np.max(np.abs(vis.du_dt - inv.du_dt))) / max(float(np.max(np.abs(inv.du_dt))), 1e-300)
         dA = float(np.max(np.abs(vis.dA_dt)))
@@ -316,8 +321,7 @@ def prop_switch(code, s):
     shear[:, 0] = S * d[:, 1]
     heat = {}
     for name, v in (("shear", shear), ("compression", -S * d)):
-        vis = _derivs(code, f, v=v, viscous=True)
-        inv = _derivs(code, f, v=v, viscous=False)
+        vis, inv = _with_and_without_viscosity(code, f, v)
         heat[name] = float(np.sum((f.m * (vis.du_dt - inv.du_dt))[inner]))
     if not heat["compression"] > 0:
         return Outcome(False, math.inf, 0.1, f"no viscous heating in pure compression ({heat['compression']:.3e}): "

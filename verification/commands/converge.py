@@ -71,7 +71,7 @@ def run(args):
         cases = []
         for q in quantities:
             o = study.orders[q]
-            msg = [m for m in study.failures if m.startswith(f"order_{q}") or f"l1_{q}" in m]
+            msg = study.messages(q)
             text = f"order {o['order']!r} se {o['se']!r} local {o['local']!r}"
             cases.append(Case(f"{args.problem}/order_{q}", "fail" if msg else "pass", "; ".join(msg), text))
         atomic_write_text(args.junit, junit_xml(cases, "sphverify.converge"))
@@ -89,10 +89,10 @@ def run(args):
                 continue
             sd = "" if o["se"] is None else f" ± {o['se']:.2f}"
             loc = ", ".join("-" if v is None else f"{v:.2f}" for v in o["local"])
-            mark = "" if q not in quantities else ("  FAIL" if any(m.startswith(f"order_{q}") for m in study.failures)
+            mark = "" if q not in quantities else ("  FAIL" if study.messages(q, "order")
                                                   else "  pass")
             print(f"  order_{q} = {o['order']:.3f}{sd} (local {loc}){mark}")
-        for m in study.failures:
+        for m in study.messages():
             print(f"  FAIL: {m}")
         for n in study.notes:
             print(f"  note: {n}")

@@ -38,13 +38,17 @@ class ConvergenceStudy:
     band_source: str
     quantities: tuple
     max_l1: dict
-    failures: list
+    failures: list     # per failure: quantity, kind ("order" or "max_l1"), message
     results: list      # the CheckResult of each file (for plots)
     notes: list
 
     @property
     def passed(self) -> bool:
         return not self.failures
+
+    def messages(self, quantity=None, kind=None) -> list:
+        return [f["message"] for f in self.failures
+                if (quantity is None or f["quantity"] == quantity) and (kind is None or f["kind"] == kind)]
 
     def as_dict(self) -> dict:
         d = {"problem": self.problem, "files": self.files}
@@ -55,7 +59,7 @@ class ConvergenceStudy:
             d[f"local_orders_{q}"] = o.get("local")
         d.update(expect_order=[self.band.lo, self.band.hi], band_source=self.band_source,
                  quantities=list(self.quantities), max_l1=self.max_l1 or None,
-                 verdict="pass" if self.passed else "fail", failures=self.failures, notes=self.notes,
+                 verdict="pass" if self.passed else "fail", failures=self.messages(), notes=self.notes,
                  resolution_definition="particles per unit length in the comparison region, "
                                        "(N_region / V_region)^(1/dim)")
         return d
@@ -145,14 +149,17 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=QUANTITIES,
     for q in quantities:
         o, se = orders[q]["order"], orders[q]["se"]
         if o is None:
-            failures.append(f"order_{q}: no order (an error is zero or not finite)")
+            failures.append({"quantity": q, "kind": "order",
+                             "message": f"order_{q}: no order (an error is zero or not finite)"})
         elif not band.accepts(o, se):
             sd = "" if se is None else f" ± {se:.2f}"
-            failures.append(f"order_{q} = {o:.2f}{sd} outside the expected [{band.lo:g}, {band.hi:g}]")
+            failures.append({"quantity": q, "kind": "order",
+                             "message": f"order_{q} = {o:.2f}{sd} outside the expected [{band.lo:g}, {band.hi:g}]"})
     for q, limit in (max_l1 or {}).items():
         for f in files:
             if not f[f"l1_{q}"] <= limit:
-                failures.append(f"{Path(f['file']).name}: l1_{q} = {f[f'l1_{q}']:.3e} above --max-l1 {limit:g}")
+                failures.append({"quantity": q, "kind": "max_l1", "message": f"{Path(f['file']).name}: "
+                                 f"l1_{q} = {f[f'l1_{q}']:.3e} above --max-l1 {limit:g}"})
     if len(files) == 2:
         notes.append("two files give an order without an uncertainty; three or more give its standard error")
     return ConvergenceStudy(problem, files, orders, band, source, tuple(quantities), dict(max_l1 or {}), failures,
@@ -283,7 +290,7 @@ def write_converge_report(study, out_dir, reference=None):
         lines.append(f"| {q} | {'-' if o['order'] is None else format(o['order'], '.3f')} | "
                      f"{'-' if o['se'] is None else format(o['se'], '.3f')} | {loc} | {'yes' if q in study.quantities else 'no'} |")
     if study.failures:
-        lines += ["", "Failures:", ""] + [f"* {m}" for m in study.failures]
+        lines += ["", "Failures:", ""] + [f"* {m}" for m in study.messages()]
     if reference:
         lines += ["", "The reference solver in the same set-up, at the same particle numbers:", "",
                   "| N | resolution | L1 rho | L1 u | L1 p |", "|---|---|---|---|---|"]

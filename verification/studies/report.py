@@ -87,10 +87,10 @@ def plot_energy_dt(prob, labels, path):
         ok = [r for r in runs if "conservation" in r]
         x = np.array([r["resolution"] for r in ok])
         e = np.array([r["conservation"]["energy"] for r in ok])
-        order, se = fit_order(x, e)
+        order, _ = fit_order(x, e)
         ax.loglog(1.0 / x, e, "o-", color=f"C{k}", label=f"{label}: order {order:.2f} in dt" if order else label)
-    cfl = np.array(sorted({r["resolution"] for rr in labels.values() for r in rr}))
-    ax.loglog(1.0 / cfl, 2e-5 * (cfl / cfl[-1]) ** -2.0, ":", color="0.5", label="slope 2")
+        if label == "default" and ok:  # the expected slope 2 through the finest default run
+            ax.loglog(1.0 / x, e[-1] * (x / x[-1]) ** -2.0, ":", color="0.5", label="slope 2")
     ax.set_xlabel("CFL factor (time step)")
     ax.set_ylabel("max |E - E0| / |E0|")
     ax.set_title(f"{TITLES.get(prob, prob)}", fontsize=8)

@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import sys
 import time
@@ -144,7 +143,12 @@ def _e0_error(sim):
     from reference.forces import compute_derivatives
 
     d = compute_derivatives(sim.kernel, sim._cache, s.m, s.rho, s.h, s.f, P, s.c, sim.gamma, None)
-    e0 = np.sqrt((d.a**2).sum(1)) * s.rho * s.h / P
+    return _e0_stats(d.a, s.rho, s.h, P)
+
+
+def _e0_stats(a, rho, h_support, P):
+    """Mean and largest ``E0_i = |a_i| rho_i h_i / P_i``."""
+    e0 = np.sqrt((a**2).sum(1)) * rho * h_support / P
     return float(np.mean(e0)), float(np.max(e0))
 
 
@@ -156,8 +160,7 @@ def _e0_adapter(code, s, box):
     P = float(np.mean(s.P))
     A = P / s.rho**s.gamma
     d = call_derivatives(code, s.x, np.zeros_like(s.v), s.m, A, s.h / k, box, gamma=s.gamma, viscous=False)
-    e0 = np.sqrt((d.a**2).sum(1)) * d.rho * d.h * k / P
-    return float(np.mean(e0)), float(np.max(e0))
+    return _e0_stats(d.a, d.rho, d.h * k, P)
 
 
 def _run_reference(scene, cfg):
@@ -181,7 +184,9 @@ def _run_adapter(scene, cfg, adapter):
     ic = scene.initial_conditions()
     res = run_adapter(code, ic, end_time(scene), viscous=cfg.viscosity is not None, cfl=cfg.cfl)
     e0 = _e0_adapter(code, res.state, domain_box(ic.domain)) if scene.name == "uniform" else None
-    eta = getattr(code, "eta", None) or get_kernel(getattr(code, "kernel", None) or "cubic", scene.dim).eta
+    # the support radius per spacing: the code's eta is in its own h convention
+    eta = (code.eta * float(code.h_to_support) if getattr(code, "eta", None)
+           else get_kernel(getattr(code, "kernel", None) or "cubic", scene.dim).eta)
     return res.state, res.record, res.steps, res.wall_s, {"adapter": adapter, "code": code.name}, e0, float(eta)
 
 
@@ -226,8 +231,8 @@ def execute(spec: RunSpec, adapter: str | None = None) -> dict:
         out["perturbation"] = float(params.get("perturb", 0.0))
         out["errors"] = {"e0_mean": mean, "e0_max": mx, "vmax": float(np.abs(s.v).max())}
         return out
-    errs = scene_errors(scene, s)
     c = scene.compare(s.x, s.v, s.t)
+    errs = scene_errors(scene, s, comparison=c)
     V = s.m / s.rho
     column = {"rho": 0, "u": 1, "p": 2}
     fn = lambda key: (lambda coord: scene.exact_at(coord, s.t)[column[key]])
