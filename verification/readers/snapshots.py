@@ -26,6 +26,7 @@ Every problem with a file raises :class:`SnapshotError` naming the file.
 from __future__ import annotations
 
 import io
+import os
 import pickle
 import zipfile
 from dataclasses import dataclass, field
@@ -101,13 +102,85 @@ _ALLOWED = {
 }
 
 
-class _RestrictedUnpickler(pickle.Unpickler):
+# Bounds on what a pickle may build. A real PySPH file is a few dicts of numeric arrays:
+# tens of opcodes per array, a few hundred container entries, depth 4. A "bomb" made only
+# of allowed containers (shared references that expand when walked, or a flood of APPEND
+# opcodes in a compressed member) is refused long before it costs memory.
+MAX_PICKLE_OPCODES = 200_000
+MAX_PICKLE_ENTRIES = 100_000  # container entries, counted each time a shared one is reached
+MAX_PICKLE_DEPTH = 12
+
+
+class _Refused(pickle.UnpicklingError):
+    """A pickle the restricted unpickler will not build (reported as it is, not as corruption)."""
+
+
+class _RestrictedUnpickler(pickle._Unpickler):  # the Python unpickler, so each opcode can be counted
+    dispatch = {}
+
+    def __init__(self, f):
+        super().__init__(f)
+        self.opcodes = 0
+
     def find_class(self, module, name):
         if (module, name) not in _ALLOWED:
-            raise pickle.UnpicklingError(f"refusing to load {module}.{name}: only numpy arrays and "
+            raise _Refused(f"refusing to load {module}.{name}: only numpy arrays and "
                                          "plain containers are allowed")
         import importlib
         return getattr(importlib.import_module(module), name)
+
+
+def _counted(op):
+    def counted(self):
+        self.opcodes += 1
+        if self.opcodes > MAX_PICKLE_OPCODES:
+            raise _Refused(f"refusing a pickle of more than {MAX_PICKLE_OPCODES} operations "
+                                         "(a PySPH file needs a few hundred)")
+        return op(self)
+    return counted
+
+
+_RestrictedUnpickler.dispatch = {key: _counted(op) for key, op in pickle._Unpickler.dispatch.items()}
+
+
+def _check_bounded(obj):
+    """Walk what was unpickled as a reader would, shared references expanded, within bounds."""
+    stack, entries = [(obj, 0)], 0
+    while stack:
+        o, depth = stack.pop()
+        if isinstance(o, dict):
+            items = [*o.keys(), *o.values()]
+        elif isinstance(o, (list, tuple, set, frozenset)):
+            items = list(o)
+        elif isinstance(o, np.ndarray) and o.dtype == object:
+            items = o.ravel().tolist()
+        else:
+            continue
+        if depth >= MAX_PICKLE_DEPTH:
+            raise _Refused(f"refusing containers nested deeper than {MAX_PICKLE_DEPTH}")
+        entries += len(items)
+        if entries > MAX_PICKLE_ENTRIES:
+            raise _Refused(f"refusing containers of more than {MAX_PICKLE_ENTRIES} entries "
+                                         "(shared references included): not a PySPH particle file")
+        stack.extend((item, depth + 1) for item in items)
+
+
+def _read_member(z, name):
+    """One zip member's bytes, refused when it expands beyond the memory available."""
+    limit = _available_memory() // 2
+    with z.open(name) as fh:
+        raw = fh.read(limit + 1)
+    if len(raw) > limit:
+        raise SnapshotError(f"{z.filename}: member {name} expands beyond {limit / 2**30:.1f} GiB "
+                            "(half the memory available)")
+    return raw
+
+
+def _available_memory():
+    try:
+        return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+    except (ValueError, OSError, AttributeError):
+        return 8 * 2**30
 
 
 def _load_object_member(raw: bytes):
@@ -122,6 +195,7 @@ def _load_object_member(raw: bytes):
         f.seek(0)
         return np.lib.format.read_array(f, allow_pickle=False)
     obj = _RestrictedUnpickler(f).load()
+    _check_bounded(obj)
     if isinstance(obj, np.ndarray) and obj.dtype == object and obj.size == 1:
         return obj.reshape(()).item()
     return obj
@@ -160,6 +234,8 @@ def read_snapshot(path, *, mass=None, dim=None, h_factor=None) -> Snapshot:
             snap = _read_phantom(p, mass)
     except SnapshotError:
         raise
+    except _Refused as exc:
+        _fail(path, str(exc))
     except Exception as exc:  # any failure to parse a user's file is a bad file, never a traceback
         detail = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
         _fail(path, f"cannot be read (truncated or corrupt?): {detail}")
@@ -185,6 +261,42 @@ def _exact_fraction(value) -> float:
         if np.float32(float(f)) == a[0]:
             return float(f)
     return v
+
+
+def _coordinates(p, name, a, n=None):
+    """A per-particle vector dataset as an (N, k) float array: a 0-d (scalar) dataset, or one
+    whose row count differs from the coordinates', is a bad file, not something to reshape."""
+    a = np.asarray(a)
+    if a.ndim == 0:
+        _fail(p, f"{name} is a single number, not an array of particles")
+    if a.ndim == 1:
+        a = a[:, None]
+    if a.ndim != 2 or (n is not None and a.shape[0] != n) or a.shape[1] == 0:
+        want = f"({n}, dim)" if n is not None else "(N, dim)"
+        _fail(p, f"{name} has shape {a.shape}, expected {want}")
+    if not np.issubdtype(a.dtype, np.number):
+        _fail(p, f"{name} holds {a.dtype} values, not numbers")
+    return a.astype(float)
+
+
+def _dimension(p, value, x):
+    a = np.ravel(np.asarray(value))
+    if a.size != 1 or not np.issubdtype(a.dtype, np.number) or a[0] not in (1, 2, 3):
+        _fail(p, f"Header Dimension is {a.tolist()}: it must be 1, 2 or 3")
+    dim = int(a[0])
+    if x.shape[1] < dim:
+        _fail(p, f"Header Dimension is {dim} but the coordinates have {x.shape[1]} columns")
+    return dim
+
+
+def _box_size(p, value, dim):
+    a = np.asarray(value, float).ravel()
+    if a.size not in (1, 3, dim):
+        _fail(p, f"Header BoxSize has {a.size} entries, expected 1 or 3")
+    box = np.broadcast_to(a, (3,))[:dim].copy() if a.size in (1, 3) else a.copy()
+    if not (np.all(np.isfinite(box)) and np.all(box > 0)):
+        _fail(p, f"Header BoxSize is {a.tolist()}: every side must be a positive finite length")
+    return box
 
 
 def _infer_dim(x):
@@ -223,12 +335,14 @@ def _read_hdf5(p, mass, h_factor):
                 _fail(p, f"PartType0 has no {' or '.join(names)} dataset")
             return None
 
-        x = get("Coordinates").astype(float)
-        if x.ndim == 1:
-            x = x[:, None]
+        x = _coordinates(p, "Coordinates", get("Coordinates"))
         n = x.shape[0]
+        npart = hd.get("NumPart_ThisFile") if hasattr(hd, "get") else None
+        if npart is not None and np.size(npart) and int(np.ravel(npart)[0]) != n:
+            _fail(p, f"Header NumPart_ThisFile[0] = {int(np.ravel(npart)[0])} but PartType0/Coordinates "
+                     f"has {n} rows")
         v = get("Velocities", required=False)
-        v = np.zeros_like(x) if v is None else v.astype(float).reshape(n, -1)
+        v = np.zeros_like(x) if v is None else _coordinates(p, "Velocities", v, n)
         m = get("Masses", required=False)
         if m is None:
             mt = np.asarray(hd.get("MassTable", [0.0]))
@@ -248,15 +362,19 @@ def _read_hdf5(p, mass, h_factor):
         if hs is not None:
             if "Adiabatic index" in hs:
                 gamma = _exact_fraction(hs["Adiabatic index"])
+                if not (np.isfinite(gamma) and gamma > 1.0):
+                    _fail(p, f"HydroScheme 'Adiabatic index' is {gamma}: it must be a number above 1")
             if "Kernel gamma" in hs:
                 factor = float(_scalar(hs["Kernel gamma"]))
+                if not (np.isfinite(factor) and factor > 0):
+                    _fail(p, f"HydroScheme 'Kernel gamma' is {factor}: it must be a positive number")
             kf = hs.get("Kernel function")
             kernel = kf.decode() if isinstance(kf, bytes) else (str(kf) if kf is not None else None)
         if h_factor is not None:
             factor = float(h_factor)
-        dim = int(_scalar(hd["Dimension"])) if "Dimension" in hd else _infer_dim(x)
+        dim = _dimension(p, hd["Dimension"], x) if "Dimension" in hd else _infer_dim(x)
         box = hd.get("BoxSize")
-        box = None if box is None else np.broadcast_to(np.asarray(box, float).ravel(), (3,))[:dim].copy()
+        box = None if box is None else _box_size(p, box, dim)
         lower = np.asarray(hd["BoxLower"], float)[:dim] if "BoxLower" in hd else (None if box is None else np.zeros(dim))
         periodic = None
         if "Parameters" in f and "InitialConditions:periodic" in f["Parameters"].attrs:
@@ -297,21 +415,39 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
     for key in ("x", "rho"):
         if key not in a:
             _fail(p, f"PySPH array {name!r} has no {key!r} property")
-    n = np.asarray(a["x"]).shape[0]
-    keep = np.ones(n, bool)
-    if "tag" in a:
-        keep = np.asarray(a["tag"]) == 0
-    cols = [np.asarray(a.get(c, np.zeros(n)), float) for c in ("x", "y", "z")]
-    x = np.stack(cols, axis=1)[keep]
-    vel = np.stack([np.asarray(a.get(c, np.zeros(n)), float) for c in ("u", "v", "w")], axis=1)[keep]
+    x0 = np.asarray(a["x"])
+    if x0.ndim != 1:
+        _fail(p, f"PySPH array {name!r}: property 'x' has shape {x0.shape}, expected one value per particle")
+    n = x0.shape[0]
+
+    def column(k):
+        """Property ``k`` checked to be one number per particle (None if absent)."""
+        if k not in a:
+            return None
+        arr = np.asarray(a[k])
+        if arr.ndim != 1 or arr.shape[0] != n:
+            _fail(p, f"PySPH array {name!r}: property {k!r} has shape {arr.shape} but 'x' has {n} entries")
+        if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
+            _fail(p, f"PySPH array {name!r}: property {k!r} holds {arr.dtype} values, not numbers")
+        return arr
+
+    tag = column("tag")
+    keep = np.ones(n, bool) if tag is None else tag == 0
+
+    def get(k):
+        arr = column(k)
+        return None if arr is None else arr.astype(float)[keep]
+
+    zeros = np.zeros(int(keep.sum()))
+    x = np.stack([zeros if c not in a else get(c) for c in ("x", "y", "z")], axis=1)
+    vel = np.stack([zeros if c not in a else get(c) for c in ("u", "v", "w")], axis=1)
     dim = _infer_dim(x)
-    if "m" in a and np.asarray(a["m"]).size == n:
-        m = np.asarray(a["m"], float)[keep]
+    if "m" in a and np.asarray(a["m"]).size:
+        m = get("m")
     elif mass is not None:
         m = np.full(int(keep.sum()), float(mass))
     else:
         _fail(p, "the PySPH scheme that wrote this file stored no masses ('m'): give --mass")
-    get = lambda k: np.asarray(a[k], float)[keep] if k in a and np.asarray(a[k]).size == n else None
     h = get("h")
     factor = 2.0 if h_factor is None else float(h_factor)
     cs = get("cs")
@@ -336,8 +472,8 @@ def _read_npz(p, mass, h_factor):
     with zipfile.ZipFile(p) as z:
         names = [n[:-4] if n.endswith(".npy") else n for n in z.namelist()]
         if "particles" in names and "version" in names:
-            particles = _decode_keys(_load_object_member(z.read("particles.npy")))
-            solver = _decode_keys(_load_object_member(z.read("solver_data.npy"))) if "solver_data" in names else {}
+            particles = _decode_keys(_load_object_member(_read_member(z, "particles.npy")))
+            solver = _decode_keys(_load_object_member(_read_member(z, "solver_data.npy"))) if "solver_data" in names else {}
             if not isinstance(particles, dict):
                 _fail(p, "PySPH 'particles' entry is not a dict")
             arrays = {k: v.get("arrays", {}) for k, v in particles.items() if isinstance(v, dict)}
@@ -349,7 +485,7 @@ def _read_npz(p, mass, h_factor):
 
 
 def _read_csv(p, mass):
-    text = p.read_text()
+    text = p.read_text(encoding="utf-8-sig")  # a byte-order mark (spreadsheet exports) is not part of the header
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.startswith("#")]
     if len(lines) < 2:
         _fail(p, "has no data rows")
@@ -366,22 +502,29 @@ def _read_csv(p, mass):
 def _plain(p, data, mass, code):
     if "x" not in data or "rho" not in data:
         _fail(p, "needs at least columns 'x' and 'rho' (and 'm', 'vx', 'u' or 'p')")
-    x = np.asarray(data["x"], float)
-    if x.ndim == 1:
-        x = np.stack([x] + [np.asarray(data[c], float) for c in ("y", "z") if c in data], axis=1)
+    x = _coordinates(p, "x", data["x"])
     n = x.shape[0]
-    dim = int(_scalar(data["dim"])) if "dim" in data else x.shape[1]
+
+    def column(k):
+        arr = np.asarray(data[k])
+        if arr.shape != (n,):
+            _fail(p, f"column {k!r} has shape {arr.shape} but 'x' has {n} entries")
+        return arr.astype(float)
+
+    if x.shape[1] == 1:
+        x = np.stack([x[:, 0]] + [column(c) for c in ("y", "z") if c in data], axis=1)
+    dim = _dimension(p, data["dim"], x) if "dim" in data else x.shape[1]
     if "v" in data:
-        v = np.asarray(data["v"], float).reshape(n, -1)
+        v = _coordinates(p, "v", data["v"], n)
     else:
-        v = np.stack([np.asarray(data.get(c, np.zeros(n)), float) for c in ("vx", "vy", "vz")[: x.shape[1]]], axis=1)
+        v = np.stack([column(c) if c in data else np.zeros(n) for c in ("vx", "vy", "vz")[: x.shape[1]]], axis=1)
     if "m" in data:
-        m = np.asarray(data["m"], float)
+        m = column("m")
     elif mass is not None:
         m = np.full(n, float(mass))
     else:
         _fail(p, "has no masses ('m'): give --mass")
-    get = lambda k: np.asarray(data[k], float) if k in data else None
+    get = lambda k: column(k) if k in data else None
     t = data.get("time")
     g = data.get("gamma")
     return Snapshot(path=str(p), code=code, x=x[:, :dim], v=v[:, :dim], m=m, rho=get("rho"), u=get("u"), P=get("p"),
@@ -421,9 +564,15 @@ def _validate(s: Snapshot):
         _fail(s.path, "holds zero gas particles")
     arrays = {"velocities": s.v, "masses": s.m, "densities": s.rho, "internal energies": s.u,
               "pressures": s.P, "smoothing lengths": s.h}
+    if s.rho is None:
+        _fail(s.path, "holds no densities")
+    if s.x.ndim != 2 or s.v.shape != s.x.shape:
+        _fail(s.path, f"velocities have shape {s.v.shape} but coordinates {s.x.shape}")
     for name, a in arrays.items():
         if a is None:
             continue
+        if a.ndim != (2 if name == "velocities" else 1):
+            _fail(s.path, f"{name} have shape {a.shape}, expected one value per particle")
         if a.shape[0] != n:
             _fail(s.path, f"{name} have {a.shape[0]} entries but there are {n} particles")
         if not np.all(np.isfinite(a)):

@@ -1,0 +1,119 @@
+"""Snapshot contents that are bad input: each is refused with one line naming the file
+(exit 2), never read as a result and never a traceback (issue 12)."""
+import h5py
+import numpy as np
+import pytest
+
+from test_snapshots import exact_sod_particles, write_gadget, write_pysph_npz
+from verification.cli import main
+from verification.readers import snapshots
+
+
+def _swift(tmp_path, name):
+    x, u, rho, p, e, m = exact_sod_particles()
+    f = tmp_path / f"{name}.hdf5"
+    write_gadget(f, x, u, m, rho, e, 0.01 * np.ones_like(x), 0.2, 1.0, swift=True, gamma=1.4, singular=False)
+    return f
+
+
+def _edit(f, fn):
+    with h5py.File(f, "a") as h:
+        fn(h)
+    return f
+
+
+def _replace(h, name, value):
+    del h[name]
+    h[name] = value
+
+
+HDF5_CASES = {
+    "dimension_0": (lambda h: h["Header"].attrs.__setitem__("Dimension", np.array([0])), "Dimension"),
+    "dimension_4": (lambda h: h["Header"].attrs.__setitem__("Dimension", np.array([4])), "Dimension"),
+    "box_zero": (lambda h: h["Header"].attrs.__setitem__("BoxSize", np.zeros(3)), "BoxSize"),
+    "box_negative": (lambda h: h["Header"].attrs.__setitem__("BoxSize", np.array([-1.0, 1, 1])), "BoxSize"),
+    "box_nan": (lambda h: h["Header"].attrs.__setitem__("BoxSize", np.array([np.nan, 1, 1])), "BoxSize"),
+    "gamma_below_1": (lambda h: h["HydroScheme"].attrs.__setitem__("Adiabatic index", np.array([0.5])), "Adiabatic"),
+    "kernel_gamma_negative": (lambda h: h["HydroScheme"].attrs.__setitem__("Kernel gamma", np.array([-1.0])), "Kernel gamma"),
+    "numpart_mismatch": (lambda h: h["Header"].attrs.__setitem__("NumPart_ThisFile", np.array([5, 0, 0, 0, 0, 0])), "NumPart"),
+    "scalar_density": (lambda h: _replace(h, "PartType0/Densities", 1.0), "densities"),
+    "scalar_coordinates": (lambda h: _replace(h, "PartType0/Coordinates", 1.0), "Coordinates"),
+    "empty_velocities": (lambda h: _replace(h, "PartType0/Velocities", np.zeros((0, 3))), "Velocities"),
+    "string_densities": (lambda h: _replace(h, "PartType0/Densities", np.array([b"a"] * 225)), "densities"),
+}
+
+
+def _refused(capsys, f, *extra, needle=None):
+    code = main(["check", str(f), "--problem", "sod", "--gamma", "1.4", *extra])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    lines = err.strip().splitlines()
+    assert "Traceback" not in err and len(lines) == 1 and f.name in err, err
+    if needle:
+        assert needle in err, err
+    return err
+
+
+@pytest.mark.parametrize("case", sorted(HDF5_CASES))
+def test_absurd_or_malformed_hdf5_is_refused(tmp_path, capsys, case):
+    edit, needle = HDF5_CASES[case]
+    f = _edit(_swift(tmp_path, case), edit)
+    _refused(capsys, f, needle=needle)
+
+
+def test_the_unedited_file_is_accepted(tmp_path, capsys):
+    assert main(["check", str(_swift(tmp_path, "good")), "--problem", "sod", "--gamma", "1.4"]) == 0
+
+
+@pytest.mark.parametrize("short", ["rho", "m", "p", "y"])
+def test_pysph_arrays_of_mismatched_lengths(tmp_path, capsys, short):
+    x, u, rho, p, e, m = exact_sod_particles()
+    arrays = {"x": x, "rho": rho, "m": m, "e": e, "p": p, "u": u, "y": np.zeros_like(x)}
+    arrays[short] = arrays[short][:-3]
+    f = tmp_path / f"short_{short}.npz"
+    write_pysph_npz(f, arrays, 0.2)
+    _refused(capsys, f, needle=repr(short))
+
+
+def test_csv_with_a_byte_order_mark_is_read(tmp_path, capsys):
+    x, u, rho, p, e, m = exact_sod_particles()
+    f = tmp_path / "bom.csv"
+    body = "x,vx,m,rho,u\n" + "\n".join(f"{a},{b},{c},{d},{q}" for a, b, c, d, q in zip(x, u, m, rho, e))
+    f.write_text(body, encoding="utf-8-sig")
+    assert main(["check", str(f), "--problem", "sod", "--gamma", "1.4", "--time", "0.2"]) == 0, capsys.readouterr().err
+
+
+def test_plain_npz_with_scalar_or_mismatched_columns(tmp_path, capsys):
+    x, u, rho, p, e, m = exact_sod_particles()
+    f = tmp_path / "scalar.npz"
+    np.savez(f, x=np.float64(0.5), rho=rho, m=m, u=e, time=0.2)
+    _refused(capsys, f, needle="single number")
+    f = tmp_path / "short.npz"
+    np.savez(f, x=x, rho=rho[:-1], m=m, u=e, time=0.2)
+    _refused(capsys, f, needle="'rho'")
+    f = tmp_path / "dim.npz"
+    np.savez(f, x=x, rho=rho, m=m, u=e, time=0.2, dim=7)
+    _refused(capsys, f, needle="Dimension")
+
+
+def _pysph_with(tmp_path, name, x_value, savez=np.savez):
+    p = np.empty((), dtype=object)
+    p[()] = {"fluid": {"arrays": {"x": x_value, "rho": x_value}}}
+    f = tmp_path / f"{name}.npz"
+    savez(f, version=2, particles=p)
+    return f
+
+
+def test_pickle_bombs_of_allowed_containers_are_refused_quickly(tmp_path, capsys):
+    """Shared references that expand to 10^12 entries, a compressed flood of opcodes, and
+    deep nesting: all refused within the bounds, none allowed to grow."""
+    wide = [0.5] * 100
+    for _ in range(5):
+        wide = [wide] * 100
+    deep = [1.0]
+    for _ in range(50):
+        deep = [deep]
+    _refused(capsys, _pysph_with(tmp_path, "wide", wide), "--time", "0.2", needle="entries")
+    _refused(capsys, _pysph_with(tmp_path, "deep", deep), "--time", "0.2", needle="deeper")
+    flood = list(range(2 * snapshots.MAX_PICKLE_OPCODES))
+    _refused(capsys, _pysph_with(tmp_path, "flood", flood, np.savez_compressed), "--time", "0.2", needle="operations")
