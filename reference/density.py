@@ -29,7 +29,7 @@ from .kernels import Kernel
 from .neighbours import Pairs, find_pairs
 from .pairsum import Index, chunks, scatter_add, scatter_add_vec
 
-__all__ = ["NeighbourCache", "DensityResult", "compute_density", "density_sums", "interpolate"]
+__all__ = ["NeighbourCache", "DensityResult", "DensityError", "compute_density", "density_sums", "interpolate"]
 
 
 @dataclass
@@ -184,6 +184,14 @@ class DensityResult:
     cache: NeighbourCache | None = None
 
 
+class DensityError(ArithmeticError):
+    """The ``h`` iteration has no solution within reach (isolated particles)."""
+
+    def __init__(self, message, particles):
+        super().__init__(message)
+        self.particles = particles
+
+
 def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=None, fixed_h=False,
                     tol=1e-10, max_iter=100, skin=0.1, cache: NeighbourCache | None = None,
                     mode="gather") -> DensityResult:
@@ -245,6 +253,11 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         if not regrow:
             break
         cache = None
+    else:
+        grown = np.flatnonzero(beyond)
+        raise DensityError(f"the smoothing lengths of {grown.size} particles kept growing past the "
+                           f"neighbour search radius (20 searches, h up to {h.max():.3g}): these "
+                           "particles have lost their neighbours", grown)
     p = cache.ext.parent
     if final is None:
         rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n, mode=mode)

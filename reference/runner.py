@@ -9,6 +9,8 @@ This is the documented Python API behind ``sphverify run``::
 """
 from __future__ import annotations
 
+import csv
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -41,18 +43,26 @@ def make_simulation(scene, config: Config) -> Simulation:
     return Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, config, A=ic.A)
 
 
-def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, progress=None, resume=False):
+def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, progress=None, resume=False,
+              notify=None):
     """Run ``scene`` to ``t_end`` (its own end time by default).
 
     With ``out_dir``, writes ``snapshot_0000.hdf5`` (t = 0) and ``snapshots`` more at
     equal intervals (the last at ``t_end``), and ``conserved.csv`` with each snapshot;
     the files are kept when the run stops early (the last good state). With
     ``resume=True`` a run whose folder already holds snapshots continues from the last
-    one (same scene and configuration required) instead of starting again.
+    one (same scene and configuration required) instead of starting again, bit for bit
+    as the uninterrupted run would (the snapshots carry the integrator's full state). An
+    unreadable last snapshot (a run killed while the disk was full, say) is set aside and
+    the run resumes from the last readable one; ``notify(message)`` is told (stderr by
+    default).
     """
     import json
 
     from . import snapshots as snap
+
+    if notify is None:
+        notify = lambda msg: print(msg, file=sys.stderr)
 
     t_end = end_time(scene) if t_end is None else float(t_end)
     if not t_end > 0:
@@ -64,7 +74,7 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
         out_dir = Path(out_dir)
         done = sorted(out_dir.glob("snapshot_[0-9][0-9][0-9][0-9].hdf5"))
         if resume and done:
-            last = snap.load_state(done[-1], scene.dim)
+            last, done = _last_readable(done, scene.dim, notify)
             want = json.loads(json.dumps(snap.run_params(scene, config), default=str))
             if last["params"] != want:
                 raise ValueError(f"{out_dir} holds snapshots of a different run (scene or configuration "
@@ -74,12 +84,23 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
             sim = Simulation(ic.domain, last["x"], last["v"], last["m"], last["h"], ic.gamma, config,
                              ids=last["ids"], t=last["time"], **kw)
             sim.state.alpha = last["alpha"]
-            prefix = None
-            if (out_dir / "conserved.csv").exists():
-                prefix = snap.read_conserved(out_dir / "conserved.csv")
-                keep = [k for k, t in enumerate(prefix["t"]) if t <= last["time"] * (1 + 1e-14)]
-                prefix = {k: [v[i] for i in keep] for k, v in prefix.items()}
-            writer = snap.SnapshotWriter(out_dir, scene, config, sim, count=len(done), prefix=prefix)
+            if last["restart"] is not None:
+                sim.restore(last["restart"])
+            else:
+                notify(f"{done[-1].name} holds no restart state (written by an older version): the resumed "
+                       "run continues from its particles and may differ from an uninterrupted one at round-off")
+            prefix = last["record"]
+            if prefix is None and (out_dir / "conserved.csv").exists():
+                try:
+                    prefix = snap.read_conserved(out_dir / "conserved.csv")
+                except (OSError, ValueError, IndexError, csv.Error) as exc:
+                    notify(f"conserved.csv cannot be read ({exc}): the record restarts at t = {last['time']:.6g}")
+                    prefix = None
+                if prefix is not None:
+                    keep = [k for k, t in enumerate(prefix.get("t", [])) if t <= last["time"] * (1 + 1e-14)]
+                    prefix = {k: [v[i] for i in keep] for k, v in prefix.items()}
+            writer = snap.SnapshotWriter(out_dir, scene, config, sim, count=len(done), prefix=prefix,
+                                         run_id=last["run_id"])
             if not sim.state.t < t_end * (1 - 1e-12):
                 raise ValueError(f"{out_dir}: the run already reached t = {sim.state.t:.6g}; nothing to resume")
         else:
@@ -99,3 +120,18 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
         snap.write_conserved(out_dir / "conserved.csv", result.record)
     result.simulation = sim
     return result
+
+
+def _last_readable(done, dim, notify):
+    """The last snapshot that can be read, and the list up to it (unreadable later ones are
+    renamed out of the series, so it stays one run's and they are not overwritten unseen)."""
+    from . import snapshots as snap
+
+    for k in range(len(done) - 1, -1, -1):
+        try:
+            return snap.load_state(done[k], dim), done[: k + 1]
+        except (OSError, KeyError, ValueError, IndexError) as exc:
+            notify(f"{done[k].name} cannot be read ({str(exc).splitlines()[0] if str(exc) else type(exc).__name__}): "
+                   f"renamed {done[k].name}.unreadable; resuming from the snapshot before it")
+            done[k].rename(done[k].with_name(done[k].name + ".unreadable"))
+    raise ValueError(f"{done[0].parent}: no snapshot can be read: start the run again with --overwrite")

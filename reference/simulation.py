@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import eos
-from .density import NeighbourCache, compute_density, signed_density_ratio, velocity_gradients
+from .density import DensityError, NeighbourCache, compute_density, signed_density_ratio, velocity_gradients
 from .domain import Domain
 from .forces import compute_derivatives
 from .kernels import get_kernel
@@ -154,6 +154,7 @@ class Simulation:
         self._div_prev = None
         self._dt_prev = None
         self.h_iterations = 0
+        self.neighbour_builds = 0
         zeros = np.zeros(n)
         self.state = State(t=float(t), x=x, v=np.array(v, dtype=float), m=m, h=np.asarray(h, float).copy(),
                            A=zeros.copy(), u=zeros.copy(), rho=zeros.copy(), P=zeros.copy(), c=zeros.copy(),
@@ -176,8 +177,8 @@ class Simulation:
         skin = {1: 0.3, 2: 0.2, 3: 0.15}[s.dim] if cfg.skin is None else cfg.skin
         res = compute_density(self.kernel, self.domain, s.x, s.v, s.m, s.h, eta=cfg.eta, fixed_h=cfg.fixed_h,
                               tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=skin, cache=self._cache)
-        if res.cache is not self._cache and self._cache is not None:
-            res.cache.builds = self._cache.builds + 1
+        if res.cache is not self._cache:
+            self.neighbour_builds += 1
         self._cache = res.cache
         self.h_iterations += res.iterations
         self.unconverged_ids = s.ids[res.unconverged]
@@ -217,6 +218,33 @@ class Simulation:
         self._density(s)
         self._eos(s)
         return self._derivatives(s)
+
+    # -- restart: everything the next step reads, so a resumed run is bit-for-bit ----
+    _AUX = ("div_v", "curl_v", "shear2_v", "R_cd", "_div_prev", "drho_dh")
+
+    def restart_arrays(self) -> dict:
+        """The integrator's full state between steps: the particle state, the derivatives
+        the next half-kick uses, the switches' history and the last step length."""
+        out = {f"state/{k}": np.asarray(v) for k, v in self.state.__dict__.items()}
+        out.update({f"derivs/{k}": np.asarray(v) for k, v in self.derivs.__dict__.items()})
+        out.update({f"aux/{k}": np.asarray(getattr(self, k)) for k in self._AUX if getattr(self, k, None) is not None})
+        if self._dt_prev is not None:
+            out["aux/_dt_prev"] = np.asarray(self._dt_prev)
+        return out
+
+    def restore(self, arrays: dict):
+        """Continue from :meth:`restart_arrays` (the neighbour list is rebuilt at the next
+        step, as it is after every output of the uninterrupted run)."""
+        from .forces import Derivatives
+
+        st = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("state/")}
+        st["t"] = float(st["t"])
+        self.state = State(**{k: (st[k] if k == "t" else np.array(st[k])) for k in State.__dataclass_fields__})
+        self.derivs = Derivatives(**{k: np.array(arrays[f"derivs/{k}"]) for k in Derivatives.__dataclass_fields__})
+        for k in self._AUX:
+            setattr(self, k, np.array(arrays[f"aux/{k}"]) if f"aux/{k}" in arrays else None)
+        self._dt_prev = float(arrays["aux/_dt_prev"]) if "aux/_dt_prev" in arrays else None
+        self._cache = None
 
     # -- time integration ------------------------------------------------------------
     def timestep(self) -> float:
@@ -295,7 +323,12 @@ class Simulation:
             if not (dt > 1e-12 * t_end) or not math.isfinite(dt):
                 stopped = f"time step collapsed to {dt:.3g} at t = {self.state.t:.6g}"
                 break
-            self.step(dt)
+            try:
+                self.step(dt)
+            except DensityError as exc:
+                stopped = f"{exc} at t = {self.state.t:.6g} (step {steps + 1})"
+                self.state = good.copy()  # the failed step left a half-updated state
+                break
             steps += 1
             s = self.state
             if not (np.all(np.isfinite(s.x)) and np.all(np.isfinite(s.v)) and np.all(np.isfinite(s.u))
@@ -308,6 +341,9 @@ class Simulation:
                 targets.pop(0)
                 if on_output is not None:
                     snapshots.append(on_output(s))
+                    # the next step builds its neighbour list afresh, as a run resumed
+                    # from this output does: the two continue bit for bit
+                    self._cache = None
             if progress is not None:
                 progress(s.t)
             if steps >= max_steps:
@@ -316,7 +352,7 @@ class Simulation:
         wall = time.perf_counter() - wall0
         rec = {k: np.asarray(v) for k, v in record.items()}
         result = RunResult(state=good, record=rec, steps=steps, wall_s=wall, snapshots=snapshots,
-                           neighbour_builds=self._cache.builds if self._cache else 0,
+                           neighbour_builds=self.neighbour_builds,
                            h_iterations=self.h_iterations, stopped=stopped,
                            unconverged_ids=getattr(self, "unconverged_seen", np.empty(0, np.uint64)))
         if stopped is not None:

@@ -36,7 +36,11 @@ def _pad3(a):
     return out
 
 
-def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | None = None):
+def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | None = None,
+                   run_id: str | None = None, restart: dict | None = None):
+    """One snapshot. ``run_id`` marks every file of one run (so a series mixing runs is
+    refused); ``restart`` (:meth:`Simulation.restart_arrays` and the conservation
+    record) is kept in the group ``RestartState`` for a bit-for-bit ``--resume``."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
@@ -60,6 +64,8 @@ def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | 
         hd.attrs["MassTable"] = np.zeros(6)
         hd.attrs["NumFilesPerSnapshot"] = np.array([1], dtype=np.int32)
         hd.attrs["Code"] = b"sphverify"
+        if run_id is not None:
+            hd.attrs["RunID"] = run_id.encode()
         g = f.create_group("PartType0")
         g.create_dataset("Coordinates", data=_pad3(state.x))
         g.create_dataset("Velocities", data=_pad3(state.v))
@@ -82,6 +88,10 @@ def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | 
         for k in ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
                   "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)"):
             un.attrs[k] = np.array([1.0])
+        if restart:
+            rg = f.create_group("RestartState")
+            for k, v in restart.items():
+                rg.create_dataset(k, data=v)
     os.replace(tmp, path)
     return path
 
@@ -98,21 +108,30 @@ class SnapshotWriter:
     killed keeps both up to its last snapshot. ``prefix`` holds the record of the run
     being resumed."""
 
-    def __init__(self, out_dir, scene, config, sim, count=0, prefix=None):
+    def __init__(self, out_dir, scene, config, sim, count=0, prefix=None, run_id=None):
+        import uuid
+
         self.out_dir = Path(out_dir)
         self.count = count
         self.sim = sim
         self.prefix = prefix
         self.params = run_params(scene, config)
+        self.run_id = run_id or uuid.uuid4().hex
 
     def __call__(self, state):
         path = self.out_dir / f"snapshot_{self.count:04d}.hdf5"
-        write_snapshot(path, state, self.sim.domain, gamma=self.sim.gamma, kernel=self.sim.kernel,
-                       params=self.params)
-        self.count += 1
         record = getattr(self.sim, "record", None)
-        if record is not None:
-            write_conserved(self.out_dir / "conserved.csv", self.merged(record))
+        merged = None if record is None else self.merged(record)
+        restart = None
+        if state is self.sim.state:  # (a stopped run's last good state is a copy: no restart data)
+            restart = self.sim.restart_arrays()
+            if merged is not None:
+                restart.update({f"record/{k}": np.asarray(v) for k, v in merged.items()})
+        write_snapshot(path, state, self.sim.domain, gamma=self.sim.gamma, kernel=self.sim.kernel,
+                       params=self.params, run_id=self.run_id, restart=restart)
+        self.count += 1
+        if merged is not None:
+            write_conserved(self.out_dir / "conserved.csv", merged)
         return path
 
     def merged(self, record):
@@ -137,15 +156,31 @@ def read_conserved(path) -> dict:
 
 
 def load_state(path, n_dim):
-    """x, v, m, h, A, u, alpha, ids and time of one of our own snapshots."""
+    """x, v, m, h, A, u, alpha, ids, time, run id and (when saved) the restart arrays and
+    conservation record of one of our own snapshots."""
     with h5py.File(path, "r") as f:
         g = f["PartType0"]
         out = {"x": g["Coordinates"][:, :n_dim], "v": g["Velocities"][:, :n_dim], "m": g["Masses"][...],
                "h": g["SmoothingLengths"][...], "A": g["Entropies"][...], "u": g["InternalEnergies"][...],
                "alpha": g["ViscosityParameters"][...], "ids": g["ParticleIDs"][...],
                "time": float(f["Header"].attrs["Time"][0]),
+               "run_id": _text(f["Header"].attrs.get("RunID")),
                "params": {k: json.loads(v) for k, v in f["Parameters"].attrs.items()}}
+        restart, record = {}, {}
+        if "RestartState" in f:
+            def visit(name, obj):
+                if isinstance(obj, h5py.Dataset):
+                    (record if name.startswith("record/") else restart)[name] = obj[()]
+            f["RestartState"].visititems(visit)
+        out["restart"] = restart or None
+        out["record"] = {k.split("/", 1)[1]: list(v) for k, v in record.items()} or None
     return out
+
+
+def _text(value):
+    if value is None:
+        return None
+    return value.decode() if isinstance(value, bytes) else str(value)
 
 
 def write_conserved(path, record: dict):

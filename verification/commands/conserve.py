@@ -31,6 +31,13 @@ def run(args):
 
     mass = None if args.mass is None else parse_floats(args.mass, "--mass", 1)[0]
     snaps = [read_snapshot(p, mass=mass) for p in args.snapshots]
+    runs = {s.run_id for s in snaps if s.run_id is not None}
+    if len(runs) > 1:
+        first = {}
+        for s in snaps:
+            first.setdefault(s.run_id, s.path)
+        raise UsageError(f"the snapshots come from {len(runs)} different runs (Header RunID differs: "
+                         f"{', '.join(first.values())} ...): a drift over a mixed series means nothing")
     if args.gamma is not None:
         g = parse_floats(args.gamma, "--gamma", 1)[0]
         if not g > 1:

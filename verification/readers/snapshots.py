@@ -68,6 +68,7 @@ class Snapshot:
     kernel: str | None = None
     units: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)  # other stored fields: "A" (entropic function), "c" (sound speed)
+    run_id: str | None = None  # sphverify's Header RunID: one per run, so mixed series can be refused
 
     @property
     def n(self) -> int:
@@ -85,6 +86,12 @@ class Snapshot:
 
 def _fail(path, msg):
     raise SnapshotError(f"{path}: {msg}")
+
+
+def _text(value):
+    if value is None:
+        return None
+    return value.decode() if isinstance(value, bytes) else str(value)
 
 
 def _scalar(v):
@@ -403,7 +410,8 @@ def _read_hdf5(p, mass, h_factor):
                         rho=rho, u=None if u is None else u.astype(float), P=None if P is None else P.astype(float),
                         h=None if h is None else h.astype(float) * factor, ids=ids,
                         time=None if t is None else float(_scalar(t)), gamma=gamma, dim=dim, box=box,
-                        box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra)
+                        box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra,
+                        run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None)
 
 
 def _pysph_arrays(p, arrays, mass, h_factor, t, code):
