@@ -93,6 +93,10 @@ class _MPMath:
         return self._vsqrt(a)
 
 
+class FloatRangeError(ValueError):
+    """States whose solution float64 cannot represent or resolve (the mpmath path can)."""
+
+
 @dataclass(frozen=True)
 class WaveSpeeds:
     """Speeds of the wave fronts, left to right.
@@ -147,7 +151,12 @@ class RiemannSolution:
             raise ValueError(f"time must be positive, got t={t}")
         m = self._math
         if self.precision is None:
-            return _sample(self, m, m.array(x), m.num(t), m.num(x0))
+            try:
+                with np.errstate(over="raise", divide="raise", invalid="raise"):
+                    return _sample(self, m, m.array(x), m.num(t), m.num(x0))
+            except ArithmeticError:
+                raise FloatRangeError("the sampled state overflows float64 (for example p / rho beyond "
+                                      "1e308): solve with precision=30") from None
         with mpmath.workdps(self.precision + _GUARD_DIGITS):
             return _sample(self, m, m.array(x), m.num(t), m.num(x0))
 
@@ -158,14 +167,19 @@ class RiemannSolution:
 def _f_K(m, p, rho_K, p_K, c_K, g):
     """f_K(p) and its derivative for one side K (Toro eqs. 4.6, 4.7, 4.37)."""
     if p > p_K:  # shock
-        A_K = 2 / ((g + 1) * rho_K)
         B_K = (g - 1) / (g + 1) * p_K
-        root = m.sqrt(A_K / (p + B_K))
+        root = _shock_root(m, rho_K, p + B_K, g)
         return (p - p_K) * root, root * (1 - (p - p_K) / (2 * (B_K + p)))
     ratio = p / p_K  # rarefaction
     f = 2 * c_K / (g - 1) * (ratio ** ((g - 1) / (2 * g)) - 1)
     df = 1 / (rho_K * c_K) * ratio ** (-(g + 1) / (2 * g))
     return f, df
+
+
+def _shock_root(m, rho_K, q, g):
+    """``sqrt(A_K / q)`` with ``A_K = 2 / ((g + 1) rho_K)``, as a quotient of square roots:
+    near-vacuum states (rho, p ~ 1e-300) would overflow ``A_K / q`` in float64."""
+    return m.sqrt(2 / (g + 1)) / (m.sqrt(rho_K) * m.sqrt(q))
 
 
 def _guess(m, L, R, cL, cR, g):
@@ -181,8 +195,8 @@ def _guess(m, L, R, cL, cR, g):
         num = cL + cR - (g - 1) / 2 * (uR - uL)
         den = cL / pL**z + cR / pR**z
         return (num / den) ** (1 / z)
-    gL = m.sqrt(2 / ((g + 1) * rL) / (p_pv + (g - 1) / (g + 1) * pL))
-    gR = m.sqrt(2 / ((g + 1) * rR) / (p_pv + (g - 1) / (g + 1) * pR))
+    gL = _shock_root(m, rL, p_pv + (g - 1) / (g + 1) * pL, g)
+    gR = _shock_root(m, rR, p_pv + (g - 1) / (g + 1) * pR, g)
     p_ts = (gL * pL + gR * pR - (uR - uL)) / (gL + gR)
     return max(p_ts, m.eps * (pL + pR))
 
@@ -217,12 +231,21 @@ def _star_pressure(m, L, R, cL, cR, g):
         if abs(step) <= tol * p:  # Newton has converged
             return p - step, it
         p_new = p - step
-        if not lo < p_new < hi:  # the step leaves the bracket: bisect instead
-            p_new = (lo + hi) / 2
+        if not lo < p_new < hi:  # the step leaves the bracket: bisect instead, in log p
+            # when the bracket spans decades (a near-vacuum side puts p* at 1e-300 while
+            # the bracket starts at max(pL, pR)); arithmetic halving would need ~1000 steps
+            if lo > 0 and hi > 4 * lo:
+                p_new = m.sqrt(lo * hi)
+            elif lo == 0:
+                p_new = hi / 1024
+                if not p_new > 0:  # p* below the smallest positive float: hi is as close as it gets
+                    return hi, it
+            else:
+                p_new = (lo + hi) / 2
         if hi - lo <= tol * hi:
             return p_new, it
         p = p_new
-    raise RuntimeError("star pressure iteration did not converge")  # pragma: no cover
+    raise ArithmeticError("the star pressure iteration did not converge")
 
 
 def solve(left, right, gamma=1.4, precision: int | None = None) -> RiemannSolution:
@@ -250,7 +273,16 @@ def solve(left, right, gamma=1.4, precision: int | None = None) -> RiemannSoluti
     if Lf[0] == 0 and Rf[0] == 0:
         raise ValueError("both states are vacuum: there is nothing to solve")
     if precision is None:
-        return _solve(_FloatMath(), Lf, Rf, gamma)
+        try:
+            with np.errstate(over="raise", divide="raise", invalid="raise"):
+                sol = _solve(_FloatMath(), Lf, Rf, gamma)
+        except ArithmeticError as exc:  # overflow, division by zero, or no convergence
+            raise FloatRangeError(f"these states span more than float64 resolves ({exc}): solve with "
+                                  "precision=30 (sphverify exact riemann --precision 30)") from None
+        if not all(math.isfinite(v) for v in (sol.p_star, sol.rho_star_left, sol.rho_star_right)):
+            raise FloatRangeError("the star state overflows float64: solve with precision=30 "
+                                  "(sphverify exact riemann --precision 30)")
+        return sol
     if int(precision) < 15:
         raise ValueError(f"precision must be at least 15 digits, got {precision}")
     with mpmath.workdps(int(precision) + _GUARD_DIGITS):
@@ -322,7 +354,10 @@ def _solve(m, L, R, g) -> RiemannSolution:
 def _fan(m, S, rho_K, u_K, p_K, c_K, g, sign):
     """State inside a rarefaction fan at x/t = S (Toro eqs. 4.56 and 4.63)."""
     bracket = 2 / (g + 1) - sign * (g - 1) / ((g + 1) * c_K) * (u_K - S)
+    # inside the fan 0 <= bracket <= 1; clipped, so points outside it (discarded by the
+    # caller) cannot overflow when c_K is tiny (a near-vacuum side)
     bracket = np.where(bracket > 0, bracket, 0 * bracket)
+    bracket = np.where(bracket < 1, bracket, 0 * bracket + 1)
     rho = rho_K * bracket ** (2 / (g - 1))
     u = 2 / (g + 1) * (-sign * c_K + (g - 1) / 2 * u_K + S)
     p = p_K * bracket ** (2 * g / (g - 1))

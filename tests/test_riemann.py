@@ -1,4 +1,5 @@
 """Exact Riemann solver: published star states, jump conditions, invariants, symmetries."""
+import mpmath
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
@@ -162,3 +163,59 @@ def test_generated_vacuum():
 def test_bad_input_raises_value_error(left, right, gamma):
     with pytest.raises(ValueError):
         riemann.solve(left, right, gamma=gamma)
+
+
+# -- near-vacuum states (issue 12): float64 converges, agrees with mpmath and with the
+# exact vacuum solution in the limit; what float64 cannot represent is a clear error --
+NEAR_VACUUM = [((1e-300, 0.0, 1e-300), (0.125, 0.0, 0.1)), ((1.0, 0.0, 1.0), (1e-300, 0.0, 1e-300)),
+               ((1e-300, 0.0, 1e-300), (1e-300, 0.0, 1e-300)), ((1.0, 0.0, 1e-300), (1e-300, 0.0, 1e-300))]
+
+
+@pytest.mark.parametrize("left,right", NEAR_VACUUM)
+def test_near_vacuum_float_agrees_with_mpmath(left, right):
+    import warnings
+
+    x = np.linspace(-0.9, 0.9, 37)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no RuntimeWarning either
+        sol = riemann.solve(left, right, gamma=1.4)
+        got = sol.sample(x, 0.1)
+    ref = riemann.solve(left, right, gamma=1.4, precision=30).sample(x, 0.1)
+    for a, b in zip(got, ref):
+        b = np.array(b, dtype=float)
+        assert np.allclose(a, b, rtol=1e-9, atol=0), (a, b)
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_near_vacuum_tends_to_the_vacuum_solution(side):
+    gas, thin, empty = (1.0, 0.0, 1.0), (1e-300, 0.0, 1e-300), (0.0, 0.0, 0.0)
+    args = (gas, thin) if side == "right" else (thin, gas)
+    exact = (gas, empty) if side == "right" else (empty, gas)
+    x = np.linspace(-0.9, 0.9, 91)
+    near = riemann.solve(*args).sample(x, 0.1)
+    vac = riemann.solve(*exact).sample(x, 0.1)
+    front = riemann.solve(*exact).speeds.left_tail if side == "right" else riemann.solve(*exact).speeds.right_tail
+    away = np.abs(x / 0.1 - front) > 0.05 * abs(front)  # the front itself moves by O(rho_thin^(...))
+    assert np.allclose(near[0][away], vac[0][away], atol=1e-12)
+    assert np.allclose(near[2][away], vac[2][away], atol=1e-12)
+
+
+@pytest.mark.parametrize("left,right", [((1e300, 0, 1e300), (1e-300, 0, 1e-300)),
+                                        ((5e-324, 0, 5e-324), (5e-324, 0, 5e-324)),
+                                        ((1e-300, 0, 1e-300), (1e-300, 0, 1e300))])
+def test_beyond_float64_is_a_clear_error_and_mpmath_solves_it(left, right):
+    with pytest.raises(ValueError, match="precision=30"):
+        riemann.solve(left, right).sample(np.array([0.1]), 0.1)
+    rho, u, p, e = riemann.solve(left, right, precision=30).sample(np.array([-0.1, 0.1]), 0.1)
+    assert all(mpmath.isfinite(v) and v >= 0 for v in np.concatenate([rho, p]))
+
+
+def test_cli_beyond_float64_exit_2_then_precision(capsys):
+    from verification.cli import main
+
+    args = ["exact", "riemann", "--left", "1e300,0,1e300", "--right", "1e-300,0,1e-300", "--t", "0.1", "--x", "0.1"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "--precision 30" in err and len(err.strip().splitlines()) == 1
+    assert main(args + ["--precision", "30", "--json"]) == 0
+    assert main(args + ["--precision", "3"]) == 2

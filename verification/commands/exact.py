@@ -1,11 +1,14 @@
 """``sphverify exact riemann|sedov|noh``: exact solutions on the command line."""
 from __future__ import annotations
 
+import math
+
+import mpmath
 import numpy as np
 
 from analytic import noh, riemann, sedov
 
-from verification.cli import UsageError, parse_floats
+from verification.cli import UsageError, parse_floats, parse_integer
 from verification.output.jsonio import dumps
 
 
@@ -21,6 +24,9 @@ def add_parser(sub):
     r.add_argument("--x0", default="0", help="interface position")
     r.add_argument("--t", default=None, help="time at which to sample")
     r.add_argument("--x", default=None, help="positions X1,X2,... (default 11 points in [x0-0.5, x0+0.5])")
+    r.add_argument("--precision", default=None, metavar="DIGITS",
+                   help="solve with mpmath at this many decimal digits (>= 15) instead of float64: "
+                        "for states spanning more than float64 resolves (1e-300 beside 1e300)")
     r.add_argument("--json", action="store_true")
     r.set_defaults(handler=_riemann)
 
@@ -63,18 +69,28 @@ def _table(headers, rows):
     return "\n".join(out)
 
 
+def _value(v):
+    """A float, or for an mpmath value beyond float64's range its decimal text."""
+    f = float(v)
+    if math.isfinite(f) or not isinstance(v, mpmath.mpf) or not mpmath.isfinite(v):
+        return f
+    return mpmath.nstr(v, 12)
+
+
 def _riemann(args):
     left = parse_floats(args.left, "--left", 3)
     right = parse_floats(args.right, "--right", 3)
     gamma, x0 = _one(args.gamma, "--gamma"), _one(args.x0, "--x0")
-    sol = riemann.solve(left, right, gamma=gamma)
+    precision = None if args.precision is None else parse_integer(args.precision, "--precision", 15, 1000)
+    sol = riemann.solve(left, right, gamma=gamma, precision=precision)
     out = {"gamma": gamma, "left": left, "right": right, "x0": x0,
-           "p_star": float(sol.p_star), "u_star": float(sol.u_star),
-           "rho_star_left": float(sol.rho_star_left), "rho_star_right": float(sol.rho_star_right),
+           "p_star": _value(sol.p_star), "u_star": _value(sol.u_star),
+           "rho_star_left": _value(sol.rho_star_left), "rho_star_right": _value(sol.rho_star_right),
            "left_wave": sol.left_wave, "right_wave": sol.right_wave,
            "vacuum": bool(sol.vacuum), "vacuum_generated": bool(sol.vacuum_generated),
            "wave_speeds": {k: float(getattr(sol.speeds, k)) for k in
                            ("left_head", "left_tail", "contact", "right_tail", "right_head")},
+           "precision": precision,
            "samples": []}
     if args.t is not None:
         t = _one(args.t, "--t")
@@ -83,7 +99,7 @@ def _riemann(args):
         x = np.array(parse_floats(args.x, "--x")) if args.x else np.linspace(x0 - 0.5, x0 + 0.5, 11)
         rho, u, p, _ = sol.sample(x, t, x0=x0)
         out["t"] = t
-        out["samples"] = [{"x": float(a), "rho": float(b), "u": float(c), "p": float(d)}
+        out["samples"] = [{"x": float(a), "rho": _value(b), "u": _value(c), "p": _value(d)}
                           for a, b, c, d in zip(x, rho, u, p)]
     elif args.x:
         raise UsageError("--x needs --t (the time at which to sample)")
