@@ -97,6 +97,10 @@ def main(argv=None) -> int:
     except ValueError as exc:  # the APIs raise ValueError for bad parameters
         print(f"sphverify {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a path the user gave that the system refuses (too long, no permission, full disk)
+        where = f"{exc.filename}: " if getattr(exc, "filename", None) else ""
+        print(f"sphverify {args.command}: error: {where}{exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt:
         print(f"sphverify {args.command}: interrupted", file=sys.stderr)
         return 130

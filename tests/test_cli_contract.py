@@ -1,0 +1,80 @@
+"""The CLI's contract for bad input (issue 12): exit status 2 and one line naming what was
+wrong, no traceback, no Python warning, and never a special file replaced."""
+import os
+import stat
+import warnings
+from pathlib import Path
+
+import pytest
+
+from verification.cli import main
+
+DATA = Path(__file__).resolve().parent / "data"
+SWIFT = str(DATA / "swift" / "sodshock_1d_450.hdf5")
+SWIFT2 = str(DATA / "swift" / "sodshock_1d_900.hdf5")
+
+BAD = [
+    (["run", "sod", "--n", "1e20"], "--n"),
+    (["run", "sod", "--n", "nan"], "--n"),
+    (["run", "sod", "--t-end", "inf"], "--t-end"),
+    (["run", "sod", "--eta", "inf"], "--eta"),
+    (["run", "sod", "--cfl", "3"], "(0, 2]"),
+    (["run", "sod", "--snapshots", "1e20"], "--snapshots"),
+    (["run", "sod", "--n", "50", "--out", "/proc/sphverify-no/x"], "/proc"),
+    (["run", "sod", "--n", "50", "--out", "{tmp}/" + "a" * 300], "too long"),
+    (["run", "sod", "--n", "50", "--out", "{tmp}/file"], "not a folder"),
+    (["check", SWIFT, "--problem", "sod", "--x0", "nan"], "--x0"),
+    (["check", SWIFT, "--problem", "sod", "--time", "inf"], "--time"),
+    (["check", SWIFT, "--problem", "sod", "--h-factor", "0"], "--h-factor"),
+    (["check", SWIFT, "--problem", "sod", "--max-l1", "rho=nan"], "--max-l1"),
+    (["check", SWIFT, "--problem", "sedov", "--centre", "1,2,3,4"], "--centre"),
+    (["check", SWIFT, "--problem", "sod", "--plot", "{tmp}/fifo"], "refusing"),
+    (["check", SWIFT, "--problem", "sod", "--plot", "{tmp}/link.png"], "symbolic link"),
+    (["check", SWIFT, "--problem", "sod", "--plot", "{tmp}"], "folder"),
+    (["check", SWIFT, "--problem", "sod", "--plot", "/proc/sphverify-no/p.png"], "/proc"),
+    (["conserve", SWIFT, "--tol-energy", "nan"], "--tol-energy"),
+    (["conserve", SWIFT, "--junit", "{tmp}/fifo"], "refusing"),
+    (["converge", SWIFT, SWIFT2, "--problem", "sod", "--junit", "{tmp}/link.png"], "symbolic link"),
+    (["exact", "riemann", "--left", "1,0"], "--left"),
+    (["properties", "--examples", "1e20"], "--examples"),
+    (["suite", "--problems", ""], "--problems"),
+    (["suite", "--problems", "sod", "--junit", "{tmp}/fifo"], "refusing"),
+    (["suite", "--problems", "sod", "--out", "/proc/sphverify-no"], "/proc"),
+    (["suite", "--regression-tolerance", "nan"], "--regression-tolerance"),
+    (["stress", "--tests", ""], "--tests"),
+    (["stress", "--tests", "pairing", "--out", "/proc/sphverify-no"], "/proc"),
+]
+
+
+@pytest.fixture
+def specials(tmp_path):
+    (tmp_path / "file").write_text("a file, not a folder")
+    os.mkfifo(tmp_path / "fifo")
+    (tmp_path / "target").write_text("keep me")
+    (tmp_path / "link.png").symlink_to(tmp_path / "target")
+    return tmp_path
+
+
+@pytest.mark.parametrize("args,needle", BAD, ids=[" ".join(a[:1] + a[-2:])[:60] for a, _ in BAD])
+def test_bad_input_exit_2_one_line(specials, capsys, args, needle):
+    args = [a.replace("{tmp}", str(specials)) for a in args]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code = main(args)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert needle in err, err
+    assert stat.S_ISFIFO(os.lstat(specials / "fifo").st_mode)
+    assert (specials / "link.png").is_symlink() and (specials / "target").read_text() == "keep me"
+
+
+def test_written_files_get_the_umask_mode(tmp_path, capsys):
+    old = os.umask(0o022)
+    try:
+        assert main(["check", SWIFT, "--problem", "sod", "--plot", str(tmp_path / "p.png")]) == 0
+        assert main(["conserve", SWIFT, SWIFT, "--junit", str(tmp_path / "c.xml")]) in (0, 1)
+    finally:
+        os.umask(old)
+    for name in ("p.png", "c.xml"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o644, name
