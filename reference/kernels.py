@@ -151,6 +151,19 @@ class Kernel:
         return inv * w, inv / h * dw, -inv / h * (self.dim * w + q * dw)
 
     @property
+    def swift_gamma(self) -> float:
+        """SWIFT's ``Kernel gamma``: the support radius over SWIFT's ``h``, which is twice
+        the kernel's standard deviation per axis (Dehnen & Aly 2012, eq. 3 and Table 1):
+        ``h = 2 sqrt(int r^2 W dV / nu)``."""
+        nodes, weights = np.polynomial.legendre.leggauss(16)
+        second = 0.0
+        for b, n, poly in self.pieces:
+            q = 0.5 * b * (nodes + 1.0)
+            second += 0.5 * b * np.sum(weights * (b - q) ** n * P.polyval(q, poly) * q ** (self.dim + 1))
+        variance = SURFACE[self.dim] * self.sigma * second / self.dim
+        return 1.0 / (2.0 * math.sqrt(variance))
+
+    @property
     def W0(self) -> float:
         """``W(0, h) h^nu``: the self contribution's coefficient."""
         return float(self.sigma * self.w(np.array([0.0]))[0])

@@ -1,16 +1,26 @@
-"""HDF5 snapshots in the SWIFT/GADGET layout, and the per-step conservation record.
+"""HDF5 snapshots in SWIFT's layout, and the per-step conservation record.
 
-Layout (what SWIFT writes, so SWIFT tools and :mod:`verification.snapshots` read it):
-``Header`` attributes ``BoxSize`` (3-vector), ``Time``, ``Dimension``,
-``NumPart_ThisFile``/``NumPart_Total`` (6 types), ``MassTable``, ``Code``; ``PartType0``
-datasets ``Coordinates`` and ``Velocities`` (always N x 3, zeros in unused dimensions),
-``Masses``, ``Densities``, ``InternalEnergies``, ``Entropies``, ``Pressures``,
-``SmoothingLengths``, ``ParticleIDs``; ``HydroScheme`` attributes ``Adiabatic index``,
-``Kernel function``, ``Kernel gamma`` (support radius over the stored ``h``: 1 here, as
-our ``h`` is the support radius), ``h convention``; ``Parameters`` holds the scene and
-solver configuration. ``Header`` also has ``BoxLower`` (our extension: the domain's lower
-corner, as some scenes are not in [0, L)) and ``Boundary``. Files are written to a
-temporary name and renamed, so a reader never sees a partial file.
+Layout (what SWIFT writes, so that ``swiftsimio.load`` and :mod:`verification.readers`
+read it): ``Header`` attributes ``BoxSize`` (3-vector), ``Time``, ``Dimension``,
+``NumPart_ThisFile``/``NumPart_Total``, ``MassTable``, ``Scale-factor`` (1), ``Redshift``
+(0), ``Code``; ``PartType0`` (alias ``GasParticles``) datasets ``Coordinates`` and
+``Velocities`` (N x 3, zeros in unused dimensions), ``Masses``, ``Densities``,
+``InternalEnergies``, ``Entropies``, ``Pressures``, ``SmoothingLengths``,
+``ViscosityParameters``, ``ParticleIDs``, each with SWIFT's unit metadata (``U_M
+exponent`` ... ``a-scale exponent``, ``Conversion factor to CGS``, ``Expression for
+physical CGS units``, ``Description``); groups ``Units``/``InternalCodeUnits`` (all 1:
+the values are in the scene's code units), ``Cosmology`` (``Cosmological run`` 0),
+``Policy``, ``Code``; ``HydroScheme`` with ``Adiabatic index``, ``Kernel function``,
+``Kernel gamma`` and ``h convention``.
+
+Smoothing lengths are stored in SWIFT's convention (twice the kernel's standard
+deviation, Dehnen & Aly 2012): the support radius, sphverify's ``h``, is ``Kernel gamma``
+times ``SmoothingLengths``, so swiftsimio's projections use the right kernel size.
+``Parameters`` holds the scene and solver configuration (JSON) and SWIFT's
+``InitialConditions:periodic``. Our extensions: ``Header`` ``BoxLower`` (the domain's lower
+corner), ``Boundary`` (per dimension), ``RunID`` (one per run), and the group
+``RestartState`` (the integrator's full state, for a bit-for-bit ``--resume``). Files are
+written to a temporary name and renamed, so a reader never sees a partial file.
 """
 from __future__ import annotations
 
@@ -34,6 +44,55 @@ def _pad3(a):
     out = np.zeros((a.shape[0], 3))
     out[:, : a.shape[1]] = a
     return out
+
+
+# Per-dataset unit metadata as SWIFT writes it (and swiftsimio reads it): exponents of
+# U_M, U_L, U_t, U_I, U_T, the scale-factor exponent, and a description. Entropies and
+# pressures depend on gamma.
+_UNIT_NAMES = ("U_M", "U_L", "U_t", "U_I", "U_T")
+_CGS = {"U_M": "g", "U_L": "cm", "U_t": "s", "U_I": "A", "U_T": "K"}
+
+
+def _field_units(gamma):
+    return {
+        "Coordinates": ((0, 1, 0, 0, 0), 1, "Co-moving positions of the particles"),
+        "Velocities": ((0, 1, -1, 0, 0), 0, "Peculiar velocities of the particles"),
+        "Masses": ((1, 0, 0, 0, 0), 0, "Masses of the particles"),
+        "Densities": ((1, -3, 0, 0, 0), -3, "Co-moving mass densities of the particles"),
+        "InternalEnergies": ((0, 2, -2, 0, 0), -2, "Co-moving thermal energies per unit mass of the particles"),
+        "Entropies": ((1 - gamma, 3 * gamma - 1, -2, 0, 0), 0,
+                      "Co-moving entropies per unit mass of the particles (A = P / rho^gamma)"),
+        "Pressures": ((1, -1, -2, 0, 0), -3 * gamma, "Co-moving pressures of the particles"),
+        "SmoothingLengths": ((0, 1, 0, 0, 0), 1, "Co-moving smoothing lengths of the particles in SWIFT's "
+                             "convention: the kernel's support radius is 'Kernel gamma' times this"),
+        "ParticleIDs": ((0, 0, 0, 0, 0), 0, "Unique IDs of the particles"),
+        "ViscosityParameters": ((0, 0, 0, 0, 0), 0, "Artificial viscosity coefficient (alpha) of the particles"),
+    }
+
+
+def _unit_attributes(dataset, exponents, a_exponent, description):
+    def fmt(e):
+        return f"{e:.4g}"
+    parts = [f"a^{fmt(a_exponent)}" if a_exponent not in (0, 1) else ("a" if a_exponent == 1 else "")]
+    cgs = []
+    for name, e in zip(_UNIT_NAMES, exponents):
+        if e:
+            parts.append(name if e == 1 else f"{name}^{fmt(e)}")
+            cgs.append(_CGS[name] if e == 1 else f"{_CGS[name]}^{fmt(e)}")
+    expression = " ".join(p for p in parts if p)
+    expression = f"{expression}  [ {' '.join(cgs)} ]" if cgs else "[ - ] "
+    at = dataset.attrs
+    for name, e in zip(_UNIT_NAMES, exponents):
+        at[f"{name} exponent"] = np.array([e], dtype=np.float32)
+    at["a-scale exponent"] = np.array([a_exponent], dtype=np.float32)
+    at["h-scale exponent"] = np.array([0.0], dtype=np.float32)
+    at["Conversion factor to CGS (not including cosmological corrections)"] = np.array([1.0])
+    at["Conversion factor to physical CGS (including cosmological corrections)"] = np.array([1.0])
+    at["Expression for physical CGS units"] = expression.encode()
+    at["Description"] = description.encode()
+    at["Lossy compression filter"] = b"None"
+    at["Value stored as physical"] = np.array([0], dtype=np.uint8)  # as SWIFT writes it (a = 1: the same)
+    at["Property can be converted to comoving"] = np.array([1], dtype=np.uint8)
 
 
 def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | None = None,
@@ -64,36 +123,70 @@ def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | 
         hd.attrs["MassTable"] = np.zeros(6)
         hd.attrs["NumFilesPerSnapshot"] = np.array([1], dtype=np.int32)
         hd.attrs["Code"] = b"sphverify"
+        hd.attrs["RunName"] = b"sphverify reference run"
+        hd.attrs["Scale-factor"] = np.array([1.0])
+        hd.attrs["Redshift"] = np.array([0.0])
+        hd.attrs["NumPartTypes"] = np.array([6], dtype=np.int32)
+        hd.attrs["OutputType"] = b"FullVolume"
+        hd.attrs["ThisFile"] = np.array([0], dtype=np.int32)
+        hd.attrs["Shift"] = np.zeros(3)
         if run_id is not None:
             hd.attrs["RunID"] = run_id.encode()
         g = f.create_group("PartType0")
-        g.create_dataset("Coordinates", data=_pad3(state.x))
-        g.create_dataset("Velocities", data=_pad3(state.v))
-        for name, arr in (("Masses", state.m), ("Densities", state.rho), ("InternalEnergies", state.u),
-                          ("Entropies", state.A), ("Pressures", state.P), ("SmoothingLengths", state.h),
-                          ("ViscosityParameters", state.alpha)):
-            g.create_dataset(name, data=np.asarray(arr, dtype=float))
-        g.create_dataset("ParticleIDs", data=np.asarray(state.ids, dtype=np.uint64))
+        units = _field_units(gamma)
+        h_swift = np.asarray(state.h, dtype=float) / kernel.swift_gamma
+        for name, arr in (("Coordinates", _pad3(state.x)), ("Velocities", _pad3(state.v)),
+                          ("Masses", state.m), ("Densities", state.rho), ("InternalEnergies", state.u),
+                          ("Entropies", state.A), ("Pressures", state.P), ("SmoothingLengths", h_swift),
+                          ("ViscosityParameters", state.alpha),
+                          ("ParticleIDs", np.asarray(state.ids, dtype=np.uint64))):
+            ds = g.create_dataset(name, data=arr if name == "ParticleIDs" else np.asarray(arr, dtype=float))
+            _unit_attributes(ds, *units[name])
+        f["GasParticles"] = h5py.SoftLink("/PartType0")  # SWIFT's named alias of the gas group
         hs = f.create_group("HydroScheme")
         hs.attrs["Adiabatic index"] = np.array([gamma])
         hs.attrs["Kernel function"] = kernel.name.encode()
-        hs.attrs["Kernel gamma"] = np.array([1.0])
-        hs.attrs["h convention"] = b"support radius"
+        hs.attrs["Kernel gamma"] = np.array([kernel.swift_gamma])
+        hs.attrs["h convention"] = (b"SWIFT (Dehnen & Aly 2012): SmoothingLengths are twice the kernel's standard "
+                                    b"deviation; support radius = Kernel gamma x SmoothingLengths")
         hs.attrs["Dimension"] = np.array([state.dim], dtype=np.int32)
         hs.attrs["Scheme"] = b"sphverify reference: grad-h SPH (Springel & Hernquist 2002)"
         pg = f.create_group("Parameters")
         for k, v in (params or {}).items():
             pg.attrs[k] = json.dumps(v, default=str)
-        un = f.create_group("Units")
-        for k in ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
-                  "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)"):
-            un.attrs[k] = np.array([1.0])
+        pg.attrs["InitialConditions:periodic"] = b"1" if all(b == "periodic" for b in domain.boundary) else b"0"
+        for group in ("Units", "InternalCodeUnits"):
+            un = f.create_group(group)
+            for k in ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
+                      "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)"):
+                un.attrs[k] = np.array([1.0])
+        cosmo = f.create_group("Cosmology")
+        cosmo.attrs["Cosmological run"] = np.array([0], dtype=np.int32)
+        cosmo.attrs["Scale-factor"] = np.array([1.0])
+        cosmo.attrs["Redshift"] = np.array([0.0])
+        policy = f.create_group("Policy")
+        for k in ("hydro",):
+            policy.attrs[k] = np.array([1], dtype=np.int32)
+        for k in ("cosmological integration", "self gravity", "external gravity", "cooling", "star formation"):
+            policy.attrs[k] = np.array([0], dtype=np.int32)
+        code = f.create_group("Code")
+        code.attrs["Code"] = b"sphverify"
+        code.attrs["Code Version"] = _version().encode()
         if restart:
             rg = f.create_group("RestartState")
             for k, v in restart.items():
                 rg.create_dataset(k, data=v)
     os.replace(tmp, path)
     return path
+
+
+def _version() -> str:
+    try:
+        from importlib.metadata import version
+
+        return version("sphverify")
+    except Exception:  # not installed (running from a source tree)
+        return "unknown"
 
 
 def run_params(scene, config) -> dict:
@@ -161,11 +254,12 @@ def load_state(path, n_dim):
     with h5py.File(path, "r") as f:
         g = f["PartType0"]
         out = {"x": g["Coordinates"][:, :n_dim], "v": g["Velocities"][:, :n_dim], "m": g["Masses"][...],
-               "h": g["SmoothingLengths"][...], "A": g["Entropies"][...], "u": g["InternalEnergies"][...],
+               "h": g["SmoothingLengths"][...] * float(f["HydroScheme"].attrs.get("Kernel gamma", [1.0])[0]),
+               "A": g["Entropies"][...], "u": g["InternalEnergies"][...],
                "alpha": g["ViscosityParameters"][...], "ids": g["ParticleIDs"][...],
                "time": float(f["Header"].attrs["Time"][0]),
                "run_id": _text(f["Header"].attrs.get("RunID")),
-               "params": {k: json.loads(v) for k, v in f["Parameters"].attrs.items()}}
+               "params": {k: json.loads(v) for k, v in f["Parameters"].attrs.items() if ":" not in k}}
         restart, record = {}, {}
         if "RestartState" in f:
             def visit(name, obj):

@@ -51,3 +51,16 @@ def test_unknown_kernel():
         get_kernel("gaussian", 3)
     with pytest.raises(ValueError):
         get_kernel("cubic", 4)
+
+
+def test_swift_kernel_gamma_matches_dehnen_aly_table_1():
+    """Support radius over SWIFT's h (twice the per-axis standard deviation): the values
+    SWIFT writes as 'Kernel gamma' (Dehnen & Aly 2012, Table 1; SWIFT's kernel_hydro.h)."""
+    from reference.kernels import get_kernel
+
+    table = {"cubic": (1.732051, 1.778002, 1.825742), "quintic": (2.121321, 2.158131, 2.195775),
+             "wendland2": (1.620185, 1.897367, 1.936492), "wendland4": (1.936492, 2.171239, 2.207940),
+             "wendland6": (2.207940, 2.415230, 2.449490)}
+    for name, values in table.items():
+        for dim, value in zip((1, 2, 3), values):
+            assert abs(get_kernel(name, dim).swift_gamma - value) < 3e-6, (name, dim)

@@ -384,10 +384,10 @@ def _read_hdf5(p, mass, h_factor):
         box = None if box is None else _box_size(p, box, dim)
         lower = np.asarray(hd["BoxLower"], float)[:dim] if "BoxLower" in hd else (None if box is None else np.zeros(dim))
         periodic = None
-        if "Parameters" in f and "InitialConditions:periodic" in f["Parameters"].attrs:
-            periodic = bool(int(_scalar(f["Parameters"].attrs["InitialConditions:periodic"])))
-        elif "Boundary" in hd:
+        if "Boundary" in hd:  # ours, per dimension
             periodic = all(b == b"periodic" for b in np.ravel(hd["Boundary"]))
+        elif "Parameters" in f and "InitialConditions:periodic" in f["Parameters"].attrs:
+            periodic = bool(int(_scalar(f["Parameters"].attrs["InitialConditions:periodic"])))
         elif box is not None and np.all(box > 0) and np.all(x[:, :dim] >= 0) and np.all(x[:, :dim] <= box):
             # GADGET/GIZMO files do not record periodicity (a compile-time option); their
             # hydro tests run in periodic boxes, so particles filling [0, BoxSize) mean
