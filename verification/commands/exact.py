@@ -34,7 +34,8 @@ def add_parser(sub):
     s.add_argument("--gamma", default="1.4")
     s.add_argument("--nu", default="3", help="1 planar, 2 cylindrical, 3 spherical")
     s.add_argument("--energy", default="1")
-    s.add_argument("--rho0", default="1")
+    s.add_argument("--rho0", default="1", help="ambient density coefficient: rho = rho0 r^-omega")
+    s.add_argument("--omega", default="0", help="ambient density exponent, 0 <= omega < nu (default 0: uniform)")
     s.add_argument("--t", default="1")
     s.add_argument("--r", default=None, help="radii R1,R2,... (default 11 points in [0, 1.2 R_shock])")
     s.add_argument("--json", action="store_true")
@@ -137,16 +138,20 @@ def _print_radial(title, scalars, samples):
 
 
 def _sedov(args):
-    sol = sedov.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu),
-                      energy=_one(args.energy, "--energy"), rho0=_one(args.rho0, "--rho0"))
+    sol = sedov.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu), energy=_one(args.energy, "--energy"),
+                      rho0=_one(args.rho0, "--rho0"), omega=_one(args.omega, "--omega"))
     t, R, samples = _radial(args, sol, 1.2, "sedov")
-    out = {"gamma": sol.gamma, "nu": sol.nu, "energy": sol.energy, "rho0": sol.rho0, "t": t,
-           "alpha": sol.alpha, "shock_radius": R, "samples": samples}
+    out = {"gamma": sol.gamma, "nu": sol.nu, "energy": sol.energy, "rho0": sol.rho0, "omega": sol.omega,
+           "family": sol.family, "t": t, "alpha": sol.alpha, "shock_radius": R,
+           "vacuum_radius": float(sol.vacuum_radius(t)), "samples": samples}
     if args.json:
         print(dumps(out))
     else:
-        _print_radial(f"Sedov-Taylor blast, gamma = {sol.gamma:g}, nu = {sol.nu}",
-                      {"alpha": sol.alpha, "shock_radius": R, "t": t}, samples)
+        scalars = {"family": sol.family, "alpha": sol.alpha, "shock_radius": R, "t": t}
+        if sol.family == "vacuum":
+            scalars["vacuum_radius"] = out["vacuum_radius"]
+        _print_radial(f"Sedov-Taylor blast, gamma = {sol.gamma:g}, nu = {sol.nu}, omega = {sol.omega:g}",
+                      scalars, samples)
     return 0
 
 
