@@ -82,7 +82,7 @@ class NeighbourCache:
         self.pairs.refresh(ext.x, domain.periodic_lengths)
 
 
-def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather"):
+def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather", backend="numpy"):
     """``rho`` and ``d rho / d h`` over the pair list, self terms included.
 
     m_ext, h_ext : ndarray, shape (N_ext,); results have shape (n_out,) (the real ones).
@@ -94,13 +94,18 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
     """
     n_ext = m_ext.shape[0]
     nu = kernel.dim
+    gather = mode == "gather"
+    if backend == "numba":  # the same sums, compiled (reference.fast)
+        from . import fast
+
+        rho, drho_dh = fast.density_sums(kernel, pairs, m_ext, h_ext, gather)
+        return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather)
     inv_h = 1.0 / h_ext
     norm = kernel.sigma * inv_h**nu                       # W = norm w(q)
     props = np.vstack([inv_h, norm, m_ext])  # (3, N_ext), gathered once per pair end
     rho = np.zeros(n_ext)
     drho_dh = np.zeros(n_ext)
     i_all, j_all, r_all = pairs.i, pairs.j, pairs.r_ij
-    gather = mode == "gather"
     for s in chunks(len(pairs)):
         i, j, r = i_all[s], j_all[s], r_all[s]
         Ii, Ij = Index(i), Index(j)
@@ -118,6 +123,12 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
         else:
             scatter_add(rho, Ii, Pj[2] * Pj[1] * w_j)
             scatter_add(rho, Ij, Pi[2] * Pi[1] * w_i)
+    return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather)
+
+
+def _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather):
+    """The real particles' sums with their self terms ``m_i W(0, h_i)``."""
+    nu = kernel.dim
     h = h_ext[:n_out]
     rho = rho[:n_out] + m_ext[:n_out] * kernel.W0 / h**nu
     if gather:
@@ -127,12 +138,35 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
     return rho, drho_dh
 
 
-def velocity_gradients(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h):
+def velocity_gradients(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h, backend="numpy"):
     """``div v``, ``|curl v|`` and the shear ``tr(S S^T)`` of the real particles, from the
     velocity-gradient tensor (gather, h_i; Monaghan 1992, Cullen & Dehnen 2010 eq. 10):
     ``dv^a/dx^b|_i = -(1/rho_i) sum_j m_j v_ij^a d_b W_ij(h_i)``; ``S`` is its symmetric
     traceless part."""
     n = ext.n_real
+    p = ext.parent
+    dim = ext.x.shape[1]
+    if backend == "numba":
+        from . import fast
+
+        grad = fast.gradient_sums(kernel, pairs, ext.v, p, m, h)
+    else:
+        grad = _gradient_sums(kernel, pairs, ext, m, h)
+    G = -(grad[:n] / rho[:, None]).reshape(n, dim, dim)
+    div = np.trace(G, axis1=1, axis2=2)
+    if dim == 1:
+        curl = np.zeros(n)
+    elif dim == 2:
+        curl = np.abs(G[:, 1, 0] - G[:, 0, 1])
+    else:
+        curl = np.sqrt((G[:, 2, 1] - G[:, 1, 2]) ** 2 + (G[:, 0, 2] - G[:, 2, 0]) ** 2 + (G[:, 1, 0] - G[:, 0, 1]) ** 2)
+    S = 0.5 * (G + np.transpose(G, (0, 2, 1))) - (div / dim)[:, None, None] * np.eye(dim)
+    shear2 = np.einsum("nab,nab->n", S, S)
+    return div, curl, shear2
+
+
+def _gradient_sums(kernel, pairs, ext, m, h):
+    """``sum_j m_j v_ij^a e^b dW/dr(h_i)`` to both ends of each pair (extended particles)."""
     p = ext.parent
     dim = ext.x.shape[1]
     grad = np.zeros((ext.x.shape[0], dim * dim))   # row-major (a, b)
@@ -147,17 +181,7 @@ def velocity_gradients(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h):
         outer = (v_ij[:, None, :] * e[None, :, :]).reshape(dim * dim, -1)  # v^a e^b
         scatter_add_vec(grad, Ii, outer, w_i)
         scatter_add_vec(grad, Ij, outer, w_j)
-    G = -(grad[:n] / rho[:, None]).reshape(n, dim, dim)
-    div = np.trace(G, axis1=1, axis2=2)
-    if dim == 1:
-        curl = np.zeros(n)
-    elif dim == 2:
-        curl = np.abs(G[:, 1, 0] - G[:, 0, 1])
-    else:
-        curl = np.sqrt((G[:, 2, 1] - G[:, 1, 2]) ** 2 + (G[:, 0, 2] - G[:, 2, 0]) ** 2 + (G[:, 1, 0] - G[:, 0, 1]) ** 2)
-    S = 0.5 * (G + np.transpose(G, (0, 2, 1))) - (div / dim)[:, None, None] * np.eye(dim)
-    shear2 = np.einsum("nab,nab->n", S, S)
-    return div, curl, shear2
+    return grad
 
 
 def signed_density_ratio(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h, sign):
@@ -194,7 +218,7 @@ class DensityError(ArithmeticError):
 
 def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=None, fixed_h=False,
                     tol=1e-10, max_iter=100, skin=0.1, cache: NeighbourCache | None = None,
-                    mode="gather") -> DensityResult:
+                    mode="gather", backend="numpy") -> DensityResult:
     """Density, smoothing length and ``f_i`` of the real particles.
 
     x, v : ndarray, shape (N, dim); m, h_guess : ndarray, shape (N,).
@@ -225,7 +249,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         regrow = False
         for it in range(max_iter):
             iterations += 1
-            rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n)
+            rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n, backend=backend)
             F = rho * h**nu - target
             lo = np.where(F < 0, np.maximum(lo, h), lo)
             hi = np.where(F > 0, np.minimum(hi, h), hi)
@@ -260,7 +284,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
                            "particles have lost their neighbours", grown)
     p = cache.ext.parent
     if final is None:
-        rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n, mode=mode)
+        rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n, mode=mode, backend=backend)
     else:
         rho, drho = final
     f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)

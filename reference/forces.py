@@ -46,7 +46,8 @@ FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch
 
 def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, c, gamma,
                         viscosity: Viscosity | None, alpha=None, balsara=None,
-                        grad_h: bool = True, antisymmetric: bool = True, fault: str | None = None) -> Derivatives:
+                        grad_h: bool = True, antisymmetric: bool = True, fault: str | None = None,
+                        backend: str = "numpy") -> Derivatives:
     """Accelerations and heating of the real particles.
 
     ``viscosity=None`` skips the viscous terms entirely (isentropic scenes).
@@ -56,7 +57,8 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     (``m_i`` in place of ``m_j`` in each particle's acceleration), ``receding_viscosity``
     (receding pairs feel viscosity as if approaching), ``entropy_from_total`` (``dA/dt``
     from the whole ``du/dt``, adiabatic part included), ``switch_inverted`` (Balsara's
-    factor used as ``1 - B``).
+    factor used as ``1 - B``). ``backend="numba"`` evaluates the same pair sums compiled
+    (:mod:`.fast`); the negative controls always run here.
     """
     if fault not in FAULTS:
         raise ValueError(f"unknown fault {fault!r}")
@@ -75,9 +77,15 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
             rows["alpha"] = alpha
         if balsara is not None:
             rows["balsara"] = balsara
+    alpha_const = None if "alpha" in rows or viscosity is None else float(alpha[0]) if len(alpha) else 0.0
+    if backend == "numba" and fault is None and antisymmetric:
+        from . import fast
+
+        a, du, duv, v_sig_ext = fast.force_sums(kernel, pairs, ext.v, p, inv_h, rows["dnorm"], fP, m, c, rho, h,
+                                                rows.get("alpha"), alpha_const, balsara, viscosity)
+        return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
     K = {name: k for k, name in enumerate(rows)}
     props = np.vstack(list(rows.values()))[:, p]
-    alpha_const = None if "alpha" in rows or viscosity is None else float(alpha[0]) if len(alpha) else 0.0
     a = np.zeros((n_ext, dim))
     du = np.zeros(n_ext)
     duv = np.zeros(n_ext)
@@ -131,6 +139,11 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         vs = np.where((q_i < 1.0) | (q_j < 1.0), vs, 0.0)  # skin pairs do not interact
         np.maximum.at(v_sig_ext, i, vs)
         np.maximum.at(v_sig_ext, j, vs)
+    return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
+
+
+def _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault):
+    """The real particles' derivatives from the pair sums."""
     v_sig = np.maximum(c, v_sig_ext[:n])
     du_visc = duv[:n]
     du_dt = du[:n] + du_visc

@@ -46,6 +46,7 @@ class Config:
     grad_h: bool = True          # negative control when False (f_i = 1)
     antisymmetric: bool = True   # negative control when False
     fault: str | None = None     # negative controls only: see reference.forces.FAULTS
+    backend: str = "auto"        # pair sums: "numpy" (the reference), "numba" (compiled), "auto"
 
     def __post_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -56,6 +57,8 @@ class Config:
             raise ValueError(f"skin must not be negative, got {self.skin}")
         if self.eta is not None and not self.eta > 0:
             raise ValueError(f"eta must be positive, got {self.eta}")
+        if self.backend not in ("auto", "numpy", "numba"):
+            raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
 
 
 @dataclass
@@ -143,6 +146,9 @@ class Simulation:
         self.config = config
         self.gamma = float(gamma)
         self.kernel = get_kernel(config.kernel, dim)
+        from . import fast
+
+        self.backend = fast.resolve(config.backend)
         self.viscosity = config.viscosity
         if (A is None) == (u is None):
             raise ValueError("give exactly one of A (entropy) or u (thermal energy)")
@@ -176,7 +182,8 @@ class Simulation:
         cfg = self.config
         skin = {1: 0.3, 2: 0.2, 3: 0.15}[s.dim] if cfg.skin is None else cfg.skin
         res = compute_density(self.kernel, self.domain, s.x, s.v, s.m, s.h, eta=cfg.eta, fixed_h=cfg.fixed_h,
-                              tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=skin, cache=self._cache)
+                              tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=skin, cache=self._cache,
+                              backend=self.backend)
         if res.cache is not self._cache:
             self.neighbour_builds += 1
         self._cache = res.cache
@@ -202,7 +209,8 @@ class Simulation:
         balsara = None
         if visc is not None and visc.needs_gradients:
             self.div_v, self.curl_v, self.shear2_v = velocity_gradients(self.kernel, self._cache.pairs,
-                                                                        self._cache.ext, s.m, s.rho, s.h)
+                                                                        self._cache.ext, s.m, s.rho, s.h,
+                                                                        backend=self.backend)
             if visc.switch == "cullen_dehnen":
                 self.R_cd = signed_density_ratio(self.kernel, self._cache.pairs, self._cache.ext, s.m, s.rho,
                                                  s.h, np.sign(self.div_v))
@@ -210,7 +218,8 @@ class Simulation:
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)
         return compute_derivatives(self.kernel, self._cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                    alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
-                                   antisymmetric=self.config.antisymmetric, fault=self.config.fault)
+                                   antisymmetric=self.config.antisymmetric, fault=self.config.fault,
+                                   backend=self.backend)
 
     def evaluate(self, s: State | None = None):
         """Density, EOS and derivatives of ``s`` (the current state by default)."""

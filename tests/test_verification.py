@@ -62,6 +62,14 @@ def test_reference_properties(name, dim):
     assert res.passed, (res.message, res.failing_example)
 
 
+@pytest.mark.parametrize("name", list(PROPERTIES) + list(INTEGRATION_PROPERTIES))
+def test_reference_properties_energy_formulation(name):
+    """What `sphverify properties` runs by default for the reference: both formulations
+    (the energy one's reversibility once failed through a harness bug)."""
+    res = check_property(ReferenceCode(), name, 2, profile="ci", formulation="energy")
+    assert res.passed, (res.message, res.failing_example)
+
+
 @pytest.mark.parametrize("name", ["momentum", "energy", "energy_convergence"])
 def test_asymmetric_force_is_caught(name):
     res = check_property(asymmetric_force(), name, 1, profile="ci")
@@ -170,3 +178,21 @@ def test_failing_adapter_is_one_line_per_property(tmp_path, capsys, monkeypatch)
     assert [r["passed"] for r in d["results"]] == [False, False]
     assert all("RuntimeError: the code crashed" in r["message"] and "line two" not in r["message"]
                for r in d["results"])
+
+
+def test_reversibility_in_the_energy_formulation_is_a_rate_and_can_fail():
+    """Energy formulation: du/dt depends on the velocities, so kick-drift-kick returns to
+    the start to O(dt^3), not exactly; the property is that rate (the reversed run starts
+    from the forward run's u, which the harness once forgot). A heating term even in v
+    (irreversible) fails it."""
+    ok = check_property(ReferenceCode(), "reversibility", 2, profile="ci", formulation="energy")
+    assert ok.passed and ok.worst >= 2.5
+
+    class Heated(ReferenceCode):
+        def derivatives(self, x, v, m, A, h, box, **kw):
+            d = super().derivatives(x, v, m, A, h, box, **kw)
+            d.du_dt = d.du_dt + 1e-2 * np.sum(np.asarray(v) ** 2, axis=1) / max(float(np.mean(h)), 1e-300)
+            return d
+
+    bad = check_property(Heated(), "reversibility", 2, profile="ci", formulation="energy")
+    assert not bad.passed

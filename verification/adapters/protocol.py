@@ -48,7 +48,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["SPHCode", "Derivatives", "StepResult", "ReferenceCode", "load_adapter", "call_derivatives",
+__all__ = ["SPHCode", "Derivatives", "StepResult", "ReferenceCode", "ReferenceNumba", "load_adapter", "call_derivatives",
            "AdapterError"]
 
 
@@ -130,14 +130,16 @@ class SPHCode(Protocol):
 
 
 class ReferenceCode:
-    """The reference solver as an :class:`SPHCode` (``h`` is the support radius)."""
+    """The reference solver as an :class:`SPHCode` (``h`` is the support radius); its
+    NumPy pair sums by default, ``backend="numba"`` for the compiled ones (which the
+    harness then checks as it checks any code: ``ReferenceNumba`` below)."""
 
     h_to_support = 1.0
 
     formulations = ("entropy", "energy")
 
     def __init__(self, kernel="cubic", eta=None, viscosity="monaghan97", switch="none", h_tolerance=1e-12,
-                 grad_h=True, antisymmetric=True, fault=None):
+                 grad_h=True, antisymmetric=True, fault=None, backend="numpy"):
         from reference.kernels import get_kernel
 
         self.kernel = kernel
@@ -148,7 +150,8 @@ class ReferenceCode:
         self.grad_h = grad_h
         self.antisymmetric = antisymmetric
         self.fault = fault
-        self.name = f"reference[{kernel}]"
+        self.backend = backend
+        self.name = f"reference[{kernel}]" if backend == "numpy" else f"reference[{kernel}, {backend}]"
         get_kernel(kernel, 1)  # validates the name
 
     def effective_eta(self, dim):
@@ -171,11 +174,17 @@ class ReferenceCode:
             dom = Domain((0.0,) * dim, tuple(float(b) for b in box), ("periodic",) * dim)
         cfg = Config(kernel=self.kernel, eta=self.eta, h_tolerance=self.h_tolerance, formulation=formulation,
                      viscosity=Viscosity(form=self.viscosity, switch=self.switch) if viscous else None,
-                     grad_h=self.grad_h, antisymmetric=self.antisymmetric, fault=self.fault)
+                     grad_h=self.grad_h, antisymmetric=self.antisymmetric, fault=self.fault, backend=self.backend)
         state = {"A": A} if formulation == "entropy" else {"u": A}  # the energy formulation is given u
         sim = Simulation(dom, x, v, m, h, gamma, cfg, **state)
         s, d = sim.state, sim.derivs
         return Derivatives(rho=s.rho, h=s.h, a=d.a, du_dt=d.du_dt, dA_dt=d.dA_dt, v_sig=d.v_sig)
+
+
+def ReferenceNumba(**kw):
+    """The reference's compiled backend as an adapter:
+    ``sphverify properties --adapter verification.adapters.protocol:ReferenceNumba``."""
+    return ReferenceCode(backend="numba", **kw)
 
 
 def load_adapter(spec: str):

@@ -135,10 +135,10 @@ class Outcome:
     message: str = ""
 
 
-def _derivs(code, s: System, x=None, v=None, perm=None, viscous=None):
+def _derivs(code, s: System, x=None, v=None, perm=None, viscous=None, Q=None):
     x = s.x if x is None else x
     v = s.v if v is None else v
-    m, A, h = s.m, s.A, s.h
+    m, A, h = s.m, (s.A if Q is None else Q), s.h
     if perm is not None:
         m, A, h = m[perm], A[perm], h[perm]
     return call_derivatives(code, x, v, m, A, h, s.box, gamma=s.gamma,
@@ -356,14 +356,16 @@ def _energy(code, s, x, v, A):
     return 0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * _internal(s, d, A)), d
 
 
-def kdk(code, s, dt, steps, x=None, v=None, energies=None):
+def kdk(code, s, dt, steps, x=None, v=None, energies=None, Q=None, return_Q=False):
     """Kick-drift-kick with fixed ``dt`` around ``code.derivatives`` (inviscid: A fixed).
-    With a list ``energies``, the total energy after each step is appended to it."""
+    With a list ``energies``, the total energy after each step is appended to it. ``Q``
+    starts the thermal variable elsewhere than ``s.A`` (a reversed run starts from the
+    forward run's end); ``return_Q`` returns it too."""
     x = s.x.copy() if x is None else x.copy()
     v = s.v.copy() if v is None else v.copy()
-    Q = s.A.copy()  # A (entropy formulation, constant without viscosity) or u (energy)
+    Q = s.A.copy() if Q is None else Q.copy()  # A (entropy formulation, constant without viscosity) or u (energy)
     energy_form = s.formulation == "energy"
-    d = _derivs(code, s, x=x, v=v, viscous=False)
+    d = _derivs(code, s, x=x, v=v, viscous=False, Q=Q)
     for _ in range(steps):
         v += 0.5 * dt * d.a
         Q_half = Q + 0.5 * dt * d.du_dt if energy_form else Q
@@ -378,7 +380,7 @@ def kdk(code, s, dt, steps, x=None, v=None, energies=None):
             Q = Q_half + 0.5 * dt * d.du_dt
         if energies is not None:
             energies.append(0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * _internal(s, d, Q)))
-    return x, v
+    return (x, v, Q) if return_Q else (x, v)
 
 
 def _sound_time(s):
@@ -420,17 +422,34 @@ def prop_energy_convergence(code, s):
 
 
 def prop_reversibility(code, s):
+    """Integrate forward, flip the velocities, integrate back: the start is recovered.
+    Entropy formulation without viscosity: the forces depend on positions (and A, fixed)
+    alone and kick-drift-kick is exactly reversible, so to round-off. Energy formulation:
+    ``du/dt`` depends on the velocities, which the drift's derivative evaluation only
+    predicts, so the scheme is reversible to O(dt^3) per unit time, not exactly: the
+    property is then that the return error falls at that order (measured 3.0) when dt
+    is halved; a code irreversible at lower order (say an energy update out of step with
+    the kicks) fails it."""
     s = _subsonic(s)
-    dt = 0.2 * _sound_time(s)
-    steps = 10
-    x1, v1 = kdk(code, s, dt, steps)
-    x2, v2 = kdk(code, s, dt, steps, x=x1, v=-v1)
-    d = x2 - s.x
-    if s.box is not None:
-        d -= s.box * np.rint(d / s.box)
     dx = (1.0 / s.x.shape[0]) ** (1.0 / s.dim)
-    value = float(np.abs(d).max() / dx)
-    return Outcome(value <= 1e-10, value, 1e-10, "max |x_back - x_start| / spacing")
+
+    def back_error(dt, steps):
+        x1, v1, Q1 = kdk(code, s, dt, steps, return_Q=True)
+        x2, _ = kdk(code, s, dt, steps, x=x1, v=-v1, Q=Q1)  # back from where the forward run ended
+        d = x2 - s.x
+        if s.box is not None:
+            d -= s.box * np.rint(d / s.box)
+        return float(np.abs(d).max() / dx)
+
+    dt = 0.2 * _sound_time(s)
+    e1 = back_error(dt, 10)
+    if s.formulation != "energy":
+        return Outcome(e1 <= 1e-10, e1, 1e-10, "max |x_back - x_start| / spacing")
+    e2 = back_error(0.5 * dt, 20)
+    if e1 <= 1e-10:
+        return Outcome(True, e1, 1e-10, "max |x_back - x_start| / spacing")
+    order = math.log2(e1 / max(e2, 1e-300))
+    return Outcome(order >= 2.5, order, 2.5, "order of the return error in dt (energy formulation; 3 expected)")
 
 
 INTEGRATION_PROPERTIES = {"energy_convergence": prop_energy_convergence, "reversibility": prop_reversibility}
@@ -488,7 +507,10 @@ def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic
             seen["error"] = str(exc)
             return True
         seen["tol"], seen["msg"] = out.tolerance, out.message
-        if name not in ("positive_density", "energy_convergence"):
+        if out.message.startswith("order"):  # a rate: the worst is the lowest
+            seen["worst"] = out.value if seen["n"] == 1 or seen.get("rate") is None else min(seen["worst"], out.value)
+            seen["rate"] = True
+        elif name not in ("positive_density", "energy_convergence"):
             seen["worst"] = max(seen["worst"], out.value)
         return not out.ok
 

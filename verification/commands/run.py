@@ -21,6 +21,9 @@ def add_parser(sub):
                    help="none (constant alpha), balsara, morris_monaghan, cullen_dehnen, or off")
     p.add_argument("--viscosity-form", default="monaghan97", help="monaghan97 or alphabeta")
     p.add_argument("--formulation", default="entropy", help="entropy or energy")
+    p.add_argument("--backend", default="auto", choices=("auto", "numpy", "numba"),
+                   help="pair sums: numba (compiled, the default when numba imports), numpy (the reference "
+                        "code itself), auto")
     p.add_argument("--cfl", default="0.25", help="Courant factor in (0, 2] (default 0.25)")
     p.add_argument("--layout", default=None, help="sod only: periodic (SWIFT) or walls (PySPH)")
     p.add_argument("--lattice", default=None, help="cubic or glass (sedov, noh, gresho, uniform)")
@@ -70,7 +73,7 @@ def run(args):
             raise UsageError(f"--{k} does not apply to scene {args.scene}")
     scene = scenes.get_scene(args.scene, **{k: v for k, v in params.items() if k in known})
     config = runner.make_config(scene, kernel=args.kernel, viscosity=args.viscosity, form=args.viscosity_form,
-                                formulation=args.formulation, cfl=cfl, eta=eta)
+                                formulation=args.formulation, cfl=cfl, eta=eta, backend=args.backend)
     out = args.out or f"runs/{args.scene}"
     _check_memory(scene, force=args.force)
     _check_out(out, resume=args.resume, overwrite=args.overwrite)

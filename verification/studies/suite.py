@@ -25,7 +25,7 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 6  # bump to invalidate caches when the solver changes results
+VERSION = 7  # bump to invalidate caches when the solver changes results (7: numba pair sums by default)
 
 PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
             "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")

@@ -1,0 +1,116 @@
+"""The compiled backend (reference.fast) against the NumPy reference to round-off, in 1-3-D,
+periodic/open/walls, with and without viscosity and every switch (issue 11)."""
+import numpy as np
+import pytest
+
+from reference import fast, runner, scenes
+from reference.simulation import Config
+
+pytestmark = pytest.mark.skipif(not fast.available(), reason="numba is not importable here")
+
+CASES = [  # (scene, scene options, viscosity switch or None, viscosity form)
+    ("sod", dict(n=120), None, "monaghan97"),
+    ("sod", dict(n=80, layout="walls"), "morris_monaghan", "monaghan97"),
+    ("sod", dict(n=100, dim=2, layout="walls", width=0.2), "none", "alphabeta"),
+    ("sedov", dict(n=12, dim=2), "balsara", "monaghan97"),
+    ("sedov", dict(n=8, dim=3), "cullen_dehnen", "monaghan97"),
+    ("gresho", dict(n=20), "cullen_dehnen", "alphabeta"),
+    ("noh", dict(n=10, dim=3), "none", "monaghan97"),
+    ("soundwave", dict(n=32, dim=2), None, "monaghan97"),
+    ("uniform", dict(n=6, dim=3), None, "monaghan97"),
+]
+
+
+def _pair(scene_name, opts, switch, form, kernel="cubic", t_end=None):
+    scene = scenes.get_scene(scene_name, **opts)
+    out = {}
+    for backend in ("numpy", "numba"):
+        cfg = runner.make_config(scene, viscosity=switch, form=form, kernel=kernel, backend=backend)
+        sim = runner.make_simulation(scene, cfg)
+        if t_end is not None:
+            sim.run(t_end)
+        assert sim.backend == backend
+        out[backend] = sim
+    return out["numpy"], out["numba"]
+
+
+def _scale_a(sim):
+    """The size of one pair's pressure acceleration, P / (rho h): accelerations that cancel
+    (a lattice at rest) are compared against it, not against their own round-off."""
+    s = sim.state
+    return max(np.max(np.abs(sim.derivs.a)), np.max(s.P / (s.rho * s.h)))
+
+
+def _scale_du(sim):
+    s = sim.state
+    vmax = max(np.max(np.abs(s.v)), np.max(s.c))
+    return max(np.max(np.abs(sim.derivs.du_dt)), np.max(s.P / (s.rho * s.h)) * vmax)
+
+
+def assert_same(ref, fst, tol=1e-12):
+    for name in ("rho", "h", "f", "P"):
+        a, b = getattr(ref.state, name), getattr(fst.state, name)
+        assert np.max(np.abs(a - b) / np.abs(a)) < tol, name
+    assert np.max(np.abs(ref.derivs.a - fst.derivs.a)) < tol * _scale_a(ref), "a"
+    assert np.max(np.abs(ref.derivs.du_dt - fst.derivs.du_dt)) < tol * _scale_du(ref), "du_dt"
+    assert np.max(np.abs(ref.derivs.dA_dt - fst.derivs.dA_dt)) <= tol * max(np.max(np.abs(ref.derivs.dA_dt)), 1e-300)
+    assert np.allclose(ref.derivs.v_sig, fst.derivs.v_sig, rtol=tol, atol=0)
+    if ref.div_v is not None:
+        sc = np.max(np.abs(ref.div_v)) + np.max(ref.state.c / ref.state.h)
+        assert np.max(np.abs(ref.div_v - fst.div_v)) < tol * sc
+        assert np.max(np.abs(ref.curl_v - fst.curl_v)) < tol * sc
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{c[1].get('dim', 1)}d-{c[2]}-{c[3]}" for c in CASES])
+def test_numba_matches_numpy_per_evaluation(case):
+    ref, fst = _pair(*case)
+    assert_same(ref, fst)
+
+
+@pytest.mark.parametrize("kernel", ["quintic", "wendland2", "wendland4", "wendland6"])
+def test_numba_matches_numpy_for_every_kernel(kernel):
+    ref, fst = _pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97", kernel=kernel)
+    assert_same(ref, fst)
+
+
+def test_numba_matches_numpy_over_a_run():
+    """A short Sod run: the two backends stay within round-off growth of each other."""
+    ref, fst = _pair("sod", dict(n=100), None, "monaghan97", t_end=0.05)
+    assert ref.state.t == fst.state.t
+    for name in ("x", "v", "A", "rho"):
+        a, b = getattr(ref.state, name), getattr(fst.state, name)
+        assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a)), name
+
+
+def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
+    """Negative control: a 1e-9 error in one kernel coefficient of the compiled path is caught."""
+    real = fast.kernel_table
+
+    def perturbed(kernel):
+        b, n, coef = real(kernel)
+        coef = coef.copy()
+        coef[0, 0] *= 1 + 1e-9
+        return b, n, coef
+
+    monkeypatch.setattr(fast, "kernel_table", perturbed)
+    ref, fst = _pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97")
+    with pytest.raises(AssertionError):
+        assert_same(ref, fst)
+
+
+def test_backend_choice_and_fallback(monkeypatch, capsys):
+    with pytest.raises(ValueError, match="backend"):
+        Config(backend="fortran")
+    assert fast.resolve("auto") == "numba" and fast.resolve("numpy") == "numpy"
+    monkeypatch.setattr(fast, "_nb", None)
+    monkeypatch.setitem(fast._NOTICE, "shown", False)
+    assert fast.resolve("auto") == "numpy"
+    assert fast.resolve("auto") == "numpy"
+    err = capsys.readouterr().err
+    assert err.count("numba is not available") == 1
+    with pytest.raises(ValueError, match="numba cannot be imported"):
+        fast.resolve("numba")
+
+
+def test_warm_up_reports_compile_time():
+    assert fast.warm_up() >= 0.0
