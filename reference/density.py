@@ -44,8 +44,10 @@ class NeighbourCache:
     offset: np.ndarray  # ghost position = parent position * flip + offset
     builds: int = 1
 
+    backend: str = "numpy"
+
     @classmethod
-    def build(cls, domain: Domain, x, v, h, skin: float) -> "NeighbourCache":
+    def build(cls, domain: Domain, x, v, h, skin: float, backend: str = "numpy") -> "NeighbourCache":
         reach = h * (1.0 + skin)
         L = domain.periodic_lengths
         if np.any(L > 0):  # the minimum image needs the support below half the box
@@ -55,12 +57,17 @@ class NeighbourCache:
                                  f"({L[L > 0].min():.4g}): too few particles for this kernel")
             reach = np.minimum(reach, cap)
         ext = domain.extend(x, v, np.full(x.shape[0], reach.max()))
-        pairs = find_pairs(ext.x, reach[ext.parent], domain.periodic_lengths)
+        if backend == "numba":  # a cell list, compiled; the same pairs (reference.fast)
+            from . import fast
+
+            pairs = fast.find_pairs(ext.x, reach[ext.parent], domain.periodic_lengths)
+        else:
+            pairs = find_pairs(ext.x, reach[ext.parent], domain.periodic_lengths)
         real = pairs.i < ext.n_real  # i < j, so i >= n_real means ghost-ghost
         if not np.all(real):
             pairs = Pairs(pairs.i[real], pairs.j[real], pairs.x_ij[:, real], pairs.r_ij[real])
         offset = ext.x - x[ext.parent] * ext.flip
-        return cls(ext, pairs, reach, x.copy(), offset)
+        return cls(ext, pairs, reach, x.copy(), offset, backend=backend)
 
     def max_displacement(self, domain: Domain, x) -> float:
         dx = x - self.x_built
@@ -79,7 +86,13 @@ class NeighbourCache:
         ext = self.ext
         ext.x = x[ext.parent] * ext.flip + self.offset
         ext.v = v[ext.parent] * ext.flip
-        self.pairs.refresh(ext.x, domain.periodic_lengths)
+        if self.backend == "numba":
+            from . import fast
+
+            fast.separations(ext.x, self.pairs.i, self.pairs.j, domain.periodic_lengths,
+                             self.pairs.x_ij, self.pairs.r_ij)
+        else:
+            self.pairs.refresh(ext.x, domain.periodic_lengths)
 
 
 def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather", backend="numpy"):
@@ -238,7 +251,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     final = None
     for attempt in range(20):
         if cache is None or not cache.covers(domain, x, h):
-            cache = NeighbourCache.build(domain, x, v, h, skin)
+            cache = NeighbourCache.build(domain, x, v, h, skin, backend=backend)
         else:
             cache.update(domain, x, v)
         p = cache.ext.parent

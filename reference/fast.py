@@ -24,6 +24,7 @@ import numpy as np
 __all__ = ["available", "resolve", "warm_up", "density_sums", "force_sums", "gradient_sums"]
 
 BACKENDS = ("auto", "numpy", "numba")
+CELL_FRACTION = 0.5  # cell side over the median search radius (measured fastest of 1, 0.5, 0.34)
 _NOTICE = {"shown": False}
 
 try:  # numba is a core dependency; a platform without wheels falls back to NumPy
@@ -205,6 +206,157 @@ if _nb is not None:
                     grad[i, a_ * dim + b_] += o * wi
                     grad[j, a_ * dim + b_] += o * wj
         return grad
+
+
+if _nb is not None:
+    @_jit
+    def _cell_coords(x, lo, size, ncell):
+        n, dim = x.shape
+        cell = np.empty(n, np.int64)
+        for p in range(n):
+            c = 0
+            for d in range(dim):
+                k = int((x[p, d] - lo[d]) / size[d])
+                if k < 0:
+                    k = 0
+                elif k >= ncell[d]:
+                    k = ncell[d] - 1
+                c = c * ncell[d] + k
+            cell[p] = c
+        return cell
+
+    @_jit
+    def _cell_pairs(x, radius, periodic, lo, size, ncell, order, start, fill, counts, out_i, out_j):
+        """Pairs ``i < j`` with ``r_ij < max(radius_i, radius_j)``: each particle scans the
+        cells within its own radius; a pair both ends find is emitted by its lower index
+        only. Counting pass (``fill`` False: ``counts[min(i, j)] += 1``), then filling pass
+        (``counts`` holds each lower index's next free slot), so pairs come out grouped
+        by ``i`` without a sort."""
+        n, dim = x.shape
+        lo_c = np.empty(3, np.int64)
+        hi_c = np.empty(3, np.int64)
+        idx = np.zeros(3, np.int64)
+        for a in range(n):
+            ra = radius[a]
+            total = 1
+            for d in range(dim):
+                k = int((x[a, d] - lo[d]) / size[d])
+                k = min(max(k, 0), ncell[d] - 1)
+                reach = int(np.ceil(ra / size[d]))
+                if periodic[d] > 0 and 2 * reach + 1 >= ncell[d]:
+                    lo_c[d] = 0  # the reach covers the whole periodic dimension: each cell once
+                    hi_c[d] = ncell[d] - 1
+                else:
+                    lo_c[d] = k - reach
+                    hi_c[d] = k + reach
+                    if periodic[d] <= 0:
+                        lo_c[d] = max(lo_c[d], 0)
+                        hi_c[d] = min(hi_c[d], ncell[d] - 1)
+                total *= hi_c[d] - lo_c[d] + 1
+            for d in range(dim):
+                idx[d] = lo_c[d]
+            for _ in range(total):
+                c = 0
+                for d in range(dim):
+                    k = idx[d] % ncell[d] if periodic[d] > 0 else idx[d]
+                    c = c * ncell[d] + k
+                for q in range(start[c], start[c + 1]):
+                    b = order[q]
+                    if b == a:
+                        continue
+                    r2 = 0.0
+                    for d in range(dim):
+                        dx = x[a, d] - x[b, d]
+                        L = periodic[d]
+                        if L > 0:  # positions are wrapped into [0, L): one image shift at most
+                            if dx > 0.5 * L:
+                                dx -= L
+                            elif dx < -0.5 * L:
+                                dx += L
+                        r2 += dx * dx
+                    if r2 >= ra * ra:
+                        continue
+                    rb = radius[b]
+                    if r2 < rb * rb and b < a:
+                        continue  # b finds a too, and b is the lower index: emitted there
+                    i = a if a < b else b
+                    if fill:
+                        out_i[counts[i]] = i
+                        out_j[counts[i]] = b if a < b else a
+                        counts[i] += 1
+                    else:
+                        counts[i] += 1
+                d = dim - 1  # next cell (odometer)
+                while d >= 0:
+                    idx[d] += 1
+                    if idx[d] <= hi_c[d]:
+                        break
+                    idx[d] = lo_c[d]
+                    d -= 1
+
+    @_jit
+    def _separations(x, i_arr, j_arr, periodic, out_x, out_r):
+        dim = x.shape[1]
+        for k in range(i_arr.shape[0]):
+            i = i_arr[k]
+            j = j_arr[k]
+            r2 = 0.0
+            for d in range(dim):
+                dx = x[i, d] - x[j, d]
+                L = periodic[d]
+                if L > 0:
+                    dx -= L * np.rint(dx / L)
+                out_x[d, k] = dx
+                r2 += dx * dx
+            out_r[k] = np.sqrt(r2)
+
+
+def find_pairs(x, radius, periodic):
+    """The pairs of :func:`reference.neighbours.find_pairs` (same set, sorted by ``i``)
+    from a cell list instead of a k-d tree."""
+    from .neighbours import Pairs, _index_dtype
+
+    x = np.ascontiguousarray(x, float)
+    n, dim = x.shape
+    radius = np.ascontiguousarray(radius, float)
+    periodic = np.ascontiguousarray(periodic, float)
+    if n == 0:
+        empty = np.empty(0, _index_dtype(0))
+        return Pairs(empty, empty, np.empty((dim, 0)), np.empty(0))
+    # cells of about the median radius: each particle scans the cells within its own
+    # radius, so a few large smoothing lengths (a blast's hot centre) do not make every
+    # particle scan a large volume
+    cell_r = max(CELL_FRACTION * float(np.median(radius)), 1e-300)
+    lo = np.where(periodic > 0, 0.0, x.min(axis=0))
+    extent = np.where(periodic > 0, periodic, x.max(axis=0) - lo)
+    ncell = np.maximum(1, np.floor(extent / cell_r)).astype(np.int64)
+    ncell = np.minimum(ncell, max(1, int(round(n ** (1.0 / dim))) * 4))  # no more cells than particles need
+    size = np.where(extent > 0, extent / ncell, 1.0)
+    xw = x.copy()
+    for d in range(dim):
+        if periodic[d] > 0:
+            xw[:, d] = np.mod(xw[:, d], periodic[d])
+    cell = _cell_coords(xw, lo, size, ncell)
+    order = np.argsort(cell, kind="stable").astype(np.int64)
+    start = np.searchsorted(cell[order], np.arange(int(np.prod(ncell)) + 1)).astype(np.int64)
+    counts = np.zeros(n, np.int64)
+    dummy = np.empty(0, np.int64)
+    _cell_pairs(xw, radius, periodic, lo, size, ncell, order, start, False, counts, dummy, dummy)
+    slots = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+    P = int(counts.sum())
+    itype = _index_dtype(n)
+    i = np.empty(P, np.int64)
+    j = np.empty(P, np.int64)
+    _cell_pairs(xw, radius, periodic, lo, size, ncell, order, start, True, slots, i, j)
+    i, j = i.astype(itype), j.astype(itype)
+    x_ij, r_ij = np.empty((dim, P)), np.empty(P)
+    _separations(x, i, j, periodic, x_ij, r_ij)
+    return Pairs(i, j, x_ij, r_ij)
+
+
+def separations(x, i, j, periodic, out_x, out_r):
+    _separations(np.ascontiguousarray(x, float), i, j, np.ascontiguousarray(periodic, float), out_x, out_r)
+    return out_x, out_r
 
 
 def density_sums(kernel, pairs, m_ext, h_ext, gather=True):

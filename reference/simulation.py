@@ -47,6 +47,7 @@ class Config:
     antisymmetric: bool = True   # negative control when False
     fault: str | None = None     # negative controls only: see reference.forces.FAULTS
     backend: str = "auto"        # pair sums: "numpy" (the reference), "numba" (compiled), "auto"
+    predict_h: bool = True       # start each step's h iteration from the continuity equation's h
 
     def __post_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -239,6 +240,9 @@ class Simulation:
         out.update({f"aux/{k}": np.asarray(getattr(self, k)) for k in self._AUX if getattr(self, k, None) is not None})
         if self._dt_prev is not None:
             out["aux/_dt_prev"] = np.asarray(self._dt_prev)
+        prev = getattr(self, "_h_rate_prev", None)
+        if prev is not None:
+            out["aux/_h_rate"], out["aux/_h_rate_dt"] = np.asarray(prev[0]), np.asarray(prev[1])
         return out
 
     def restore(self, arrays: dict):
@@ -253,6 +257,8 @@ class Simulation:
         for k in self._AUX:
             setattr(self, k, np.array(arrays[f"aux/{k}"]) if f"aux/{k}" in arrays else None)
         self._dt_prev = float(arrays["aux/_dt_prev"]) if "aux/_dt_prev" in arrays else None
+        self._h_rate_prev = ((np.array(arrays["aux/_h_rate"]), float(arrays["aux/_h_rate_dt"]))
+                             if "aux/_h_rate" in arrays else None)
         self._cache = None
 
     # -- time integration ------------------------------------------------------------
@@ -278,6 +284,8 @@ class Simulation:
         v_half = s.v + half * d.a
         Q_half = (s.u + half * d.du_dt) if energy_form else (s.A + half * d.dA_dt)
         s.x = s.x + dt * v_half
+        if self.config.predict_h and not self.config.fixed_h:
+            s.h = self._predicted_h(s, d, dt)
         if self.domain.any_periodic:
             self.domain.wrap(s.x)
         if self.domain.any_wall:
@@ -302,6 +310,21 @@ class Simulation:
             self._div_prev, self._dt_prev = self.div_v, dt
         s.t += dt
         self.derivs = new
+
+    def _predicted_h(self, s: State, d, dt: float):
+        """The first guess of the next ``h``: ``dh/dt = -(h / (nu rho)) d rho/dt`` (from
+        ``rho h^nu = const``), with ``d rho/dt = rho^2 (du/dt)_adiabatic / P`` (the SPH
+        continuity equation, which the adiabatic heating already sums). The iteration
+        still converges to the same tolerance; most steps then need one or two passes."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            drho_dt = np.where(s.P > 0, s.rho**2 * (d.du_dt - d.du_dt_visc) / s.P, 0.0)
+        rate = -drho_dt / (s.dim * s.rho)  # d ln h / dt
+        step = dt * rate
+        prev = getattr(self, "_h_rate_prev", None)
+        if prev is not None and prev[0].shape == rate.shape and prev[1] > 0:
+            step += 0.5 * dt * dt * (rate - prev[0]) / prev[1]  # second order, from the last step's rate
+        self._h_rate_prev = (rate, dt)
+        return s.h * np.exp(np.clip(step, -0.5, 0.5))  # a guess: never more than a factor e^0.5
 
     def run(self, t_end: float, *, output_times=(), on_output=None, progress=None,
             max_steps: int = 10_000_000) -> RunResult:

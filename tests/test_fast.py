@@ -114,3 +114,25 @@ def test_backend_choice_and_fallback(monkeypatch, capsys):
 
 def test_warm_up_reports_compile_time():
     assert fast.warm_up() >= 0.0
+
+
+@pytest.mark.parametrize("dim,n,periodic,spread", [(1, 500, True, 1.0), (1, 400, False, 10.0), (2, 900, True, 4.0),
+                                                   (2, 700, False, 3.0), (3, 1000, True, 3.0), (3, 800, False, 6.0),
+                                                   (2, 30, True, 1.0), (3, 27, True, 1.0)])
+def test_cell_list_finds_the_same_pairs_as_the_tree(dim, n, periodic, spread):
+    """The compiled cell-list search against cKDTree: the same unordered pairs with
+    r < max(radius_i, radius_j), grouped by i, with the same separations; boxes of fewer
+    than three cells per side (each cell visited once) included."""
+    from reference.neighbours import find_pairs
+
+    rng = np.random.default_rng(dim * 1000 + n)
+    x = rng.random((n, dim))
+    base = 2.2 * (1.0 / n) ** (1.0 / dim)
+    rad = np.minimum(base * np.exp(np.log(spread) * rng.random(n)), 0.45)
+    L = np.ones(dim) if periodic else np.zeros(dim)
+    a, b = find_pairs(x, rad, L), fast.find_pairs(x, rad, L)
+    assert len(b) > 0 and np.all(b.i < b.j) and np.all(np.diff(b.i) >= 0)
+    ka = dict(zip(zip(a.i.tolist(), a.j.tolist()), a.r_ij))
+    kb = dict(zip(zip(b.i.tolist(), b.j.tolist()), b.r_ij))
+    assert ka.keys() == kb.keys()
+    assert max(abs(ka[k] - kb[k]) for k in ka) < 1e-15
