@@ -144,6 +144,7 @@ def test_pytest_plugin(tmp_path, adapter, expected):
     ("receding_viscosity", "entropy", 1), ("receding_viscosity", "no_viscosity_without_approach", 2),
     ("entropy_from_total", "entropy", 1), ("entropy_from_total", "entropy", 3),
     ("switch_inverted", "switch", 2), ("switch_inverted", "switch", 3),
+    ("viscosity_ignored", "viscosity_acts", 1), ("viscosity_ignored", "viscosity_acts", 3),
 ])
 def test_new_properties_catch_their_bug_class(broken, prop, dim):
     from verification.adapters import broken as variants
@@ -152,7 +153,8 @@ def test_new_properties_catch_their_bug_class(broken, prop, dim):
     assert not res.passed and res.failing_example
 
 
-@pytest.mark.parametrize("prop", ["entropy", "no_viscosity_without_approach", "switch", "momentum", "energy"])
+@pytest.mark.parametrize("prop", ["entropy", "no_viscosity_without_approach", "viscosity_acts", "switch", "momentum",
+                                  "energy"])
 @pytest.mark.parametrize("dim", [2, 3])
 def test_new_properties_hold_for_the_reference_with_balsara(prop, dim):
     res = check_property(ReferenceCode(switch="balsara"), prop, dim, profile="ci")

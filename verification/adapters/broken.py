@@ -14,13 +14,16 @@
   inviscid flow changes.
 * :data:`switch_inverted` -- a Balsara switch used backwards: on in shear, off in
   compression.
+* :data:`viscosity_ignored` -- asked for viscosity, evaluates without it (an adapter that
+  sets a coefficient the code does not read): caught by ``viscosity_acts`` and by the
+  suite's shock rows, invisible to the conservation properties.
 
 Use them as ``--adapter verification.broken:no_grad_h``.
 """
 from verification.adapters.protocol import ReferenceCode
 
 __all__ = ["no_grad_h", "asymmetric_force", "mass_slip", "receding_viscosity", "entropy_from_total",
-           "switch_inverted"]
+           "switch_inverted", "viscosity_ignored"]
 
 
 def no_grad_h():
@@ -56,4 +59,15 @@ def entropy_from_total():
 def switch_inverted():
     code = _faulty("switch_inverted", switch="balsara")
     code.switch = "balsara"
+    return code
+
+
+class _ViscosityIgnored(ReferenceCode):
+    def derivatives(self, x, v, m, A, h, box, *, gamma, viscous, formulation="entropy"):
+        return super().derivatives(x, v, m, A, h, box, gamma=gamma, viscous=False, formulation=formulation)
+
+
+def viscosity_ignored():
+    code = _ViscosityIgnored()
+    code.name = "broken: viscosity asked for, none applied"
     return code

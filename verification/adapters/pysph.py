@@ -18,7 +18,9 @@ Conventions (PySPH's, converted by the protocol's attributes):
   ae_ideal)``, where ``ae_ideal`` is PySPH's ``ae`` with viscosity and conduction off (the
   adiabatic part), so ``dA_dt`` is exactly zero without viscosity;
 * viscosity on: PySPH's defaults ``alpha1 = 1``, ``alpha2 = 0.1`` (conduction), ``beta =
-  2``; off: all three zero;
+  2``, set in the particles' ``alpha1``/``alpha2`` arrays, which MPM's accelerations read
+  (a first version set only the scheme's ``alpha1_min``: no viscosity at all, which the
+  suite's Sod convergence and the ``viscosity_acts`` property exposed); off: zero;
 * periodic boxes through PySPH's ``DomainManager`` (``periodic_in_x/y/z``), with the
   scheme's ghost-property update (``has_ghosts``); open domains have no ghosts.
 
@@ -132,7 +134,12 @@ class PySPHGasD:
         e = Q * rho ** (gamma - 1.0) / (gamma - 1.0) if formulation == "entropy" else Q
         # 2. equation of state, then the accelerations with the viscous terms and without
         results = {}
+        a1, a2, _ = self.alpha
         for visc in ((True, False) if viscous else (False,)):
+            # MPM reads its viscosity and conduction coefficients from the particles'
+            # alpha1 and alpha2 (its alpha*_min only bound their time evolution)
+            pa.alpha1[:] = a1 if visc else 0.0
+            pa.alpha2[:] = a2 if visc else 0.0
             pa.e[real] = e[idx]
             pa.p[real] = (gamma - 1.0) * pa.rho[real] * pa.e[real]
             pa.cs[real] = np.sqrt(gamma * pa.p[real] / pa.rho[real])

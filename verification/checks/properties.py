@@ -17,10 +17,13 @@ one evaluation of the derivatives (inviscid and viscous)
       EOS's ``(gamma-1) rho^(1-gamma)`` times the viscous heating (tol 1e-10)
     * ``no_viscosity_without_approach``: no viscous force or heating in a pure expansion
       or a rigid rotation (round-off)
+    * ``viscosity_acts``: viscosity asked for heats a uniform compression (and its force
+      does negative work)
     * ``switch``: a declared Balsara switch is off in shear and on in compression
 the time integration (a kick-drift-kick driver around ``derivatives``)
     * ``energy_convergence``: the energy error falls at second order in the step
     * ``reversibility``: run, flip velocities, run back: positions return to 1e-10
+      (entropy formulation); the return error falls as dt^3 (energy formulation)
 
 :func:`check_all` runs them with hypothesis; a failure reports the smallest failing
 system hypothesis finds (``hypothesis.find`` shrinks it).
@@ -305,6 +308,24 @@ def prop_no_viscosity_without_approach(code, s):
                                                  "(relative to the inviscid magnitudes)")
 
 
+def prop_viscosity_acts(code, s):
+    """Viscosity asked for does something: in a uniform compression ``v = -H (x - c)``
+    (every pair approaches) the viscous evaluation heats the gas, ``sum m (du/dt_visc -
+    du/dt_inviscid) > 0``, by more than round-off of the inviscid heating, and the viscous
+    force does negative work. A code (or adapter) whose viscosity is switched off while
+    it reports it on passes every other property; this one fails it."""
+    f, _ = _flow_lattice(s)
+    H = _subsonic_rate(f)
+    v = -H * (f.x - 0.5)
+    vis, inv = _with_and_without_viscosity(code, f, v)
+    heat = float(np.sum(f.m * (vis.du_dt - inv.du_dt)))
+    work = float(np.sum(f.m * np.einsum("nd,nd->n", v, vis.a - inv.a)))
+    scale = max(float(np.sum(f.m * np.abs(inv.du_dt))), 1e-300)
+    value = min(heat, -work) / scale
+    return Outcome(value > 1e-6, value, 1e-6, "viscous heating (and minus the viscous work) in a compression, "
+                                              "relative to the inviscid heating (must exceed)")
+
+
 def prop_switch(code, s):
     """A declared instantaneous viscosity switch (``code.switch == "balsara"``) is off in
     pure shear and on in pure compression: the viscous heating of the lattice's interior
@@ -341,6 +362,7 @@ PROPERTIES = {
     "positive_density": prop_positive_density,
     "entropy": prop_entropy,
     "no_viscosity_without_approach": prop_no_viscosity_without_approach,
+    "viscosity_acts": prop_viscosity_acts,
     "switch": prop_switch,
 }
 
