@@ -52,7 +52,7 @@ def test_inviscid_entropy_is_constant_and_viscosity_needs_approach(code):
     assert np.max(np.abs(dv.a - di.a)) <= 1e-12 * np.max(np.abs(di.a))
 
 
-@pytest.mark.parametrize("name", ["momentum", "energy", "galilean", "reversibility", "variational"])
+@pytest.mark.parametrize("name", ["momentum", "energy", "galilean", "viscosity_acts", "reversibility", "variational"])
 def test_properties_hold_for_pysph_mpm(code, name):
     if name == "variational":
         from verification.checks.variational import check_variational
@@ -92,3 +92,15 @@ def test_the_readme_pysph_commands_run_verbatim():
         proc = subprocess.run([sys.executable, "-m", "verification.cli", *argv[1:]], cwd=root, capture_output=True,
                               text=True, timeout=1200)
         assert proc.returncode == 0, (line, proc.stdout[-1500:], proc.stderr[-1500:])
+
+
+@pytest.mark.parametrize("name", ["entropy", "no_viscosity_without_approach"])
+def test_artificial_conduction_is_what_fails_entropy_and_approach(name):
+    """The finding the report states: PySPH's MPM with its artificial conductivity
+    (alpha2 = 0.1) lowers some particles' entropy and acts without approaching pairs (heat
+    flows down thermal-energy gradients, Price 2008); the same scheme without it passes."""
+    from verification.adapters.pysph import PySPHGasDNoConduction
+
+    assert not check_property(PySPHGasD(), name, 1, profile="ci", max_examples=6).passed
+    res = check_property(PySPHGasDNoConduction(), name, 1, profile="ci", max_examples=6)
+    assert res.passed, (res.message, res.failing_example)

@@ -158,3 +158,21 @@ class PySPHGasD:
         else:
             dA = np.zeros(n)
         return Derivatives(rho=rho, h=hh, a=acc, du_dt=ae, dA_dt=dA)
+
+
+def PySPHGasDNoConduction(**kw):
+    """The same scheme without its artificial conductivity (``alpha2 = 0``): separates
+    what the conduction term does (it moves heat between particles whatever their
+    approach, so entropy may fall locally) from what the viscosity does."""
+    code = PySPHGasD(alpha2=0.0, **kw)
+    code.name = f"pysph[gasd-mpm, k={code.eta:g}, no conduction]"
+    return code
+
+
+def PySPHGasDLatticeExact(**kw):
+    """``kernel_factor = 1.0`` (support 2 spacings), where M4's SPH density of a uniform 1-D
+    lattice is exact. PySPH's example value 1.2 (support 2.4) biases it by 1.8e-3, a floor
+    no resolution removes: it caps the sound-wave convergence (amplitude 1e-6)."""
+    code = PySPHGasD(kernel_factor=1.0, **kw)
+    code.name = "pysph[gasd-mpm, k=1]"
+    return code

@@ -70,7 +70,8 @@ def plot_profiles(prob, run, path):
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
     pr, ex = run["profile"], run["exact_profile"]
     for ax, key, lab in zip(axes, ("rho", "u", "p"), ("density", pr["velocity"], "pressure")):
-        ax.plot(pr["s"], pr[key], ".", ms=2, color="C0", label=f"reference, N = {run['n']}")
+        who = run["adapter"].split(":")[-1] if run.get("adapter") else "reference"
+        ax.plot(pr["s"], pr[key], ".", ms=2, color="C0", label=f"{who}, N = {run['n']}")
         ax.plot(ex["s"], ex[key], "-", color="k", lw=1, label="exact")
         ax.set_xlabel(pr["coordinate"])
         ax.set_ylabel(lab)
@@ -117,6 +118,10 @@ def plot_convergence(prob, labels, path):
             if order is not None:
                 ref = e[-1] * (n / n[-1]) ** (-order)
                 ax.loglog(n, ref, ":", color=f"C{k}", lw=1)
+        ys = [r["errors"][key] for runs in labels.values() for r in runs if "errors" in r and r["errors"].get(key)]
+        if ys and max(ys) < 3 * min(ys):  # a flat error: show it flat over a decade, not as a zoom on round-off
+            ax.set_ylim(min(ys) / 3, max(ys) * 3)
+            ax.yaxis.set_minor_formatter(pyplot().NullFormatter())
         ladder = sorted({r["resolution"] for runs in labels.values() for r in runs})
         ax.xaxis.set_minor_formatter(pyplot().NullFormatter())
         ax.set_xticks(ladder)

@@ -25,7 +25,7 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 7  # bump to invalidate caches when the solver changes results (7: numba pair sums by default)
+VERSION = 8  # bump to invalidate caches when results change (7: numba pair sums by default; 8: momentum scale)
 
 PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
             "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")
@@ -216,7 +216,13 @@ def execute(spec: RunSpec, adapter: str | None = None) -> dict:
         return out
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
     out["support_radius"] = eta / float(params.get("n", 1))  # the lattice's kernel support radius
-    scale_p = max(float(np.sum(s.m * np.abs(s.v).sum(1))), 1e-300)
+    # the momentum scale of the forces, not of the flow: round-off in the pressure forces
+    # gives impulses ~ eps m c, whatever the flow speed (a 1e-6 sound wave has sum m|v| ~
+    # 1e-6 sum m c, against which a code's round-off looked like a drift)
+    c_end = getattr(s, "c", None)
+    if c_end is None:  # the adapter driver's state
+        c_end = np.sqrt(s.gamma * np.maximum(s.P, 0.0) / s.rho)
+    scale_p = max(float(np.sum(s.m * (np.abs(s.v).sum(1) + c_end))), 1e-300)
     out["conservation"] = {
         "mass": float(abs(rec["mass"][-1] - rec["mass"][0]) / rec["mass"][0]),
         "momentum": float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("px", "py", "pz")) / scale_p),

@@ -243,7 +243,7 @@ def judge_row(problem, label, runs) -> RowVerdict:
         if exp.momentum and c.get("momentum") is not None:
             v = c["momentum"]
             checks.append(Check(f"momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
-                                f"momentum drift {v:.2e} (round-off: <= {MOMENTUM_TOL:.0e} of sum m|v|)", v))
+                                f"momentum drift {v:.2e} (round-off: <= {MOMENTUM_TOL:.0e} of sum m(|v| + c))", v))
         if exp.angular_momentum and c.get("angular_momentum") is not None:
             v = c["angular_momentum"]
             checks.append(Check(f"angular momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
