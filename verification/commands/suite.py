@@ -15,7 +15,7 @@ def add_parser(sub):
     p = sub.add_parser("suite", help="convergence study of every standard problem, with verdicts and a report")
     tier = p.add_mutually_exclusive_group()
     tier.add_argument("--quick", action="store_true",
-                      help="the quick tier (default; about 2 minutes on 2 idle cores, longer on a loaded machine)")
+                      help="the quick tier (default; under a minute on 2 idle cores, longer on a loaded machine)")
     tier.add_argument("--full", action="store_true", help="longer ladders (tens of minutes)")
     p.add_argument("--problems", default=None, help="comma-separated subset of the problems")
     p.add_argument("--out", default=None,
