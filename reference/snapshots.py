@@ -266,9 +266,28 @@ def load_state(path, n_dim):
                 if isinstance(obj, h5py.Dataset):
                     (record if name.startswith("record/") else restart)[name] = obj[()]
             f["RestartState"].visititems(visit)
-        out["restart"] = restart or None
+        out["restart"] = restart if restart and _restart_consistent(restart, out["x"].shape) else None
         out["record"] = {k.split("/", 1)[1]: list(v) for k, v in record.items()} or None
+        if out["record"] is not None and len({len(v) for v in out["record"].values()}) != 1:
+            out["record"] = None  # a damaged record: the resumed run keeps its own from here
     return out
+
+
+def _restart_consistent(restart, shape) -> bool:
+    """The restart arrays belong to these particles (a damaged or foreign group is ignored:
+    the run then resumes from the particles, not bit for bit)."""
+    n, dim = shape
+    try:
+        if restart["state/x"].shape[0] != n or restart["state/x"].shape[1] != dim:
+            return False
+        for k, v in restart.items():
+            if k.startswith(("state/", "derivs/")) and np.ndim(v) >= 1 and np.shape(v)[0] != n:
+                return False
+            if np.issubdtype(np.asarray(v).dtype, np.floating) and not np.all(np.isfinite(v)):
+                return False
+        return all(f"derivs/{k}" in restart for k in ("a", "du_dt", "dA_dt", "du_dt_visc", "v_sig"))
+    except (KeyError, IndexError, TypeError):
+        return False
 
 
 def _text(value):

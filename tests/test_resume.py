@@ -126,3 +126,19 @@ def test_a_run_that_cannot_continue_keeps_the_last_good_state(tmp_path, monkeypa
     with h5py.File(last, "r") as f:
         assert float(f["Header"].attrs["Time"][0]) == res.state.t
         assert np.array_equal(f["PartType0/Coordinates"][:, 0], res.state.x[:, 0])
+
+
+def test_a_damaged_restart_state_falls_back_to_the_particles(tmp_path):
+    """A RestartState whose arrays do not fit the particles is ignored with a notice (the
+    run resumes from the particles, no longer bit for bit) instead of failing later."""
+    scene = scenes.get_scene("sod", n=60)
+    cfg = runner.make_config(scene)
+    a, b = _interrupted_twin(tmp_path, scene, cfg, keep=1, snapshots=2)
+    with h5py.File(b / "snapshot_0001.hdf5", "a") as f:
+        del f["RestartState/derivs/a"]
+        f["RestartState/derivs/a"] = np.zeros((3, 1))
+    said = []
+    runner.run_scene(scene, cfg, out_dir=b, snapshots=2, resume=True, notify=said.append)
+    assert any("no restart state" in s for s in said)
+    fa, fb = _fields(a / "snapshot_0002.hdf5")[0], _fields(b / "snapshot_0002.hdf5")[0]
+    assert np.allclose(fa["Densities"], fb["Densities"], rtol=1e-4)  # resumed from the particles: close, not equal
