@@ -39,7 +39,11 @@ def test_one_evaluation_conserves_and_solves_pysph_h(code, box):
     assert abs(power) <= 1e-12 * (np.abs(m * np.einsum("nd,nd->n", v, d.a)).sum() + np.abs(m * d.du_dt).sum())
     # PySPH's h: h = k (m / rho)^(1/dim), iterated to 1e-10 here
     assert np.max(np.abs(d.h / (code.eta * (m / d.rho)) - 1)) < 1e-8
-    assert np.all(d.dA_dt >= -1e-14)  # viscosity only heats
+    # viscosity alone only heats (PySPH's conduction, on by default, moves heat both ways)
+    from verification.adapters.pysph import PySPHGasDNoConduction
+
+    dn = call_derivatives(PySPHGasDNoConduction(), x, v, m, A, h, box, gamma=1.4, viscous=True)
+    assert np.all(dn.dA_dt >= -1e-14 * np.abs(dn.dA_dt).max()) and dn.dA_dt.max() > 0
 
 
 def test_inviscid_entropy_is_constant_and_viscosity_needs_approach(code):
@@ -88,10 +92,13 @@ def test_the_readme_pysph_commands_run_verbatim():
              if ln.strip().startswith("sphverify ") and "adapters.pysph" in ln]
     assert lines
     for line in lines:
+        m = re.search(r"#\s*exit (\d)", line)
+        expect = int(m.group(1)) if m else 0
         argv = shlex.split(line.split("#")[0])
         proc = subprocess.run([sys.executable, "-m", "verification.cli", *argv[1:]], cwd=root, capture_output=True,
                               text=True, timeout=1200)
-        assert proc.returncode == 0, (line, proc.stdout[-1500:], proc.stderr[-1500:])
+        assert proc.returncode == expect, (line, proc.stdout[-1500:], proc.stderr[-1500:])
+        assert "Traceback" not in proc.stderr
 
 
 @pytest.mark.parametrize("name", ["entropy", "no_viscosity_without_approach"])
