@@ -44,7 +44,7 @@ def make_simulation(scene, config: Config) -> Simulation:
 
 
 def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, progress=None, resume=False,
-              notify=None):
+              notify=None, monitor=None):
     """Run ``scene`` to ``t_end`` (its own end time by default).
 
     With ``out_dir``, writes ``snapshot_0000.hdf5`` (t = 0) and ``snapshots`` more at
@@ -55,7 +55,8 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
     as the uninterrupted run would (the snapshots carry the integrator's full state). An
     unreadable last snapshot (a run killed while the disk was full, say) is set aside and
     the run resumes from the last readable one; ``notify(message)`` is told (stderr by
-    default).
+    default). ``monitor(simulation)`` is called at t = 0 and at each of the ``snapshots``
+    output times (written to disk or not), with the neighbour list of that state.
     """
     import json
 
@@ -109,8 +110,15 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
             writer(sim.state)
     if sim is None:
         sim = make_simulation(scene, config)
+    on_output = writer
+    if monitor is not None:
+        monitor(sim)
+
+        def on_output(state, _write=writer):
+            monitor(sim)
+            return _write(state) if _write is not None else None
     try:
-        result = sim.run(t_end, output_times=times, on_output=writer, progress=progress)
+        result = sim.run(t_end, output_times=times, on_output=on_output, progress=progress)
     except SimulationError as err:
         if writer is not None:
             snap.write_conserved(out_dir / "conserved.csv", writer.merged(err.result.record))

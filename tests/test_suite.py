@@ -106,3 +106,18 @@ def test_suite_bad_input(argv, capsys):
 def test_quick_suite_end_to_end(tmp_path):
     assert main(["suite", "--out", str(tmp_path), "--no-progress"]) == 0
     assert (tmp_path / "index.md").exists()
+
+
+def test_gresho_records_e0_over_time():
+    """Issue 14: E0 in a shear flow. The Gresho vortex starts on a lattice (E0 at round-off)
+    and its shear disorders it: E0 grows to ~1e-2 within the run; a flow without shear
+    (the lattice at rest) keeps its E0 at round-off."""
+    from verification.studies.suite import E0_TIMES, RunSpec, execute
+
+    out = execute(RunSpec("gresho", "gresho", (("n", 16),), (), "default", 16.0))
+    hist = out["e0_history"]
+    assert len(hist) == E0_TIMES + 1 and hist[0]["t"] == 0.0
+    assert hist[0]["e0_mean"] < 1e-12
+    assert hist[-1]["e0_mean"] > 1e-3 and hist[-1]["e0_mean"] > hist[1]["e0_mean"]
+    rest = execute(RunSpec("uniform", "uniform", (("dim", 2), ("n", 12)), (), "perturb=0", 12.0))
+    assert rest["errors"]["e0_mean"] < 1e-12

@@ -184,6 +184,24 @@ def plot_uniform(runs, path):
     save_png(fig, path)
 
 
+def plot_e0_history(runs, path):
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4), constrained_layout=True)
+    start = max(h["e0_mean"] for r in runs.values() for h in r["e0_history"] if h["t"] == 0.0) if runs else 0.0
+    for k, (label, r) in enumerate(sorted(runs.items())):
+        later = [h for h in r["e0_history"] if h["t"] > 0]  # t = 0 is the lattice: round-off, said in the title
+        t = [h["t"] for h in later]
+        ax.semilogy(t, [max(h["e0_mean"], 1e-17) for h in later], "o-", color=f"C{k}",
+                    label=f"{label} (n = {r['resolution']:g}): mean")
+        ax.semilogy(t, [max(h["e0_max"], 1e-17) for h in later], ":", color=f"C{k}", label="max")
+    ax.set_xlabel("t")
+    ax.set_ylabel("E0 = |a| rho h / P at uniform pressure")
+    ax.set_title(f"Gresho vortex: E0 as the shear disorders the lattice (t = 0: {start:.0e})", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    save_png(fig, path)
+
+
 def _fmt(v, spec=".3e"):
     return "-" if v is None else format(v, spec)
 
@@ -321,6 +339,23 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
         lines += ["", "![E0 error](plots/uniform_e0.png)",
                   "", "A perfect lattice has no E0 error (round-off); disorder brings the zeroth-order error that "
                   "limits SPH in multi-D flows (Read, Hayfield & Agertz 2010; Dehnen & Aly 2012)."]
+    gresho = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by.get("gresho", {}).items()
+              if any("e0_history" in r for r in runs)}
+    gresho = {k: r for k, r in gresho.items() if "e0_history" in r}
+    if gresho:
+        plot_e0_history(gresho, plots / "gresho_e0.png")
+        lines += ["", "## E0 over time in a shear flow: the Gresho vortex", "",
+                  "The zeroth-order error E0 = |a| rho h / P of the particles' arrangement at uniform pressure, "
+                  "measured as the vortex shears the initial lattice (finest run of each configuration). The "
+                  "lattice starts with none; the shear disorders it, and the E0 it brings is the error SPH carries "
+                  "in multi-D flow (Read, Hayfield & Agertz 2010; Dehnen & Aly 2012).", "",
+                  "| configuration | n | " + " | ".join(f"E0 mean at t = {h['t']:.2g}" for h in
+                                                       next(iter(gresho.values()))["e0_history"]) + " |",
+                  "|---|---|" + "---|" * len(next(iter(gresho.values()))["e0_history"])]
+        for label, r in sorted(gresho.items()):
+            lines.append(f"| {label} | {r['resolution']:g} | " +
+                         " | ".join(f"{h['e0_mean']:.2e}" for h in r["e0_history"]) + " |")
+        lines += ["", "![E0 over time](plots/gresho_e0.png)"]
     plot_conservation({p: v for p, v in by.items() if p != "uniform"}, plots / "conservation.png")
     lines += ["", "## Conservation over time", "", "![energy conservation](plots/conservation.png)", ""]
     for prob in [p for p in TITLES if p in by and p != "uniform"]:

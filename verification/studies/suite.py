@@ -25,7 +25,7 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 8  # bump to invalidate caches when results change (7: numba pair sums by default; 8: momentum scale)
+VERSION = 9  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 9: Gresho E0)
 
 PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
             "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")
@@ -163,12 +163,24 @@ def _e0_adapter(code, s, box):
     return _e0_stats(d.a, d.rho, d.h * k, P)
 
 
+E0_TIMES = 5  # E0 of the Gresho vortex is measured at t = 0 and at this many equal intervals
+
+
 def _run_reference(scene, cfg):
     from reference import runner
 
-    res = runner.run_scene(scene, cfg)
+    history = []  # E0 over time in a shear flow (issue 14): the disorder the vortex's shear brings
+
+    def e0_now(sim):
+        mean, mx = _e0_error(sim)
+        history.append({"t": float(sim.state.t), "e0_mean": mean, "e0_max": mx})
+
+    gresho = scene.name == "gresho"
+    res = runner.run_scene(scene, cfg, snapshots=E0_TIMES if gresho else 1, monitor=e0_now if gresho else None)
     s = res.state
     extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations}
+    if gresho:
+        extra["e0_history"] = history
     e0 = _e0_error(res.simulation) if scene.name == "uniform" else None
     return s, res.record, res.steps, res.wall_s, extra, e0, float(res.simulation.kernel.eta)
 
