@@ -54,6 +54,11 @@ def resolve(backend: str) -> str:
     return "numba"
 
 
+def _is_m4(kernel) -> bool:
+    """The kernel is M4 exactly as ``_m4`` writes it out."""
+    return tuple((b, n, tuple(p)) for b, n, p in kernel.pieces) == ((1.0, 3, (1.0,)), (0.5, 3, (-4.0,)))
+
+
 def kernel_table(kernel):
     """A kernel's truncated-power pieces as arrays for the compiled loops:
     ``b`` (k,), ``n`` (k,), ``coef`` (k, d) low-to-high polynomial coefficients (zero-padded)."""
@@ -95,8 +100,21 @@ if _nb is not None:
             dw += sn1 * (s * dP - nk * P)
         return w, dw
 
+    @_nb.njit(inline="always")
+    def _m4(q):
+        """M4 written out, ``(1-q)^3 - 4 (1/2-q)^3`` for ``q < 1``: the default kernel's
+        shape inlined into the loops runs ~4x faster than the table (:func:`_w_dw`)."""
+        s1 = 1.0 - q
+        w = s1 * s1 * s1
+        dw = -3.0 * s1 * s1
+        if q < 0.5:
+            s2 = 0.5 - q
+            w -= 4.0 * s2 * s2 * s2
+            dw += 12.0 * s2 * s2
+        return w, dw
+
     @_jit
-    def _density(i_arr, j_arr, r_arr, m, h, sigma, nu, gather, b, n, coef):
+    def _density(i_arr, j_arr, r_arr, m, h, sigma, nu, gather, m4, b, n, coef):
         n_ext = m.shape[0]
         rho = np.zeros(n_ext)
         drho = np.zeros(n_ext)
@@ -108,8 +126,10 @@ if _nb is not None:
             r = r_arr[k]
             qi = r * inv_h[i]
             qj = r * inv_h[j]
-            wi, dwi = _w_dw(qi, b, n, coef)
-            wj, dwj = _w_dw(qj, b, n, coef)
+            if qi >= 1.0 and qj >= 1.0:
+                continue  # a skin pair: outside both supports
+            wi, dwi = (_m4(qi) if m4 else _w_dw(qi, b, n, coef)) if qi < 1.0 else (0.0, 0.0)
+            wj, dwj = (_m4(qj) if m4 else _w_dw(qj, b, n, coef)) if qj < 1.0 else (0.0, 0.0)
             if gather:
                 rho[i] += m[j] * norm[i] * wi
                 rho[j] += m[i] * norm[j] * wj
@@ -122,7 +142,7 @@ if _nb is not None:
 
     @_jit
     def _forces(i_arr, j_arr, r_arr, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
-                balsara, visc_form, beta, eps, viscous, b, n, coef):
+                balsara, visc_form, beta, eps, viscous, m4, b, n, coef):
         n_ext, dim = v_ext.shape
         a = np.zeros((n_ext, dim))
         du = np.zeros(n_ext)
@@ -143,8 +163,10 @@ if _nb is not None:
             w *= inv_r
             qi = r * inv_h[pi]
             qj = r * inv_h[pj]
-            _, dwi = _w_dw(qi, b, n, coef)
-            _, dwj = _w_dw(qj, b, n, coef)
+            if qi >= 1.0 and qj >= 1.0:
+                continue  # a skin pair: no force, and it does not count for the signal speed
+            _, dwi = (_m4(qi) if m4 else _w_dw(qi, b, n, coef)) if qi < 1.0 else (0.0, 0.0)
+            _, dwj = (_m4(qj) if m4 else _w_dw(qj, b, n, coef)) if qj < 1.0 else (0.0, 0.0)
             dWi = dwi * dnorm[pi]
             dWj = dwj * dnorm[pj]
             Ti = fP[pi] * dWi
@@ -185,7 +207,7 @@ if _nb is not None:
         return a, du, duv, vsig
 
     @_jit
-    def _gradients(i_arr, j_arr, r_arr, x_ij, v_ext, parent, m, h, sigma, nu, b, n, coef):
+    def _gradients(i_arr, j_arr, r_arr, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef):
         n_ext, dim = v_ext.shape
         grad = np.zeros((n_ext, dim * dim))
         for k in range(i_arr.shape[0]):
@@ -195,8 +217,12 @@ if _nb is not None:
             pj = parent[j]
             r = r_arr[k]
             inv_r = 1.0 / r if r > 0.0 else 1.0
-            _, dwi = _w_dw(r / h[pi], b, n, coef)
-            _, dwj = _w_dw(r / h[pj], b, n, coef)
+            qi = r / h[pi]
+            qj = r / h[pj]
+            if qi >= 1.0 and qj >= 1.0:
+                continue
+            _, dwi = (_m4(qi) if m4 else _w_dw(qi, b, n, coef)) if qi < 1.0 else (0.0, 0.0)
+            _, dwj = (_m4(qj) if m4 else _w_dw(qj, b, n, coef)) if qj < 1.0 else (0.0, 0.0)
             wi = m[pj] * sigma / h[pi] ** (nu + 1) * dwi
             wj = m[pi] * sigma / h[pj] ** (nu + 1) * dwj
             for a_ in range(dim):
@@ -365,7 +391,7 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     b, n, coef = kernel_table(kernel)
     return _density(pairs.i, pairs.j, pairs.r_ij, np.ascontiguousarray(m_ext, float),
                     np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
-                    b, n, coef)
+                    _is_m4(kernel), b, n, coef)
 
 
 def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
@@ -380,13 +406,14 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
                    empty if alpha is None else np.ascontiguousarray(alpha, float),
                    0.0 if alpha_const is None else float(alpha_const),
                    empty if balsara is None else np.ascontiguousarray(balsara, float), form,
-                   viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous, b, n, coef)
+                   viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
+                   _is_m4(kernel), b, n, coef)
 
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef = kernel_table(kernel)
     return _gradients(pairs.i, pairs.j, pairs.r_ij, pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
-                      m, h, float(kernel.sigma), int(kernel.dim), b, n, coef)
+                      m, h, float(kernel.sigma), int(kernel.dim), _is_m4(kernel), b, n, coef)
 
 
 def warm_up() -> float:

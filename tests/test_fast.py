@@ -93,7 +93,8 @@ def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
         return b, n, coef
 
     monkeypatch.setattr(fast, "kernel_table", perturbed)
-    ref, fst = _pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97")
+    # a table-driven kernel (M4 is written out in the loops; the comparisons above check it)
+    ref, fst = _pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97", kernel="wendland2")
     with pytest.raises(AssertionError):
         assert_same(ref, fst)
 
