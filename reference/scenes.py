@@ -21,7 +21,6 @@ import numpy as np
 from analytic import gresho as _gresho
 from analytic import noh as _noh
 from analytic import riemann as _riemann
-from analytic import sedov as _sedov
 from analytic import soundwave as _soundwave
 
 from .domain import Domain
@@ -302,7 +301,9 @@ class Sedov(_Radial):
     lattice: str = "cubic"
 
     def exact(self):
-        return _sedov.solve(gamma=self.gamma, nu=self.dim, energy=self.energy, rho0=self.rho0)
+        from analytic import sedov  # imports scipy.integrate (0.5 s): only for the scenes that need it
+
+        return sedov.solve(gamma=self.gamma, nu=self.dim, energy=self.energy, rho0=self.rho0)
 
     @property
     def end_time(self):

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from analytic import gresho, noh, riemann, sedov, soundwave
+from analytic import gresho, noh, riemann, soundwave
 
 from verification.checks.errors import particle_errors
 from verification.readers.snapshots import Snapshot
@@ -163,6 +163,8 @@ def check_snapshot(snap: Snapshot, problem: str, *, gamma=None, left=None, right
         else:
             c = np.zeros(snap.dim)
         if problem == "sedov":
+            from analytic import sedov  # scipy.integrate: imported only for blasts
+
             sol = sedov.solve(gamma=g, nu=snap.dim, energy=energy, rho0=rho0)
             prof = lambda r: sol.profile(r, t)
             rmax = 0.45 * float(np.min(snap.box)) if snap.box is not None else 1.2 * float(sol.shock_radius(t))

@@ -3,10 +3,7 @@ from __future__ import annotations
 
 import math
 
-import mpmath
 import numpy as np
-
-from analytic import noh, riemann, sedov
 
 from verification.cli import UsageError, parse_floats, parse_integer
 from verification.output.jsonio import dumps
@@ -72,6 +69,8 @@ def _table(headers, rows):
 
 def _value(v):
     """A float, or for an mpmath value beyond float64's range its decimal text."""
+    import mpmath
+
     f = float(v)
     if math.isfinite(f) or not isinstance(v, mpmath.mpf) or not mpmath.isfinite(v):
         return f
@@ -79,6 +78,8 @@ def _value(v):
 
 
 def _riemann(args):
+    from analytic import riemann
+
     left = parse_floats(args.left, "--left", 3)
     right = parse_floats(args.right, "--right", 3)
     gamma, x0 = _one(args.gamma, "--gamma"), _one(args.x0, "--x0")
@@ -138,6 +139,8 @@ def _print_radial(title, scalars, samples):
 
 
 def _sedov(args):
+    from analytic import sedov  # scipy.integrate: imported by the command that needs it, not by every CLI call
+
     sol = sedov.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu), energy=_one(args.energy, "--energy"),
                       rho0=_one(args.rho0, "--rho0"), omega=_one(args.omega, "--omega"))
     t, R, samples = _radial(args, sol, 1.2, "sedov")
@@ -156,6 +159,8 @@ def _sedov(args):
 
 
 def _noh(args):
+    from analytic import noh
+
     sol = noh.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu), rho0=_one(args.rho0, "--rho0"))
     t, R, samples = _radial(args, sol, 2.0, "noh")
     out = {"gamma": sol.gamma, "nu": sol.nu, "rho0": sol.rho0, "t": t, "shock_radius": R,
