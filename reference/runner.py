@@ -55,8 +55,8 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
     as the uninterrupted run would (the snapshots carry the integrator's full state). An
     unreadable last snapshot (a run killed while the disk was full, say) is set aside and
     the run resumes from the last readable one; ``notify(message)`` is told (stderr by
-    default). ``monitor(simulation)`` is called at t = 0 and at each of the ``snapshots``
-    output times (written to disk or not), with the neighbour list of that state.
+    default). ``monitor(simulation)`` is called at t = 0 and after every step (with the
+    neighbour list of that state); it observes, and changes no step.
     """
     import json
 
@@ -110,15 +110,15 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
             writer(sim.state)
     if sim is None:
         sim = make_simulation(scene, config)
-    on_output = writer
-    if monitor is not None:
+    if monitor is not None:  # watches the run without changing its steps
         monitor(sim)
 
-        def on_output(state, _write=writer):
+        def progress(t, _show=progress):
             monitor(sim)
-            return _write(state) if _write is not None else None
+            if _show is not None:
+                _show(t)
     try:
-        result = sim.run(t_end, output_times=times, on_output=on_output, progress=progress)
+        result = sim.run(t_end, output_times=times, on_output=writer, progress=progress)
     except SimulationError as err:
         if writer is not None:
             snap.write_conserved(out_dir / "conserved.csv", writer.merged(err.result.record))

@@ -25,7 +25,7 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 9  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 9: Gresho E0)
+VERSION = 10  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0 monitor)
 
 PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
             "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")
@@ -168,15 +168,21 @@ E0_TIMES = 5  # E0 of the Gresho vortex is measured at t = 0 and at this many eq
 
 def _run_reference(scene, cfg):
     from reference import runner
+    from reference.scenes import end_time
 
     history = []  # E0 over time in a shear flow (issue 14): the disorder the vortex's shear brings
-
-    def e0_now(sim):
-        mean, mx = _e0_error(sim)
-        history.append({"t": float(sim.state.t), "e0_mean": mean, "e0_max": mx})
-
     gresho = scene.name == "gresho"
-    res = runner.run_scene(scene, cfg, snapshots=E0_TIMES if gresho else 1, monitor=e0_now if gresho else None)
+    t_end = end_time(scene)
+    due = [t_end * k / E0_TIMES for k in range(E0_TIMES + 1)]
+
+    def e0_now(sim):  # at t = 0, then at the first step at or past each of the E0_TIMES times
+        if due and sim.state.t >= due[0] * (1 - 1e-12):
+            while due and sim.state.t >= due[0] * (1 - 1e-12):
+                due.pop(0)
+            mean, mx = _e0_error(sim)
+            history.append({"t": float(sim.state.t), "e0_mean": mean, "e0_max": mx})
+
+    res = runner.run_scene(scene, cfg, monitor=e0_now if gresho else None)
     s = res.state
     extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations}
     if gresho:
