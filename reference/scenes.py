@@ -414,9 +414,12 @@ class Gresho(Scene):
 @register("soundwave")
 @dataclass(frozen=True)
 class SoundWave(Scene):
-    """Travelling linear sound wave along x in a periodic unit box (one wavelength),
-    relative amplitude ``amplitude``, compared everywhere after ``t_end`` (one period
-    by default). Set up by displacing a lattice so the density follows the wave."""
+    """Travelling linear sound wave in a periodic unit box, relative amplitude
+    ``amplitude``, compared everywhere after ``t_end`` (one period by default). Set up by
+    displacing a lattice so the density follows the wave. ``direction="x"``: along a
+    lattice axis, one wavelength per box; ``"diagonal"`` (2-D/3-D): along (1, 1[, 1]), wave
+    vector 2 pi (1, 1[, 1]) so that the box is periodic, wavelength ``1/sqrt(dim)``; the
+    profile coordinate is then the distance along the diagonal."""
 
     dim: int = 1
     n: int = 64
@@ -425,11 +428,33 @@ class SoundWave(Scene):
     p0: float = 0.6
     amplitude: float = 1e-4
     t_end: float | None = None
+    direction: str = "x"
     shocks = False
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.direction not in ("x", "diagonal"):
+            raise ValueError(f"soundwave: direction must be x or diagonal, got {self.direction!r}")
+        if self.direction == "diagonal" and self.dim == 1:
+            raise ValueError("soundwave: a diagonal wave needs dim 2 or 3")
+
+    @property
+    def unit(self):
+        """The wave's direction (unit vector)."""
+        e = np.zeros(self.dim)
+        if self.direction == "x":
+            e[0] = 1.0
+        else:
+            e[:] = 1.0 / math.sqrt(self.dim)
+        return e
+
+    @property
+    def wavelength(self):
+        return 1.0 if self.direction == "x" else 1.0 / math.sqrt(self.dim)
 
     def exact(self):
         return _soundwave.solve(gamma=self.gamma, rho0=self.rho0, p0=self.p0, amplitude=self.amplitude,
-                                wavelength=1.0, kind="travelling")
+                                wavelength=self.wavelength, kind="travelling")
 
     @property
     def end_time(self):
@@ -438,27 +463,30 @@ class SoundWave(Scene):
     def initial_conditions(self):
         dom = Domain((0.0,) * self.dim, (1.0,) * self.dim, ("periodic",) * self.dim)
         x = _lattice([self.n] * self.dim, dom.lower, dom.upper)
-        k = 2 * np.pi
+        e = self.unit
+        k = 2 * np.pi / self.wavelength
         A_ = self.amplitude
-        # mass coordinate q = x - (A/k)(cos kx - 1) for rho = rho0 (1 + A sin kx): invert by
-        # fixed-point iteration (a contraction for A < 1)
-        q = x[:, 0].copy()
+        # mass coordinate q = s - (A/k)(cos ks - 1) for rho = rho0 (1 + A sin ks) along the
+        # wave's coordinate s = e.x: invert by fixed-point iteration (a contraction for A < 1)
+        q = x @ e
         s = q.copy()
         for _ in range(60):
             s = q + (A_ / k) * (np.cos(k * s) - 1.0)
-        x[:, 0] = np.mod(s, 1.0)
+        x = np.mod(x + np.outer(s - q, e), 1.0)
         N = x.shape[0]
         m = np.full(N, self.rho0 / N)
         sol = self.exact()
-        rho, u, p = sol.profile(x[:, 0], 0.0)
-        v = np.zeros_like(x)
-        v[:, 0] = u
+        rho, u, p = sol.profile(np.mod(x @ e, self.wavelength), 0.0)
+        v = np.outer(u, e)
         A = self.p0 / self.rho0**self.gamma * np.ones(N)  # isentropic
         return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma)
 
     def compare(self, x, v, t):
-        rho, u, p = self.exact_at(x[:, 0], t)
-        return Comparison(x[:, 0], v[:, 0], rho, u, p, np.ones(x.shape[0], bool), "x", "v_x")
+        e = self.unit
+        s = np.mod(x @ e, self.wavelength)
+        rho, u, p = self.exact_at(s, t)
+        label = ("x", "v_x") if self.direction == "x" else ("distance along the diagonal", "v along the diagonal")
+        return Comparison(s, v @ e, rho, u, p, np.ones(x.shape[0], bool), *label)
 
 
 @register("uniform")
@@ -493,8 +521,11 @@ class Uniform(Scene):
         return np.ones(s.shape), np.zeros(s.shape), np.ones(s.shape)
 
     def compare(self, x, v, t):
-        rho, u, p = self.exact_at(x[:, 0], t)
-        return Comparison(x[:, 0], v[:, 0], rho, u, p, np.ones(x.shape[0], bool), "x", "v_x")
+        e = self.unit
+        s = np.mod(x @ e, self.wavelength)
+        rho, u, p = self.exact_at(s, t)
+        label = ("x", "v_x") if self.direction == "x" else ("distance along the diagonal", "v along the diagonal")
+        return Comparison(s, v @ e, rho, u, p, np.ones(x.shape[0], bool), *label)
 
 
 def end_time(scene) -> float:

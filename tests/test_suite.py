@@ -121,3 +121,26 @@ def test_gresho_records_e0_over_time():
     assert hist[-1]["e0_mean"] > 1e-3 and hist[-1]["e0_mean"] > hist[1]["e0_mean"]
     rest = execute(RunSpec("uniform", "uniform", (("dim", 2), ("n", 12)), (), "perturb=0", 12.0))
     assert rest["errors"]["e0_mean"] < 1e-12
+
+
+def test_wave_phase_and_damping_recovers_a_known_shift_and_decay():
+    from verification.studies.suite import wave_phase_and_damping
+
+    s = np.linspace(0, 1, 400, endpoint=False)
+    exact = 1e-3 * np.sin(2 * np.pi * s)
+    got = 0.9e-3 * np.sin(2 * np.pi * s - 0.05)
+    out = wave_phase_and_damping(s, got, exact, 1.0)
+    assert out["amplitude_ratio"] == pytest.approx(0.9, rel=1e-12)
+    assert abs(out["phase_error"]) == pytest.approx(0.05, rel=1e-10)
+
+
+def test_diagonal_sound_wave_starts_on_the_exact_solution():
+    from reference import runner, scenes
+
+    sc = scenes.get_scene("soundwave", dim=2, n=16, amplitude=1e-4, direction="diagonal")
+    sim = runner.make_simulation(sc, runner.make_config(sc))
+    c = sc.compare(sim.state.x, sim.state.v, 0.0)
+    assert np.max(np.abs(c.u - c.u_exact)) < 1e-15
+    assert np.max(np.abs(sim.state.rho / c.rho_exact - 1)) < 2e-5  # the SPH density of the displaced lattice
+    with pytest.raises(ValueError, match="diagonal"):
+        scenes.get_scene("soundwave", dim=1, direction="diagonal")

@@ -46,7 +46,7 @@ LITERATURE = {
     "noh2d": "<= 1 (wall heating, strong shock)",
     "gresho": "slow in SPH: ~0.5-1 in v_phi L1 (the `u` column), limited by the E0 error (Springel 2010, MNRAS 401, 791; Dehnen & Aly 2012, MNRAS 425, 1068); the exact density is uniform, so L1 rho measures particle noise. The default run is inviscid (the scene has no shocks)",
     "soundwave1d": "up to 2 for a smooth inviscid flow (lattice, no E0 error in 1-D), until the O(A^2) nonlinear floor (at amplitude 1e-4 it floored the velocity error at n = 128; the suite uses 1e-6)",
-    "soundwave2d": "up to 2 in principle, but measured here ~0.4: compressing a square lattice along x changes its aspect ratio and with it the SPH density's lattice bias, which raises the sound speed by ~2% whatever the resolution (phase error 0.20 rad at n = 16, 0.15 at n = 32, against 0.014 and 0.003 in 1-D); it is SPH's zeroth-order error in another guise, which more neighbours reduce (Dehnen & Aly 2012 find the Wendland/quintic kernels at large N converge best)",
+    "soundwave2d": "up to 2 in principle, but measured here ~0.4: compressing a square lattice along x changes its aspect ratio and with it the SPH density's lattice bias, which raises the sound speed by ~2% whatever the resolution (phase error 0.20 rad at n = 16, 0.15 at n = 32, against 0.014 and 0.003 in 1-D); it is SPH's zeroth-order error in another guise, which more neighbours reduce (Dehnen & Aly 2012 find the Wendland/quintic kernels at large N converge best). Along the lattice diagonal the bias shifts the sound speed less and falls with resolution (phase error 0.15, 0.094, 0.069 rad at n = 16, 24, 32): the order of the diagonal row is ~1.2",
 }
 
 
@@ -339,6 +339,21 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
         lines += ["", "![E0 error](plots/uniform_e0.png)",
                   "", "A perfect lattice has no E0 error (round-off); disorder brings the zeroth-order error that "
                   "limits SPH in multi-D flows (Read, Hayfield & Agertz 2010; Dehnen & Aly 2012)."]
+    waves = [(prob, label, r) for prob in ("soundwave1d", "soundwave2d") for label, runs in sorted(by.get(prob, {}).items())
+             for r in runs if "amplitude_ratio" in r.get("errors", {})]
+    if waves:
+        lines += ["", "## Sound waves: phase and damping", "",
+                  "The particles' velocity and the exact one are each fitted with `a sin(ks) + b cos(ks)` after one "
+                  "period: the amplitude ratio measures the damping, the phase difference the sound-speed error "
+                  "(a phase error dphi after one period is a relative sound-speed error of about dphi / 2 pi). In 2-D "
+                  "along a lattice axis the compressed lattice's density bias shifts the sound speed by ~2% whatever "
+                  "the resolution; along the diagonal the shift is smaller and falls with resolution.", "",
+                  "| problem | configuration | n | amplitude ratio | phase error (rad) | ~ relative sound-speed error |",
+                  "|---|---|---|---|---|---|"]
+        for prob, label, r in waves:
+            e = r["errors"]
+            lines.append(f"| {prob} | {label} | {r['resolution']:g} | {e['amplitude_ratio']:.6f} | "
+                         f"{e['phase_error']:+.2e} | {abs(e['phase_error']) / (2 * np.pi):.1e} |")
     gresho = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by.get("gresho", {}).items()
               if any("e0_history" in r for r in runs)}
     gresho = {k: r for k, r in gresho.items() if "e0_history" in r}

@@ -25,7 +25,7 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 10  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0 monitor)
+VERSION = 11  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase)
 
 PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
             "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")
@@ -122,6 +122,9 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
     if "soundwave2d" in want:
         specs += [_spec("soundwave2d", "soundwave", "default", {}, dim=2, n=n, amplitude=WAVE_AMPLITUDE[2])
                   for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
+        # along the lattice diagonal (issue 14): the lattice is compressed differently
+        specs += [_spec("soundwave2d", "soundwave", "diagonal", {}, dim=2, n=n, amplitude=WAVE_AMPLITUDE[2],
+                        direction="diagonal") for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
     if "uniform" in want:
         for perturb in (0.0, 0.05, 0.1, 0.2):
             specs.append(_spec("uniform", "uniform", f"perturb={perturb:g}", {}, dim=2, n=32, perturb=perturb,
@@ -161,6 +164,19 @@ def _e0_adapter(code, s, box):
     A = P / s.rho**s.gamma
     d = call_derivatives(code, s.x, np.zeros_like(s.v), s.m, A, s.h / k, box, gamma=s.gamma, viscous=False)
     return _e0_stats(d.a, d.rho, d.h * k, P)
+
+
+def wave_phase_and_damping(s, u, u_exact, wavelength) -> dict:
+    """A sound wave's error split in two: the particles' velocity and the exact one are each
+    fitted with ``a sin(ks) + b cos(ks)`` (least squares); the amplitude ratio measures the
+    damping, the phase difference the sound-speed error (a phase lag ``dphi`` after time
+    ``t`` means ``c_measured / c = 1 - dphi / (k c t)``)."""
+    k = 2 * np.pi / wavelength
+    basis = np.stack([np.sin(k * s), np.cos(k * s)], axis=1)
+    fit = np.linalg.lstsq(basis, u, rcond=None)[0]
+    ref = np.linalg.lstsq(basis, u_exact, rcond=None)[0]
+    z, z0 = complex(fit[1], fit[0]), complex(ref[1], ref[0])
+    return {"amplitude_ratio": float(abs(z) / abs(z0)), "phase_error": float(np.angle(z / z0))}
 
 
 E0_TIMES = 5  # E0 of the Gresho vortex is measured at t = 0 and at this many equal intervals
@@ -265,6 +281,8 @@ def execute(spec: RunSpec, adapter: str | None = None) -> dict:
     if spec.scene == "sedov":
         errs["shock_radius_exact"] = float(scene.exact().shock_radius(s.t))
         errs["shock_radius"] = shock_position(c.s, s.rho, V, c.region)
+    if spec.scene == "soundwave":
+        errs.update(wave_phase_and_damping(c.s, c.u, c.u_exact, scene.wavelength))
     out["errors"] = errs
     # a profile for the plots: at most 3000 particles in the region
     idx = np.flatnonzero(c.region)
