@@ -111,3 +111,21 @@ def test_artificial_conduction_is_what_fails_entropy_and_approach(name):
     assert not check_property(PySPHGasD(), name, 1, profile="ci", max_examples=6).passed
     res = check_property(PySPHGasDNoConduction(), name, 1, profile="ci", max_examples=6)
     assert res.passed, (res.message, res.failing_example)
+
+
+def test_a_short_suite_through_pysph(tmp_path, capsys):
+    """`sphverify suite --adapter` with PySPH: the 1-D sound wave converges at second order
+    at kernel_factor 1.0 (exit 0) and floors at PySPH's example 1.2, where M4's lattice
+    density bias (1.8e-3) exceeds the wave (exit 1): the report's finding."""
+    import json
+
+    from verification.cli import main
+
+    for adapter, expect in (("PySPHGasDLatticeExact", 0), ("PySPHGasD", 1)):
+        out = tmp_path / adapter
+        code = main(["suite", "--adapter", f"verification.adapters.pysph:{adapter}", "--problems", "soundwave1d",
+                     "--out", str(out), "--no-progress", "--jobs", "1"])
+        assert code == expect, capsys.readouterr().out[-2000:]
+        doc = json.loads((out / "results.json").read_text())
+        order = doc["verdicts"][0]["orders"]["rho"]["order"]
+        assert (1.6 <= order <= 2.4) if expect == 0 else (order < 0.5)
