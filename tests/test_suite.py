@@ -91,7 +91,9 @@ def test_study_tiers():
     quick = suite.study("quick")
     full = suite.study("full")
     assert len(full) > len(quick)
-    assert {s.problem for s in quick} == set(suite.PROBLEMS)
+    assert {s.problem for s in quick} == set(suite.PROBLEMS) - suite.FULL_ONLY
+    assert {s.problem for s in full} == set(suite.PROBLEMS)
+    assert {s.problem for s in suite.study("quick", ["soundwave3d"])} == {"soundwave3d"}  # asked for: run
     assert len({s.key() for s in quick}) == len(quick)
 
 

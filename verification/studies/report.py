@@ -27,6 +27,7 @@ TITLES = {
     "gresho": "Gresho-Chan vortex, 2-D (gamma 5/3)",
     "soundwave1d": "Linear sound wave, 1-D (amplitude 1e-6, one period)",
     "soundwave2d": "Linear sound wave, 2-D (amplitude 1e-4, one period)",
+    "soundwave3d": "Linear sound wave, 3-D (amplitude 1e-4, one period; along x and along the cube's diagonal)",
     "uniform": "Uniform lattice, 2-D: E0 error at rest and perturbed",
 }
 
@@ -46,6 +47,7 @@ LITERATURE = {
     "noh2d": "<= 1 (wall heating, strong shock)",
     "gresho": "slow in SPH: ~0.5-1 in v_phi L1 (the `u` column), limited by the E0 error (Springel 2010, MNRAS 401, 791; Dehnen & Aly 2012, MNRAS 425, 1068); the exact density is uniform, so L1 rho measures particle noise. The default run is inviscid (the scene has no shocks)",
     "soundwave1d": "up to 2 for a smooth inviscid flow (lattice, no E0 error in 1-D), until the O(A^2) nonlinear floor (at amplitude 1e-4 it floored the velocity error at n = 128; the suite uses 1e-6)",
+    "soundwave3d": "as in 2-D: along a lattice axis the compressed cubic lattice's density bias sets a sound-speed floor (phase error ~0.11 rad, ~1.7%, by n = 16, approached from below at coarser n where the kernel's dispersion error partly cancels it), so the axis row need not converge; along the cube's diagonal the error falls (phase error 0.46, 0.19, 0.14 rad at n = 8, 12, 16)",
     "soundwave2d": "up to 2 in principle, but measured here ~0.4: compressing a square lattice along x changes its aspect ratio and with it the SPH density's lattice bias, which raises the sound speed by ~2% whatever the resolution (phase error 0.20 rad at n = 16, 0.15 at n = 32, against 0.014 and 0.003 in 1-D); it is SPH's zeroth-order error in another guise, which more neighbours reduce (Dehnen & Aly 2012 find the Wendland/quintic kernels at large N converge best). Along the lattice diagonal the bias shifts the sound speed less and falls with resolution (phase error 0.15, 0.094, 0.069 rad at n = 16, 24, 32): the order of the diagonal row is ~1.2",
 }
 
@@ -339,7 +341,8 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
         lines += ["", "![E0 error](plots/uniform_e0.png)",
                   "", "A perfect lattice has no E0 error (round-off); disorder brings the zeroth-order error that "
                   "limits SPH in multi-D flows (Read, Hayfield & Agertz 2010; Dehnen & Aly 2012)."]
-    waves = [(prob, label, r) for prob in ("soundwave1d", "soundwave2d") for label, runs in sorted(by.get(prob, {}).items())
+    waves = [(prob, label, r) for prob in ("soundwave1d", "soundwave2d", "soundwave3d")
+             for label, runs in sorted(by.get(prob, {}).items())
              for r in runs if "amplitude_ratio" in r.get("errors", {})]
     if waves:
         lines += ["", "## Sound waves: phase and damping", "",

@@ -25,10 +25,11 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 11  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase)
+VERSION = 11  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves)
 
 PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
-            "soundwave2d", "uniform", "sod_vs_pysph", "sod_vs_swift")
+            "soundwave2d", "soundwave3d", "uniform", "sod_vs_pysph", "sod_vs_swift")
+FULL_ONLY = {"soundwave3d"}  # in the full tier, or when asked for with --problems
 
 
 @dataclass(frozen=True)
@@ -68,7 +69,7 @@ CONFIGS = {  # the small set of configurations compared on each problem
 # error ~2.6 A^2 c in v, which at A = 1e-4 floored the 1-D velocity error at n = 128)
 # and the kernel's density bias on a lattice, which does not scale with A (~1.5e-7 for
 # the 2-D cubic spline at eta 2.3718; it would dominate a 2-D wave of amplitude 1e-6)
-WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4}
+WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4, 3: 1e-4}
 
 # configurations an adapter can run (the protocol has one viscosity on/off and entropy)
 ADAPTER_LABELS = ("default",)
@@ -125,6 +126,14 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
         # along the lattice diagonal (issue 14): the lattice is compressed differently
         specs += [_spec("soundwave2d", "soundwave", "diagonal", {}, dim=2, n=n, amplitude=WAVE_AMPLITUDE[2],
                         direction="diagonal") for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
+    if "soundwave3d" in want and (full or problems):
+        # along a lattice axis and along the cube's diagonal (issue 14); full tier (or asked
+        # for): at n <= 16 the axis wave is pre-asymptotic, its dispersion error (negative)
+        # still cancelling part of the lattice's sound-speed bias (positive), so its error
+        # grows towards that floor (phase error 0.05, 0.10, 0.11 rad at n = 8, 12, 16)
+        for label, kw in (("default", {}), ("diagonal", {"direction": "diagonal"})):
+            specs += [_spec("soundwave3d", "soundwave", label, {}, dim=3, n=n, amplitude=WAVE_AMPLITUDE[3], **kw)
+                      for n in (12, 16, 24, 32)]
     if "uniform" in want:
         for perturb in (0.0, 0.05, 0.1, 0.2):
             specs.append(_spec("uniform", "uniform", f"perturb={perturb:g}", {}, dim=2, n=32, perturb=perturb,
@@ -399,7 +408,7 @@ def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter):
 
     # longest first: better packing of parallel work
     todo.sort(key=lambda s: -s.resolution ** ({"sedov3d": 3, "sedov2d": 2, "noh2d": 2, "gresho": 2,
-                                                "soundwave2d": 2, "uniform": 2}.get(s.problem, 1)))
+                                                "soundwave2d": 2, "soundwave3d": 3, "uniform": 2}.get(s.problem, 1)))
     try:
         if not todo:
             pass

@@ -146,6 +146,7 @@ EXPECTATIONS = {
     "gresho": Expectation(GRESHO),
     "soundwave1d": Expectation(SMOOTH_1D),
     "soundwave2d": Expectation(SMOOTH_MULTID),
+    "soundwave3d": Expectation(SMOOTH_MULTID),
     "uniform": Expectation(None, momentum=False, rest=True),
 }
 
