@@ -35,7 +35,7 @@ __all__ = ["NeighbourCache", "DensityResult", "DensityError", "compute_density",
 @dataclass
 class NeighbourCache:
     """Pairs of real and ghost particles found at search radius ``reach`` (per real
-    particle). Valid while ``h_i + 2 max|dx| <= reach_i`` for all i."""
+    particle). Valid while ``h_i + |dx_i| + max|dx| <= reach_i`` for all i (:meth:`safe_radius`)."""
 
     ext: Extended
     pairs: Pairs
@@ -69,17 +69,27 @@ class NeighbourCache:
         offset = ext.x - x[ext.parent] * ext.flip
         return cls(ext, pairs, reach, x.copy(), offset, backend=backend)
 
-    def max_displacement(self, domain: Domain, x) -> float:
+    def displacements(self, domain: Domain, x) -> np.ndarray:
+        """Each real particle's distance from where it was at the build (minimum image)."""
         dx = x - self.x_built
         L = domain.periodic_lengths
         for d in range(dx.shape[1]):
             if L[d] > 0:
                 dx[:, d] -= L[d] * np.rint(dx[:, d] / L[d])
-        return float(np.sqrt(np.einsum("nd,nd->n", dx, dx).max())) if dx.size else 0.0
+        return np.sqrt(np.einsum("nd,nd->n", dx, dx))
+
+    def max_displacement(self, domain: Domain, x) -> float:
+        d = self.displacements(domain, x)
+        return float(d.max()) if d.size else 0.0
+
+    def safe_radius(self, domain: Domain, x) -> np.ndarray:
+        """The largest ``h_i`` the list still serves: a pair missing from it was at least
+        ``reach_i`` apart and has closed by at most ``d_i + d_j <= d_i + max d``."""
+        d = self.displacements(domain, x)
+        return self.reach - d - (float(d.max()) if d.size else 0.0)
 
     def covers(self, domain: Domain, x, h) -> bool:
-        d = self.max_displacement(domain, x)
-        return bool(np.all(h + 2.0 * d <= self.reach))
+        return bool(np.all(h <= self.safe_radius(domain, x)))
 
     def update(self, domain: Domain, x, v):
         """Move ghosts with their parents and recompute pair geometry at ``x``."""
@@ -258,7 +268,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         if fixed_h or mode == "scatter":
             break
         # the pair list holds every pair closer than max(h_i, h_j) while h_i <= safe_i
-        safe = cache.reach - 2.0 * cache.max_displacement(domain, x)
+        safe = cache.safe_radius(domain, x)
         regrow = False
         for it in range(max_iter):
             iterations += 1

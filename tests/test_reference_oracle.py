@@ -72,3 +72,38 @@ def test_asymmetric_force_negative_control_breaks_momentum():
     sim = Simulation(dom, x, v, m, 0.2 * np.ones(len(m)), 1.4, Config(antisymmetric=False), A=A)
     ma = m[:, None] * sim.derivs.a
     assert np.abs(ma.sum(0)).max() > 1e-6 * np.abs(ma).sum()
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
+    """While NeighbourCache.covers() says so, the kept list (geometry refreshed) contains
+    every pair with r < max(h_i, h_j) that a fresh search finds: checked with particles
+    moved by very different amounts (the per-particle criterion h_i + d_i + max d <= reach_i)."""
+    from reference.density import NeighbourCache
+    from reference.domain import Domain
+    from reference.neighbours import find_pairs
+
+    rng = np.random.default_rng(seed)
+    dim = 1 + seed % 3
+    n = {1: 200, 2: 400, 3: 500}[dim]
+    dom = Domain((0.0,) * dim, (1.0,) * dim, ("periodic",) * dim)
+    x0 = rng.random((n, dim))
+    h = 2.2 * (1.0 / n) ** (1.0 / dim) * np.exp(0.3 * rng.random(n))
+    cache = NeighbourCache.build(dom, x0, np.zeros_like(x0), h, 0.2)
+    checked = 0
+    for scale in (0.02, 0.05, 0.1, 0.2):
+        step = np.zeros_like(x0)
+        movers = rng.random(n) < 0.1  # a few particles move far, the rest barely
+        step[movers] = scale * h[movers, None] * rng.standard_normal((movers.sum(), dim))
+        x1 = np.mod(x0 + step, 1.0)
+        if not cache.covers(dom, x1, h):
+            continue
+        checked += 1
+        cache.update(dom, x1, np.zeros_like(x1))
+        p = cache.ext.parent
+        kept = {(min(p[a], p[b]), max(p[a], p[b])) for a, b, r in zip(cache.pairs.i, cache.pairs.j, cache.pairs.r_ij)
+                if r < max(h[p[a]], h[p[b]])}
+        fresh = find_pairs(x1, h, dom.periodic_lengths)
+        need = set(zip(fresh.i.tolist(), fresh.j.tolist()))
+        assert need <= kept, len(need - kept)
+    assert checked >= 1
