@@ -42,7 +42,6 @@ class NeighbourCache:
     reach: np.ndarray
     x_built: np.ndarray
     offset: np.ndarray  # ghost position = parent position * flip + offset
-    builds: int = 1
 
     backend: str = "numpy"
 
@@ -77,10 +76,6 @@ class NeighbourCache:
             if L[d] > 0:
                 dx[:, d] -= L[d] * np.rint(dx[:, d] / L[d])
         return np.sqrt(np.einsum("nd,nd->n", dx, dx))
-
-    def max_displacement(self, domain: Domain, x) -> float:
-        d = self.displacements(domain, x)
-        return float(d.max()) if d.size else 0.0
 
     def safe_radius(self, domain: Domain, x) -> np.ndarray:
         """The largest ``h_i`` the list still serves: a pair missing from it was at least

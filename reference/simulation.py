@@ -162,6 +162,7 @@ class Simulation:
         self._dt_prev = None
         self.h_iterations = 0
         self.neighbour_builds = 0
+        self._h_rate_prev = None  # (d ln h/dt, dt) of the last step, for the second-order h guess
         zeros = np.zeros(n)
         self.state = State(t=float(t), x=x, v=np.array(v, dtype=float), m=m, h=np.asarray(h, float).copy(),
                            A=zeros.copy(), u=zeros.copy(), rho=zeros.copy(), P=zeros.copy(), c=zeros.copy(),
@@ -240,7 +241,7 @@ class Simulation:
         out.update({f"aux/{k}": np.asarray(getattr(self, k)) for k in self._AUX if getattr(self, k, None) is not None})
         if self._dt_prev is not None:
             out["aux/_dt_prev"] = np.asarray(self._dt_prev)
-        prev = getattr(self, "_h_rate_prev", None)
+        prev = self._h_rate_prev
         if prev is not None:
             out["aux/_h_rate"], out["aux/_h_rate_dt"] = np.asarray(prev[0]), np.asarray(prev[1])
         return out
@@ -320,7 +321,7 @@ class Simulation:
             drho_dt = np.where(s.P > 0, s.rho**2 * (d.du_dt - d.du_dt_visc) / s.P, 0.0)
         rate = -drho_dt / (s.dim * s.rho)  # d ln h / dt
         step = dt * rate
-        prev = getattr(self, "_h_rate_prev", None)
+        prev = self._h_rate_prev
         if prev is not None and prev[0].shape == rate.shape and prev[1] > 0:
             step += 0.5 * dt * dt * (rate - prev[0]) / prev[1]  # second order, from the last step's rate
         self._h_rate_prev = (rate, dt)

@@ -61,6 +61,11 @@ class DriverState:
     def P(self):
         return self.A * self.rho**self.gamma
 
+    @property
+    def c(self):
+        """Sound speed (0 where an adapter left a negative entropic function)."""
+        return np.sqrt(self.gamma * np.maximum(self.P, 0.0) / self.rho)
+
 
 @dataclass
 class DriverResult:

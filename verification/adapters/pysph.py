@@ -59,26 +59,26 @@ class PySPHGasD:
         self.name = f"pysph[gasd-mpm, k={self.eta:g}]"
         self._evaluators = {}
         self._groups = {}
-        self._scheme = None
 
     # -- PySPH objects ------------------------------------------------------------
+    def _scheme(self, dim, periodic, viscous):
+        from pysph.sph.scheme import GasDScheme
+
+        a1, a2, beta = self.alpha if viscous else (0.0, 0.0, 0.0)
+        return GasDScheme(["fluid"], [], dim=dim, gamma=1.4, kernel_factor=self.eta, alpha1=a1, alpha2=a2,
+                          beta=beta, adaptive_h_scheme="mpm", density_iteration_tolerance=self.htol,
+                          max_density_iterations=self.max_iterations, has_ghosts=periodic)
+
     def _equations(self, stage, dim, periodic, viscous):
         """PySPH's equation groups for a stage, built once: PySPH names each group from a
         global counter and compiles per name, so new groups would mean a new compile."""
         key = (stage, dim, periodic, viscous)
         if key not in self._groups:
-            from pysph.sph.scheme import GasDScheme
-
-            a1, a2, beta = self.alpha if viscous else (0.0, 0.0, 0.0)
-            scheme = GasDScheme(["fluid"], [], dim=dim, gamma=1.4, kernel_factor=self.eta, alpha1=a1, alpha2=a2,
-                                beta=beta, adaptive_h_scheme="mpm", density_iteration_tolerance=self.htol,
-                                max_density_iterations=self.max_iterations, has_ghosts=periodic)
-            groups = scheme.get_equations()
+            groups = self._scheme(dim, periodic, viscous).get_equations()
             # [density iteration, IdealGasEOS, walls (empty), ghost properties (periodic), MPM
             # accelerations]; the EOS is applied here instead (it is p = (gamma-1) rho e,
             # cs = sqrt(gamma p / rho)), so gamma is not compiled into the forces
             self._groups[key] = groups[:1] if stage == "density" else groups[3:]
-            self._scheme = scheme
         return self._groups[key]
 
     def _evaluator(self, stage, pa, dim, box, viscous):
@@ -111,8 +111,7 @@ class PySPHGasD:
         cols.update({axis: np.ascontiguousarray(v[:, k]) for k, axis in enumerate("uvw"[:dim])})
         pa = get_particle_array(name="fluid", m=np.array(m, float), h=np.array(h, float),
                                 rho=np.ones(len(m)), e=np.ones(len(m)), **cols)
-        self._equations("density", dim, False, False)  # a scheme to set up the properties with
-        self._scheme.setup_properties([pa])
+        self._scheme(dim, False, False).setup_properties([pa])
         pa.h0[:] = np.array(h, float)
         return pa
 

@@ -530,7 +530,7 @@ def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic
             return True
         seen["tol"], seen["msg"] = out.tolerance, out.message
         if out.message.startswith("order"):  # a rate: the worst is the lowest
-            seen["worst"] = out.value if seen["n"] == 1 or seen.get("rate") is None else min(seen["worst"], out.value)
+            seen["worst"] = min(seen["worst"], out.value) if seen.get("rate") else out.value
             seen["rate"] = True
         elif name not in ("positive_density", "energy_convergence"):
             seen["worst"] = max(seen["worst"], out.value)

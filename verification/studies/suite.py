@@ -262,10 +262,7 @@ def execute(spec: RunSpec, adapter: str | None = None) -> dict:
     # the momentum scale of the forces, not of the flow: round-off in the pressure forces
     # gives impulses ~ eps m c, whatever the flow speed (a 1e-6 sound wave has sum m|v| ~
     # 1e-6 sum m c, against which a code's round-off looked like a drift)
-    c_end = getattr(s, "c", None)
-    if c_end is None:  # the adapter driver's state
-        c_end = np.sqrt(s.gamma * np.maximum(s.P, 0.0) / s.rho)
-    scale_p = max(float(np.sum(s.m * (np.abs(s.v).sum(1) + c_end))), 1e-300)
+    scale_p = max(float(np.sum(s.m * (np.abs(s.v).sum(1) + s.c))), 1e-300)
     out["conservation"] = {
         "mass": float(abs(rec["mass"][-1] - rec["mass"][0]) / rec["mass"][0]),
         "momentum": float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("px", "py", "pz")) / scale_p),
