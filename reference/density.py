@@ -20,7 +20,7 @@ bring in a new neighbour (see :class:`NeighbourCache`).
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -86,8 +86,20 @@ class NeighbourCache:
     def covers(self, domain: Domain, x, h) -> bool:
         return bool(np.all(h <= self.safe_radius(domain, x)))
 
-    def update(self, domain: Domain, x, v):
-        """Move ghosts with their parents and recompute pair geometry at ``x``."""
+    def touching(self, active) -> Pairs:
+        """The pairs with at least one end in ``active`` (bool per real particle): all
+        that the sums of the active particles read (individual time steps). The compiled
+        loops take the whole list with the mask and skip the other pairs in place."""
+        on = active[self.ext.parent]
+        if self.backend == "numba":
+            from . import fast
+
+            return replace(self.pairs, sel=fast.touching(self.pairs, on))
+        return self.pairs.subset(on[self.pairs.i] | on[self.pairs.j])
+
+    def update(self, domain: Domain, x, v, pairs: Pairs | None = None):
+        """Move ghosts with their parents and recompute pair geometry at ``x`` (the compiled
+        backend: only that of ``pairs``, a selection from :meth:`touching`, when given)."""
         ext = self.ext
         ext.x = x[ext.parent] * ext.flip + self.offset
         ext.v = v[ext.parent] * ext.flip
@@ -95,7 +107,7 @@ class NeighbourCache:
             from . import fast
 
             fast.separations(ext.x, self.pairs.i, self.pairs.j, domain.periodic_lengths,
-                             self.pairs.x_ij, self.pairs.r_ij)
+                             self.pairs.x_ij, self.pairs.r_ij, sel=None if pairs is None else pairs.sel)
         else:
             self.pairs.refresh(ext.x, domain.periodic_lengths)
 
@@ -118,6 +130,7 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
 
         rho, drho_dh = fast.density_sums(kernel, pairs, m_ext, h_ext, gather)
         return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather)
+    pairs = pairs.compact()
     inv_h = 1.0 / h_ext
     norm = kernel.sigma * inv_h**nu                       # W = norm w(q)
     props = np.vstack([inv_h, norm, m_ext])  # (3, N_ext), gathered once per pair end
@@ -187,6 +200,7 @@ def _gradient_sums(kernel, pairs, ext, m, h):
     """``sum_j m_j v_ij^a e^b dW/dr(h_i)`` to both ends of each pair (extended particles)."""
     p = ext.parent
     dim = ext.x.shape[1]
+    pairs = pairs.compact()
     grad = np.zeros((ext.x.shape[0], dim * dim))   # row-major (a, b)
     vT = np.ascontiguousarray(ext.v.T)
     for s in chunks(len(pairs)):
@@ -207,6 +221,7 @@ def signed_density_ratio(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h,
     self term included; ``sign`` is per real particle."""
     n = ext.n_real
     p = ext.parent
+    pairs = pairs.compact()
     out = np.zeros(ext.x.shape[0])
     for s in chunks(len(pairs)):
         i, j, r = pairs.i[s], pairs.j[s], pairs.r_ij[s]
@@ -224,6 +239,7 @@ class DensityResult:
     iterations: int
     unconverged: np.ndarray = field(default_factory=lambda: np.empty(0, int))
     cache: NeighbourCache | None = None
+    pairs: Pairs | None = None  # the pairs summed (all of the cache's, or those touching ``active``)
 
 
 class DensityError(ArithmeticError):
@@ -236,12 +252,15 @@ class DensityError(ArithmeticError):
 
 def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=None, fixed_h=False,
                     tol=1e-10, max_iter=100, skin=0.1, cache: NeighbourCache | None = None,
-                    mode="gather", backend="numpy") -> DensityResult:
+                    mode="gather", backend="numpy", active=None) -> DensityResult:
     """Density, smoothing length and ``f_i`` of the real particles.
 
     x, v : ndarray, shape (N, dim); m, h_guess : ndarray, shape (N,).
     With ``fixed_h`` the given ``h`` is used as is and ``f_i`` is still the grad-h
     term of that ``h``; otherwise ``h`` solves ``rho h^nu = m eta^nu``.
+    ``active`` (bool, shape (N,)): only these particles' ``h`` is solved for and only
+    the pairs touching them are summed; the other entries of the result are
+    meaningless (their ``h`` is the given one, used by their active neighbours).
     """
     nu = kernel.dim
     eta = kernel.eta if eta is None else float(eta)
@@ -252,13 +271,20 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     hi = np.full(n, np.inf)
     iterations = 0
     unconverged = np.empty(0, int)
-    active = np.ones(n, bool)
+    subset = active is not None
+    active = np.ones(n, bool) if active is None else np.array(active, bool)  # still iterating
+    solve = active.copy()
     final = None
     for attempt in range(20):
         if cache is None or not cache.covers(domain, x, h):
             cache = NeighbourCache.build(domain, x, v, h, skin, backend=backend)
+            pairs = cache.touching(solve) if subset else cache.pairs
+        elif subset and cache.backend == "numba":  # the selection first, then its geometry only
+            pairs = cache.touching(solve)
+            cache.update(domain, x, v, pairs)
         else:
             cache.update(domain, x, v)
+            pairs = cache.touching(solve) if subset else cache.pairs
         p = cache.ext.parent
         if fixed_h or mode == "scatter":
             break
@@ -267,7 +293,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         regrow = False
         for it in range(max_iter):
             iterations += 1
-            rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n, backend=backend)
+            rho, drho = density_sums(kernel, pairs, m[p], h[p], n, backend=backend)
             F = rho * h**nu - target
             lo = np.where(F < 0, np.maximum(lo, h), lo)
             hi = np.where(F > 0, np.minimum(hi, h), hi)
@@ -300,14 +326,14 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         raise DensityError(f"the smoothing lengths of {grown.size} particles kept growing past the "
                            f"neighbour search radius (20 searches, h up to {h.max():.3g}): these "
                            "particles have lost their neighbours", grown)
-    p = cache.ext.parent
     if final is None:
-        rho, drho = density_sums(kernel, cache.pairs, m[p], h[p], n, mode=mode, backend=backend)
+        rho, drho = density_sums(kernel, pairs, m[p], h[p], n, mode=mode, backend=backend)
     else:
         rho, drho = final
-    f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)
+    with np.errstate(divide="ignore"):  # a subset's inactive particles may hold only their self term
+        f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)
     return DensityResult(rho=rho, h=h, drho_dh=drho, f=f, iterations=iterations,
-                         unconverged=unconverged, cache=cache)
+                         unconverged=unconverged, cache=cache, pairs=pairs)
 
 
 def interpolate(kernel: Kernel, domain: Domain, x, m, rho, h, field_values, points):

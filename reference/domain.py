@@ -73,8 +73,9 @@ class Domain:
                 x[:, d] = lo[d] + np.mod(x[:, d] - lo[d], L[d])
         return x
 
-    def reflect(self, x, v):
-        """Particles that crossed a wall are put back by reflection (in place)."""
+    def reflect(self, x, v, *more):
+        """Particles that crossed a wall are put back by reflection (in place); the wall's
+        component of ``v`` (and of each vector field in ``more``) changes sign."""
         for d, kind in enumerate(self.boundary):
             if kind != "wall":
                 continue
@@ -82,7 +83,8 @@ class Domain:
             below, above = x[:, d] < lo, x[:, d] > hi
             x[below, d] = 2 * lo - x[below, d]
             x[above, d] = 2 * hi - x[above, d]
-            v[below | above, d] *= -1.0
+            for w in (v, *more):
+                w[below | above, d] *= -1.0
         return x, v
 
     def extend(self, x, v, reach) -> "Extended":

@@ -21,10 +21,12 @@ import time
 
 import numpy as np
 
-__all__ = ["available", "resolve", "warm_up", "density_sums", "force_sums", "gradient_sums"]
+__all__ = ["available", "resolve", "warm_up", "density_sums", "force_sums", "gradient_sums", "pair_min",
+           "touching"]
 
 BACKENDS = ("auto", "numpy", "numba")
 CELL_FRACTION = 0.5  # cell side over the median search radius (measured fastest of 1, 0.5, 0.34)
+_PAIRS_PER_PARTICLE = {}  # per dimension, from the last search: the next one's buffer size
 _NOTICE = {"shown": False}
 
 try:  # numba is a core dependency; a platform without wheels falls back to NumPy
@@ -114,13 +116,15 @@ if _nb is not None:
         return w, dw
 
     @_jit
-    def _density(i_arr, j_arr, r_arr, m, h, sigma, nu, gather, m4, b, n, coef):
+    def _density(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef):
         n_ext = m.shape[0]
+        masked = n_sel >= 0
         rho = np.zeros(n_ext)
         drho = np.zeros(n_ext)
         inv_h = 1.0 / h
         norm = sigma * inv_h**nu
-        for k in range(i_arr.shape[0]):
+        for kk in range(n_sel if masked else i_arr.shape[0]):
+            k = sel[kk] if masked else kk  # individual steps: only the pairs touching active particles
             i = i_arr[k]
             j = j_arr[k]
             r = r_arr[k]
@@ -141,7 +145,7 @@ if _nb is not None:
         return rho, drho
 
     @_jit
-    def _forces(i_arr, j_arr, r_arr, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
+    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
                 balsara, visc_form, beta, eps, viscous, m4, b, n, coef):
         n_ext, dim = v_ext.shape
         a = np.zeros((n_ext, dim))
@@ -150,7 +154,9 @@ if _nb is not None:
         vsig = np.zeros(n_ext)
         use_alpha = alpha.shape[0] > 0
         use_bals = balsara.shape[0] > 0
-        for k in range(i_arr.shape[0]):
+        masked = n_sel >= 0
+        for kk in range(n_sel if masked else i_arr.shape[0]):
+            k = sel[kk] if masked else kk
             i = i_arr[k]
             j = j_arr[k]
             pi = parent[i]
@@ -207,10 +213,12 @@ if _nb is not None:
         return a, du, duv, vsig
 
     @_jit
-    def _gradients(i_arr, j_arr, r_arr, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef):
+    def _gradients(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef):
         n_ext, dim = v_ext.shape
         grad = np.zeros((n_ext, dim * dim))
-        for k in range(i_arr.shape[0]):
+        masked = n_sel >= 0
+        for kk in range(n_sel if masked else i_arr.shape[0]):
+            k = sel[kk] if masked else kk
             i = i_arr[k]
             j = j_arr[k]
             pi = parent[i]
@@ -237,40 +245,41 @@ if _nb is not None:
 if _nb is not None:
     @_jit
     def _cell_coords(x, lo, size, ncell):
-        n, dim = x.shape
+        n = x.shape[0]
         cell = np.empty(n, np.int64)
         for p in range(n):
             c = 0
-            for d in range(dim):
+            for d in range(3):
                 k = int((x[p, d] - lo[d]) / size[d])
-                if k < 0:
-                    k = 0
-                elif k >= ncell[d]:
-                    k = ncell[d] - 1
+                k = min(max(k, 0), ncell[d] - 1)
                 c = c * ncell[d] + k
             cell[p] = c
         return cell
 
     @_jit
-    def _cell_pairs(x, radius, periodic, lo, size, ncell, order, start, fill, counts, out_i, out_j):
-        """Pairs ``i < j`` with ``r_ij < max(radius_i, radius_j)``: each particle scans the
-        cells within its own radius; a pair both ends find is emitted by its lower index
-        only. Counting pass (``fill`` False: ``counts[min(i, j)] += 1``), then filling pass
-        (``counts`` holds each lower index's next free slot), so pairs come out grouped
-        by ``i`` without a sort."""
-        n, dim = x.shape
+    def _cell_pairs(xs, rs, periodic, lo, size, ncell, start, out_a, out_b):
+        """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
+        3-D) with ``r_ab < max(r_a, r_b)``: each particle scans the cells within its own
+        radius (skipping those whose box is farther), each cell with the periodic image
+        shift of its block; a pair both ends find is emitted by the lower index only.
+        Grouped by ``a``; returns the number found (written only while it fits)."""
+        n = xs.shape[0]
         lo_c = np.empty(3, np.int64)
         hi_c = np.empty(3, np.int64)
-        idx = np.zeros(3, np.int64)
+        full = np.zeros(3, np.bool_)
+        cap = out_a.shape[0]
+        P = 0
         for a in range(n):
-            ra = radius[a]
-            total = 1
-            for d in range(dim):
-                k = int((x[a, d] - lo[d]) / size[d])
+            ra = rs[a]
+            ra2 = ra * ra
+            xa0, xa1, xa2 = xs[a, 0], xs[a, 1], xs[a, 2]
+            for d in range(3):
+                k = int((xs[a, d] - lo[d]) / size[d])
                 k = min(max(k, 0), ncell[d] - 1)
                 reach = int(np.ceil(ra / size[d]))
-                if periodic[d] > 0 and 2 * reach + 1 >= ncell[d]:
-                    lo_c[d] = 0  # the reach covers the whole periodic dimension: each cell once
+                full[d] = periodic[d] > 0 and 2 * reach + 1 >= ncell[d]
+                if full[d]:  # the reach covers the whole periodic dimension: each cell once,
+                    lo_c[d] = 0  # with the minimum image per pair
                     hi_c[d] = ncell[d] - 1
                 else:
                     lo_c[d] = k - reach
@@ -278,52 +287,60 @@ if _nb is not None:
                     if periodic[d] <= 0:
                         lo_c[d] = max(lo_c[d], 0)
                         hi_c[d] = min(hi_c[d], ncell[d] - 1)
-                total *= hi_c[d] - lo_c[d] + 1
-            for d in range(dim):
-                idx[d] = lo_c[d]
-            for _ in range(total):
-                c = 0
-                for d in range(dim):
-                    k = idx[d] % ncell[d] if periodic[d] > 0 else idx[d]
-                    c = c * ncell[d] + k
-                for q in range(start[c], start[c + 1]):
-                    b = order[q]
-                    if b == a:
+            L0, L1, L2 = periodic[0], periodic[1], periodic[2]
+            for c0 in range(lo_c[0], hi_c[0] + 1):
+                g0, s0 = _cell_gap(xa0, c0, lo[0], size[0], ncell[0], L0, full[0])
+                if g0 >= ra2:
+                    continue
+                k0 = c0 % ncell[0]
+                for c1 in range(lo_c[1], hi_c[1] + 1):
+                    g1, s1 = _cell_gap(xa1, c1, lo[1], size[1], ncell[1], L1, full[1])
+                    if g0 + g1 >= ra2:
                         continue
-                    r2 = 0.0
-                    for d in range(dim):
-                        dx = x[a, d] - x[b, d]
-                        L = periodic[d]
-                        if L > 0:  # positions are wrapped into [0, L): one image shift at most
-                            if dx > 0.5 * L:
-                                dx -= L
-                            elif dx < -0.5 * L:
-                                dx += L
-                        r2 += dx * dx
-                    if r2 >= ra * ra:
-                        continue
-                    rb = radius[b]
-                    if r2 < rb * rb and b < a:
-                        continue  # b finds a too, and b is the lower index: emitted there
-                    i = a if a < b else b
-                    if fill:
-                        out_i[counts[i]] = i
-                        out_j[counts[i]] = b if a < b else a
-                        counts[i] += 1
-                    else:
-                        counts[i] += 1
-                d = dim - 1  # next cell (odometer)
-                while d >= 0:
-                    idx[d] += 1
-                    if idx[d] <= hi_c[d]:
-                        break
-                    idx[d] = lo_c[d]
-                    d -= 1
+                    k01 = k0 * ncell[1] + c1 % ncell[1]
+                    for c2 in range(lo_c[2], hi_c[2] + 1):
+                        g2, s2 = _cell_gap(xa2, c2, lo[2], size[2], ncell[2], L2, full[2])
+                        if g0 + g1 + g2 >= ra2:
+                            continue
+                        c = k01 * ncell[2] + c2 % ncell[2]
+                        for b in range(start[c], start[c + 1]):
+                            d0 = xa0 - xs[b, 0] - s0
+                            d1 = xa1 - xs[b, 1] - s1
+                            d2 = xa2 - xs[b, 2] - s2
+                            if full[0]:
+                                d0 = d0 - L0 if d0 > 0.5 * L0 else (d0 + L0 if d0 < -0.5 * L0 else d0)
+                            if full[1]:
+                                d1 = d1 - L1 if d1 > 0.5 * L1 else (d1 + L1 if d1 < -0.5 * L1 else d1)
+                            if full[2]:
+                                d2 = d2 - L2 if d2 > 0.5 * L2 else (d2 + L2 if d2 < -0.5 * L2 else d2)
+                            r2 = d0 * d0 + d1 * d1 + d2 * d2
+                            if r2 >= ra2 or b == a:
+                                continue
+                            rb = rs[b]
+                            if b < a and r2 < rb * rb:
+                                continue  # b finds a too, and b is the lower index: emitted there
+                            if P < cap:
+                                out_a[P] = a
+                                out_b[P] = b
+                            P += 1
+        return P
+
+    @_nb.njit(inline="always")
+    def _cell_gap(xa, c, lo, size, ncell, L, full):
+        """Squared distance from ``xa`` to the box of (unwrapped) cell ``c`` along one
+        dimension, and the periodic shift of that cell's image (0 when ``full``)."""
+        if full:
+            return 0.0, 0.0
+        left = lo + c * size
+        g = left - xa if xa < left else (xa - left - size if xa > left + size else 0.0)
+        return g * g, (c // ncell) * L if L > 0 else 0.0
 
     @_jit
-    def _separations(x, i_arr, j_arr, periodic, out_x, out_r):
+    def _separations(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r):
         dim = x.shape[1]
-        for k in range(i_arr.shape[0]):
+        masked = n_sel >= 0
+        for kk in range(n_sel if masked else i_arr.shape[0]):
+            k = sel[kk] if masked else kk  # the others are left as they were: nobody reads them
             i = i_arr[k]
             j = j_arr[k]
             r2 = 0.0
@@ -338,8 +355,8 @@ if _nb is not None:
 
 
 def find_pairs(x, radius, periodic):
-    """The pairs of :func:`reference.neighbours.find_pairs` (same set, sorted by ``i``)
-    from a cell list instead of a k-d tree."""
+    """The pairs of :func:`reference.neighbours.find_pairs` (the same set, ``i < j``, grouped
+    by cell instead of sorted by ``i``) from a cell list instead of a k-d tree."""
     from .neighbours import Pairs, _index_dtype
 
     x = np.ascontiguousarray(x, float)
@@ -358,38 +375,98 @@ def find_pairs(x, radius, periodic):
     ncell = np.maximum(1, np.floor(extent / cell_r)).astype(np.int64)
     ncell = np.minimum(ncell, max(1, int(round(n ** (1.0 / dim))) * 4))  # no more cells than particles need
     size = np.where(extent > 0, extent / ncell, 1.0)
-    xw = x.copy()
+    pad = 3 - dim  # loops run in 3-D; lower dimensions get one cell of zero extent
+    xw = np.zeros((n, 3))
+    xw[:, :dim] = x
     for d in range(dim):
         if periodic[d] > 0:
             xw[:, d] = np.mod(xw[:, d], periodic[d])
-    cell = _cell_coords(xw, lo, size, ncell)
-    order = np.argsort(cell, kind="stable").astype(np.int64)
-    start = np.searchsorted(cell[order], np.arange(int(np.prod(ncell)) + 1)).astype(np.int64)
-    counts = np.zeros(n, np.int64)
-    dummy = np.empty(0, np.int64)
-    _cell_pairs(xw, radius, periodic, lo, size, ncell, order, start, False, counts, dummy, dummy)
-    slots = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
-    P = int(counts.sum())
+    lo3, size3, per3 = (np.concatenate([v, fill]) for v, fill in
+                        ((lo, np.zeros(pad)), (size, np.ones(pad)), (periodic, np.zeros(pad))))
+    ncell3 = np.concatenate([ncell, np.ones(pad, np.int64)])
+    cell = _cell_coords(xw, lo3, size3, ncell3)
+    order = np.argsort(cell, kind="stable")
+    start = np.searchsorted(cell[order], np.arange(int(np.prod(ncell3)) + 1)).astype(np.int64)
+    xs, rs = np.ascontiguousarray(xw[order]), radius[order]
+    # one pass into buffers sized from the last search's pairs per particle (a second
+    # pass only when they do not fit)
+    cap = int(_PAIRS_PER_PARTICLE.get(dim, 64.0) * 1.25 * n) + 16
+    while True:
+        a_, b_ = np.empty(cap, np.int64), np.empty(cap, np.int64)
+        P = _cell_pairs(xs, rs, per3, lo3, size3, ncell3, start, a_, b_)
+        if P <= cap:
+            break
+        cap = P
+    _PAIRS_PER_PARTICLE[dim] = P / n
+    oa, ob = order[a_[:P]], order[b_[:P]]
+    i, j = np.minimum(oa, ob), np.maximum(oa, ob)
     itype = _index_dtype(n)
-    i = np.empty(P, np.int64)
-    j = np.empty(P, np.int64)
-    _cell_pairs(xw, radius, periodic, lo, size, ncell, order, start, True, slots, i, j)
     i, j = i.astype(itype), j.astype(itype)
     x_ij, r_ij = np.empty((dim, P)), np.empty(P)
-    _separations(x, i, j, periodic, x_ij, r_ij)
+    _separations(x, i, j, _ALL, -1, periodic, x_ij, r_ij)
     return Pairs(i, j, x_ij, r_ij)
 
 
-def separations(x, i, j, periodic, out_x, out_r):
-    _separations(np.ascontiguousarray(x, float), i, j, np.ascontiguousarray(periodic, float), out_x, out_r)
+_ALL = np.empty(0, np.int64)  # no selection: every pair (n_sel = -1)
+
+
+def _sel(pairs):
+    """The loops' (selection, count) arguments: all pairs, or those of ``pairs.sel``."""
+    return (_ALL, -1) if pairs.sel is None else (pairs.sel, pairs.sel.shape[0])
+
+
+def separations(x, i, j, periodic, out_x, out_r, sel=None):
+    """Pair geometry in place; with ``sel`` (pair indices) only for those pairs."""
+    _separations(np.ascontiguousarray(x, float), i, j, *((_ALL, -1) if sel is None else (sel, sel.shape[0])),
+                 np.ascontiguousarray(periodic, float), out_x, out_r)
     return out_x, out_r
+
+
+if _nb is not None:
+    @_jit
+    def _touching(i_arr, j_arr, on):
+        out = np.empty(i_arr.shape[0], np.int64)
+        n_sel = 0
+        for k in range(i_arr.shape[0]):
+            if on[i_arr[k]] or on[j_arr[k]]:
+                out[n_sel] = k
+                n_sel += 1
+        return out[:n_sel]
+
+
+def touching(pairs, on):
+    """Indices of the pairs with an end where ``on`` (bool per extended particle) is set."""
+    return _touching(pairs.i, pairs.j, on)
+
+
+if _nb is not None:
+    @_jit
+    def _pair_min(i_arr, j_arr, sel, n_sel, parent, values, src, out):
+        masked = n_sel >= 0
+        for kk in range(n_sel if masked else i_arr.shape[0]):
+            k = sel[kk] if masked else kk
+            i = i_arr[k]
+            j = j_arr[k]
+            pi = parent[i]
+            pj = parent[j]
+            if src[pj] and values[pj] < out[pi]:
+                out[pi] = values[pj]
+            if src[pi] and values[pi] < out[pj]:
+                out[pj] = values[pi]
+
+
+def pair_min(pairs, parent, values, src, out):
+    """``out[i] = min(out[i], values[j])`` over the pairs' neighbours ``j`` with ``src[j]``
+    (real-particle arrays; ``parent`` maps extended indices), in place."""
+    _pair_min(pairs.i, pairs.j, *_sel(pairs), parent, values, src, out)
+    return out
 
 
 def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     """Pair parts of ``rho`` and ``-d rho/d h`` (self terms added by the caller), as
     :func:`reference.density.density_sums`."""
     b, n, coef = kernel_table(kernel)
-    return _density(pairs.i, pairs.j, pairs.r_ij, np.ascontiguousarray(m_ext, float),
+    return _density(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
                     np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
                     _is_m4(kernel), b, n, coef)
 
@@ -401,7 +478,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
     empty = np.empty(0)
     viscous = viscosity is not None
     form = 0 if (not viscous or viscosity.form == "monaghan97") else 1
-    return _forces(pairs.i, pairs.j, pairs.r_ij, pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
+    return _forces(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
                    inv_h, dnorm, fP, m, c, rho, h,
                    empty if alpha is None else np.ascontiguousarray(alpha, float),
                    0.0 if alpha_const is None else float(alpha_const),
@@ -412,7 +489,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef = kernel_table(kernel)
-    return _gradients(pairs.i, pairs.j, pairs.r_ij, pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
+    return _gradients(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
                       m, h, float(kernel.sigma), int(kernel.dim), _is_m4(kernel), b, n, coef)
 
 
@@ -434,4 +511,6 @@ def warm_up() -> float:
     for visc in (None, Viscosity()):
         force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, visc)
     gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
+    pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64))
+    separations(x, pairs.i, pairs.j, np.zeros(1), pairs.x_ij, pairs.r_ij, sel=touching(pairs, np.ones(8, bool)))
     return time.perf_counter() - t0

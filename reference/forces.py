@@ -84,6 +84,7 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         a, du, duv, v_sig_ext = fast.force_sums(kernel, pairs, ext.v, p, inv_h, rows["dnorm"], fP, m, c, rho, h,
                                                 rows.get("alpha"), alpha_const, balsara, viscosity)
         return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
+    pairs = pairs.compact()
     K = {name: k for k, name in enumerate(rows)}
     props = np.vstack(list(rows.values()))[:, p]
     a = np.zeros((n_ext, dim))

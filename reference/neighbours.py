@@ -23,15 +23,27 @@ class Pairs:
     x_ij : ndarray, shape (dim, P), ``x_i - x_j`` (minimum image); one contiguous row
         per dimension, as the pair loops read it
     r_ij : ndarray, shape (P,)
+    sel : ndarray of int, or None: the indices of the pairs that count (individual time
+        steps: those touching an active particle; the compiled loops visit only these,
+        the NumPy code takes them out as a list of their own with :meth:`compact`)
     """
 
     i: np.ndarray
     j: np.ndarray
     x_ij: np.ndarray
     r_ij: np.ndarray
+    sel: np.ndarray | None = None
 
     def __len__(self):
         return int(self.i.size)
+
+    def subset(self, keep) -> "Pairs":
+        """The pairs where ``keep`` (bool, shape (P,)) is set, geometry included."""
+        return Pairs(self.i[keep], self.j[keep], self.x_ij[:, keep], self.r_ij[keep])
+
+    def compact(self) -> "Pairs":
+        """The pairs that count (see ``sel``) as a list of their own."""
+        return self if self.sel is None else self.subset(self.sel)
 
     def refresh(self, x, periodic):
         """Recompute the geometry of the same pairs at new positions ``x`` (in place)."""

@@ -10,20 +10,22 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from . import eos
 from .density import DensityError, NeighbourCache, compute_density, signed_density_ratio, velocity_gradients
 from .domain import Domain
-from .forces import compute_derivatives
+from .forces import Derivatives, compute_derivatives
 from .kernels import get_kernel
+from .timebins import Timeline, TimestepCollapse
 from .viscosity import Viscosity
 
 __all__ = ["Config", "State", "Simulation", "SimulationError", "RunResult"]
 
 FORMULATIONS = ("entropy", "energy")
+TIMESTEPS = ("global", "individual")
 
 
 class SimulationError(RuntimeError):
@@ -48,6 +50,8 @@ class Config:
     fault: str | None = None     # negative controls only: see reference.forces.FAULTS
     backend: str = "auto"        # pair sums: "numpy" (the reference), "numba" (compiled), "auto"
     predict_h: bool = True       # start each step's h iteration from the continuity equation's h
+    timesteps: str = "global"    # "global": one step for all; "individual": power-of-two bins (reference.timebins)
+    timestep_limiter: bool = True  # individual steps: Saitoh & Makino's limiter (off only to show why)
 
     def __post_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -60,6 +64,8 @@ class Config:
             raise ValueError(f"eta must be positive, got {self.eta}")
         if self.backend not in ("auto", "numpy", "numba"):
             raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
+        if self.timesteps not in TIMESTEPS:
+            raise ValueError(f"timesteps must be 'global' or 'individual', got {self.timesteps!r}")
 
 
 @dataclass
@@ -162,7 +168,10 @@ class Simulation:
         self._dt_prev = None
         self.h_iterations = 0
         self.neighbour_builds = 0
+        self.particle_updates = 0  # particle steps completed (N per global step)
         self._h_rate_prev = None  # (d ln h/dt, dt) of the last step, for the second-order h guess
+        self.div_v = self.curl_v = self.shear2_v = self.R_cd = None  # the switches' gradients
+        self._pairs = None  # the pairs the last density pass summed
         zeros = np.zeros(n)
         self.state = State(t=float(t), x=x, v=np.array(v, dtype=float), m=m, h=np.asarray(h, float).copy(),
                            A=zeros.copy(), u=zeros.copy(), rho=zeros.copy(), P=zeros.copy(), c=zeros.copy(),
@@ -180,12 +189,25 @@ class Simulation:
         self.derivs = self._derivatives(s)
 
     # -- one evaluation --------------------------------------------------------------
-    def _density(self, s: State):
+    @property
+    def skin(self) -> float:
+        return {1: 0.3, 2: 0.2, 3: 0.15}[self.domain.dim] if self.config.skin is None else self.config.skin
+
+    def neighbour_cache(self) -> NeighbourCache:
+        """The current neighbour list (built at the current state if there is none)."""
+        if self._cache is None:
+            s = self.state
+            self._cache = NeighbourCache.build(self.domain, s.x, s.v, s.h, self.skin, backend=self.backend)
+            self.neighbour_builds += 1
+        return self._cache
+
+    def _density(self, s: State, active=None):
+        """Density, ``h`` and ``f`` of every particle, or only of ``active`` ones (bool (N,);
+        the others keep theirs and the pairs summed are kept for the forces)."""
         cfg = self.config
-        skin = {1: 0.3, 2: 0.2, 3: 0.15}[s.dim] if cfg.skin is None else cfg.skin
         res = compute_density(self.kernel, self.domain, s.x, s.v, s.m, s.h, eta=cfg.eta, fixed_h=cfg.fixed_h,
-                              tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=skin, cache=self._cache,
-                              backend=self.backend)
+                              tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=self.skin, cache=self._cache,
+                              backend=self.backend, active=active)
         if res.cache is not self._cache:
             self.neighbour_builds += 1
         self._cache = res.cache
@@ -194,8 +216,14 @@ class Simulation:
         if self.unconverged_ids.size:
             self.unconverged_seen = np.union1d(getattr(self, "unconverged_seen", np.empty(0, np.uint64)),
                                                self.unconverged_ids)
-        s.rho, s.h, s.f = res.rho, res.h, res.f
-        self.drho_dh = res.drho_dh
+        self._pairs = res.pairs
+        if active is None:
+            s.rho, s.h, s.f = res.rho, res.h, res.f
+            self.drho_dh = res.drho_dh
+        else:
+            for name, value in (("rho", res.rho), ("h", res.h), ("f", res.f)):
+                getattr(s, name)[active] = value[active]
+            self.drho_dh[active] = res.drho_dh[active]
 
     def _eos(self, s: State):
         if self.config.formulation == "entropy":
@@ -205,23 +233,41 @@ class Simulation:
         s.P = eos.pressure_from_entropy(s.A, s.rho, self.gamma)
         s.c = eos.sound_speed(s.P, s.rho, self.gamma)
 
-    def _derivatives(self, s: State):
+    def _derivatives(self, s: State, active=None):
+        """The derivatives of every particle, or (``active``, bool (N,)) those of the active
+        ones over the pairs the last density pass summed, merged into :attr:`derivs`."""
         visc = self.viscosity
-        self.div_v = self.curl_v = self.shear2_v = self.R_cd = None
+        cache = self._cache if active is None else replace(self._cache, pairs=self._pairs)
         balsara = None
         if visc is not None and visc.needs_gradients:
-            self.div_v, self.curl_v, self.shear2_v = velocity_gradients(self.kernel, self._cache.pairs,
-                                                                        self._cache.ext, s.m, s.rho, s.h,
-                                                                        backend=self.backend)
-            if visc.switch == "cullen_dehnen":
-                self.R_cd = signed_density_ratio(self.kernel, self._cache.pairs, self._cache.ext, s.m, s.rho,
-                                                 s.h, np.sign(self.div_v))
+            grads = velocity_gradients(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, backend=self.backend)
+            R = (signed_density_ratio(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h,
+                                      np.sign(self._merge(self.div_v, grads[0], active)))
+                 if visc.switch == "cullen_dehnen" else None)
+            self.div_v, self.curl_v, self.shear2_v = (self._merge(old, new, active) for old, new in
+                                                      zip((self.div_v, self.curl_v, self.shear2_v), grads))
+            self.R_cd = self._merge(self.R_cd, R, active)
             if visc.switch == "balsara":
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)
-        return compute_derivatives(self.kernel, self._cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
-                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
-                                   antisymmetric=self.config.antisymmetric, fault=self.config.fault,
-                                   backend=self.backend)
+        else:
+            self.div_v = self.curl_v = self.shear2_v = self.R_cd = None
+        new = compute_derivatives(self.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
+                                  alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
+                                  antisymmetric=self.config.antisymmetric, fault=self.config.fault,
+                                  backend=self.backend)
+        if active is None:
+            return new
+        return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), active)
+                              for k in Derivatives.__dataclass_fields__})
+
+    @staticmethod
+    def _merge(old, new, active):
+        """``new`` where ``active`` (all of it when None), ``old`` elsewhere."""
+        if active is None or new is None or old is None:
+            return new
+        out = old.copy()
+        out[active] = new[active]
+        return out
 
     def evaluate(self, s: State | None = None):
         """Density, EOS and derivatives of ``s`` (the current state by default)."""
@@ -249,33 +295,36 @@ class Simulation:
     def restore(self, arrays: dict):
         """Continue from :meth:`restart_arrays` (the neighbour list is rebuilt at the next
         step, as it is after every output of the uninterrupted run)."""
-        from .forces import Derivatives
-
         st = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("state/")}
         st["t"] = float(st["t"])
         self.state = State(**{k: (st[k] if k == "t" else np.array(st[k])) for k in State.__dataclass_fields__})
         self.derivs = Derivatives(**{k: np.array(arrays[f"derivs/{k}"]) for k in Derivatives.__dataclass_fields__})
         for k in self._AUX:
             setattr(self, k, np.array(arrays[f"aux/{k}"]) if f"aux/{k}" in arrays else None)
-        self._dt_prev = float(arrays["aux/_dt_prev"]) if "aux/_dt_prev" in arrays else None
+        dt_prev = np.array(arrays["aux/_dt_prev"]) if "aux/_dt_prev" in arrays else None
+        # a number with global steps, one per particle with individual ones
+        self._dt_prev = float(dt_prev) if dt_prev is not None and dt_prev.ndim == 0 else dt_prev
         self._h_rate_prev = ((np.array(arrays["aux/_h_rate"]), float(arrays["aux/_h_rate_dt"]))
                              if "aux/_h_rate" in arrays else None)
         self._cache = None
 
     # -- time integration ------------------------------------------------------------
     def timestep(self) -> float:
-        """``dt = cfl min(h / v_sig)``, and ``0.5 sqrt(h / |a|)`` for large accelerations."""
+        """The global step: the smallest of :meth:`particle_timesteps`."""
+        return float(np.min(self.particle_timesteps()))
+
+    def particle_timesteps(self) -> np.ndarray:
+        """Each particle's ``dt_i = cfl h_i / v_sig_i``, and ``0.5 sqrt(h_i / |a_i|)`` for
+        large accelerations (and ``0.5 u_i / |du_i/dt|`` for cooling in the energy form)."""
         s, d = self.state, self.derivs
-        dt = self.config.cfl * np.min(s.h / np.maximum(d.v_sig, 1e-300))
+        dt = self.config.cfl * (s.h / np.maximum(d.v_sig, 1e-300))
         amax = np.sqrt(np.einsum("nd,nd->n", d.a, d.a))
         with np.errstate(divide="ignore"):
-            dt_a = 0.5 * np.min(np.sqrt(s.h / np.where(amax > 0, amax, np.nan))) if np.any(amax > 0) else np.inf
-        dt = min(dt, dt_a if np.isfinite(dt_a) else np.inf)
-        if self.config.formulation == "energy":
-            cooling = d.du_dt < 0
-            if np.any(cooling):
-                dt = min(dt, 0.5 * np.min(s.u[cooling] / -d.du_dt[cooling]))
-        return float(dt)
+            dt = np.minimum(dt, np.where(amax > 0, 0.5 * np.sqrt(s.h / np.where(amax > 0, amax, 1.0)), np.inf))
+            if self.config.formulation == "energy":
+                cooling = d.du_dt < 0
+                dt = np.where(cooling, np.minimum(dt, 0.5 * s.u / np.where(cooling, -d.du_dt, 1.0)), dt)
+        return dt
 
     def step(self, dt: float):
         """One kick-drift-kick step of length ``dt``."""
@@ -311,6 +360,7 @@ class Simulation:
             self._div_prev, self._dt_prev = self.div_v, dt
         s.t += dt
         self.derivs = new
+        self.particle_updates += s.n
 
     def _predicted_h(self, s: State, d, dt: float):
         """The first guess of the next ``h``: ``dh/dt = -(h / (nu rho)) d rho/dt`` (from
@@ -346,19 +396,25 @@ class Simulation:
         snapshots = []
         good = self.state.copy()
         stopped = None
+        line = None  # individual steps: the timeline of the current output interval
         while self.state.t < t_end * (1 - 1e-14):
-            dt = self.timestep()
             nxt = targets[0] if targets else t_end
-            if self.state.t + dt >= nxt * (1 - 1e-12):
-                dt = nxt - self.state.t
-            elif self.state.t + 2 * dt > nxt:
-                dt = 0.5 * (nxt - self.state.t)
-            if not (dt > 1e-12 * t_end) or not math.isfinite(dt):
-                stopped = f"time step collapsed to {dt:.3g} at t = {self.state.t:.6g}"
-                break
             try:
-                self.step(dt)
-            except DensityError as exc:
+                if self.config.timesteps == "individual":
+                    if line is None or line.done:
+                        line = Timeline(self, self.state.t, nxt)
+                    dt = line.advance()
+                else:
+                    dt = self.timestep()
+                    if self.state.t + dt >= nxt * (1 - 1e-12):
+                        dt = nxt - self.state.t
+                    elif self.state.t + 2 * dt > nxt:
+                        dt = 0.5 * (nxt - self.state.t)
+                    if not (dt > 1e-12 * t_end) or not math.isfinite(dt):
+                        stopped = f"time step collapsed to {dt:.3g} at t = {self.state.t:.6g}"
+                        break
+                    self.step(dt)
+            except (DensityError, TimestepCollapse) as exc:
                 stopped = f"{exc} at t = {self.state.t:.6g} (step {steps + 1})"
                 self.state = good.copy()  # the failed step left a half-updated state
                 break
@@ -370,7 +426,7 @@ class Simulation:
                 break
             self._record(record, steps, dt)
             good = s.copy()
-            if targets and abs(s.t - targets[0]) <= 1e-12 * t_end:
+            if targets and (line.done if line is not None else abs(s.t - targets[0]) <= 1e-12 * t_end):
                 targets.pop(0)
                 if on_output is not None:
                     snapshots.append(on_output(s))

@@ -96,10 +96,10 @@ class Viscosity:
             new = (alpha + dt * (source + self.alpha_min / tau)) / (1.0 + dt / tau)
             return np.clip(new, self.alpha_min, self.alpha_max)
         if self.switch == "cullen_dehnen":
-            if div_prev is None or dt_prev is None or dt_prev <= 0:
+            if div_prev is None or dt_prev is None:
                 ddiv = np.zeros_like(div)
-            else:
-                ddiv = (div - div_prev) / dt_prev
+            else:  # dt_prev per particle with individual time steps (0: no previous step)
+                ddiv = np.where(dt_prev > 0, (div - div_prev) / np.where(dt_prev > 0, dt_prev, 1.0), 0.0)
             if shear2 is not None and R is not None:  # Cullen & Dehnen (2010) eq. 18
                 lim = (2.0 * (1.0 - np.clip(R, -1.0, 1.0)) ** 4 * div) ** 2
                 xi = lim / (lim + shear2 + 1e-300)

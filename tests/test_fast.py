@@ -122,8 +122,8 @@ def test_warm_up_reports_compile_time():
                                                    (2, 30, True, 1.0), (3, 27, True, 1.0)])
 def test_cell_list_finds_the_same_pairs_as_the_tree(dim, n, periodic, spread):
     """The compiled cell-list search against cKDTree: the same unordered pairs with
-    r < max(radius_i, radius_j), grouped by i, with the same separations; boxes of fewer
-    than three cells per side (each cell visited once) included."""
+    r < max(radius_i, radius_j) (i < j, in cell order), with the same separations; boxes of
+    fewer than three cells per side (each cell visited once) included."""
     from reference.neighbours import find_pairs
 
     rng = np.random.default_rng(dim * 1000 + n)
@@ -132,7 +132,7 @@ def test_cell_list_finds_the_same_pairs_as_the_tree(dim, n, periodic, spread):
     rad = np.minimum(base * np.exp(np.log(spread) * rng.random(n)), 0.45)
     L = np.ones(dim) if periodic else np.zeros(dim)
     a, b = find_pairs(x, rad, L), fast.find_pairs(x, rad, L)
-    assert len(b) > 0 and np.all(b.i < b.j) and np.all(np.diff(b.i) >= 0)
+    assert len(b) > 0 and np.all(b.i < b.j) and len(set(zip(b.i.tolist(), b.j.tolist()))) == len(b)
     ka = dict(zip(zip(a.i.tolist(), a.j.tolist()), a.r_ij))
     kb = dict(zip(zip(b.i.tolist(), b.j.tolist()), b.r_ij))
     assert ka.keys() == kb.keys()

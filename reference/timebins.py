@@ -1,0 +1,227 @@
+"""Individual time steps: power-of-two bins on an integer timeline, as in GADGET and SWIFT,
+with the time-step limiter of Saitoh & Makino (2009, ApJ 697, L99).
+
+Each interval between outputs is a timeline of ``TICKS = 2^40`` ticks. A particle's step
+is ``2^b`` ticks, ``b`` the largest with ``2^b`` ticks within its own CFL step
+(:meth:`Simulation.particle_timesteps`) and its start a multiple of ``2^b``, so every
+step ends on the interval's end and particles of one bin are active together. A step is
+the kick-drift-kick of the global integrator, per particle:
+
+    start (tick t0, length L):   v_half = v + L/2 a,   Q_half = Q + L/2 dQ/dt     (Q: A or u)
+    every sub-step (all):         x += dt v_half       (the drift to the next active time)
+    end (t0 + L, active ones):   density, forces at t0 + L; v = v_half + L/2 a_new, ...
+
+Only the active particles' densities, ``h``, gradients and forces are summed (over the
+pairs touching them); their inactive neighbours enter with the state predicted at the
+current time from their last kick: ``v = v_half + a (t - t_mid)``, ``Q`` alike, and
+``rho``, ``h`` from the continuity equation (``d ln rho/dt = rho (du/dt)_ad / P``,
+``h ∝ rho^(-1/nu)``).
+
+The limiter (Saitoh & Makino 2009): no particle's step more than ``2^LIMIT_BINS = 4``
+times a neighbour's (within the search radius). They found a factor 4 indistinguishable
+from shared steps in a Sedov blast into cold gas, and larger factors wrong: a sleeping
+particle ahead of the shock keeps its long step, is hit between its kicks and its late,
+huge kick breaks energy conservation. At a step's start the bin obeys the limit against
+the neighbours' current steps; a sleeping neighbour with a step more than 4 times the new
+one is woken: its step is cut to end when the particle that woke it is next active (its
+first half-kick and drift corrected to the shorter step).
+
+What is conserved changes: an active particle's pair forces act on it now and on its
+inactive neighbours only at their own next kicks, computed then from other positions, so
+momentum and energy are conserved to the integrator's error, not to round-off. The global
+mode (``Config.timesteps = "global"``) keeps exact momentum conservation and
+time-reversibility for the checks that need them.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["Timeline", "TICKS", "LIMIT_BINS", "TimestepCollapse"]
+
+MAX_BIN = 40
+TICKS = 2**MAX_BIN
+LIMIT_BINS = 2  # a step at most 2^2 = 4 times a neighbour's (Saitoh & Makino 2009)
+
+
+class TimestepCollapse(ArithmeticError):
+    """A particle's step fell below one tick of the timeline."""
+
+
+def aligned_bin(T):
+    """The largest ``b <= MAX_BIN`` with ``T`` a multiple of ``2^b`` (ticks, int64 array)."""
+    T = np.asarray(T, np.int64)
+    low = T & -T  # lowest set bit (0 for T = 0)
+    return np.where(T == 0, MAX_BIN, np.log2(np.maximum(low, 1)).astype(np.int64))
+
+
+class Timeline:
+    """One output interval ``[t_a, t_b]`` of a :class:`~reference.simulation.Simulation`
+    run with individual steps; :meth:`advance` moves to the next time some particle is
+    active. The simulation's state is, after each call, every particle at the current time
+    (the inactive ones predicted), and all particles are synchronised at ``t_b``."""
+
+    def __init__(self, sim, t_a: float, t_b: float):
+        self.sim = sim
+        self.t_a, self.t_b = float(t_a), float(t_b)
+        self.unit = (self.t_b - self.t_a) / TICKS
+        s = sim.state
+        n = s.n
+        self.T = 0
+        self.t0 = np.zeros(n, np.int64)   # tick of each particle's last kick
+        self.t1 = np.zeros(n, np.int64)   # tick its step ends
+        self.v_half = s.v.copy()
+        self.Q_half = self._Q(s).copy()
+        self.h0, self.rho0 = s.h.copy(), s.rho.copy()
+        self.lnrho_rate = np.zeros(n)
+        if not isinstance(sim._dt_prev, np.ndarray):  # the switches' history per particle
+            sim._dt_prev = np.full(n, sim._dt_prev if sim._dt_prev is not None else 0.0)
+        self._start(np.ones(n, bool), spread=True)
+
+    # -- bookkeeping ------------------------------------------------------------------
+    def time(self, T) -> float:
+        return self.t_b if T == TICKS else self.t_a + T * self.unit
+
+    def _Q(self, s):
+        return s.u if self.sim.config.formulation == "energy" else s.A
+
+    def _dQ(self, d):
+        return d.du_dt if self.sim.config.formulation == "energy" else d.dA_dt
+
+    def _t_mid(self):
+        return self.t_a + 0.5 * (self.t0 + self.t1) * self.unit
+
+    def bins(self) -> np.ndarray:
+        """Each particle's current step as ``floor(log2(ticks))``."""
+        return np.log2(self.t1 - self.t0).astype(np.int64)
+
+    def _neighbour_min(self, pairs, values, src=None, empty=MAX_BIN + LIMIT_BINS):
+        """``min`` of ``values`` over each particle's neighbours in ``pairs`` (those in
+        ``src`` only, when given; ``empty`` where there are none)."""
+        parent = self.sim._cache.ext.parent
+        out = np.full(values.shape[0], empty, np.int64)
+        src = np.ones(values.shape[0], bool) if src is None else src
+        if self.sim.backend == "numba":
+            from . import fast
+
+            return fast.pair_min(pairs, parent, values, src, out)
+        pairs = pairs.compact()
+        pi, pj = parent[pairs.i], parent[pairs.j]
+        np.minimum.at(out, pi[src[pj]], values[pj][src[pj]])
+        np.minimum.at(out, pj[src[pi]], values[pi][src[pi]])
+        return out
+
+    # -- a step's start and end ----------------------------------------------------------
+    def _start(self, act, spread=False):
+        """Bins, first half-kicks and predictors of the particles ``act`` starting a step at ``T``."""
+        sim, s, d = self.sim, self.sim.state, self.sim.derivs
+        T = self.T
+        ticks = sim.particle_timesteps()[act] / self.unit
+        if not np.all(ticks >= 1.0):  # also NaN
+            raise TimestepCollapse(f"time step collapsed to {np.nanmin(ticks) * self.unit:.3g}")
+        b = np.minimum(np.floor(np.log2(ticks)).astype(np.int64), aligned_bin(T))
+        new = self.bins() if np.any(~act) else np.zeros(s.n, np.int64)
+        new[act] = b
+        pairs = sim.neighbour_cache().pairs if spread else sim._pairs
+        limited = sim.config.timestep_limiter
+        for _ in range(MAX_BIN if spread and limited else 1 if limited else 0):  # at the interval's start: spread it fully
+            lim = self._neighbour_min(pairs, new) + LIMIT_BINS
+            capped = act & (new > lim)
+            if not np.any(capped):
+                break
+            new[capped] = lim[capped]
+        b = new[act]
+        L = np.left_shift(np.int64(1), b)
+        self.t0[act], self.t1[act] = T, T + L
+        half = 0.5 * L * self.unit
+        self.v_half[act] = s.v[act] + half[:, None] * d.a[act]
+        self.Q_half[act] = self._Q(s)[act] + half * self._dQ(d)[act]
+        self.h0[act], self.rho0[act] = s.h[act], s.rho[act]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            adiabatic = d.du_dt[act] - d.du_dt_visc[act]
+            self.lnrho_rate[act] = np.where(s.P[act] > 0, s.rho[act] * adiabatic / s.P[act], 0.0)
+        if not spread and limited:
+            self._wake(act, new)
+
+    def _wake(self, act, new):
+        """Sleeping neighbours of the particles that just started, with steps more than
+        ``2^LIMIT_BINS`` times theirs, end their step when the one that woke them is next
+        active (Saitoh & Makino 2009)."""
+        waker = self._neighbour_min(self.sim._pairs, new, src=act, empty=MAX_BIN)
+        end = self.T + np.left_shift(np.int64(1), waker)
+        woken = ~act & (self.bins() > waker + LIMIT_BINS) & (end < self.t1)
+        if not np.any(woken):
+            return
+        d = self.sim.derivs
+        cut = 0.5 * (end[woken] - self.t1[woken]) * self.unit  # < 0: the half-kick it should have had
+        since = (self.T - self.t0[woken]) * self.unit
+        dv = cut[:, None] * d.a[woken]
+        self.v_half[woken] += dv
+        self.sim.state.x[woken] += since[:, None] * dv  # the drift so far, with the corrected v_half
+        self.Q_half[woken] += cut * self._dQ(d)[woken]
+        self.t1[woken] = end[woken]
+        self.woken = getattr(self, "woken", 0) + int(woken.sum())
+
+    # -- one sub-step ------------------------------------------------------------------
+    def advance(self) -> float:
+        """Drift everybody to the next time a particle is active, and end (and restart) the
+        steps of the active ones. Returns the time advanced."""
+        sim = self.sim
+        s, cfg = sim.state, sim.config
+        T_next = int(self.t1.min())
+        t_now, t_next = self.time(self.T), self.time(T_next)
+        dt = t_next - t_now
+        s.x = s.x + dt * self.v_half
+        if sim.domain.any_periodic:
+            sim.domain.wrap(s.x)
+        if sim.domain.any_wall:
+            sim.domain.reflect(s.x, self.v_half, sim.derivs.a)
+        self.T = T_next
+        act = self.t1 == T_next
+        # everybody predicted to t_next; the active ones' prediction is the global scheme's
+        d = sim.derivs
+        since_mid = t_next - self._t_mid()
+        s.v = self.v_half + since_mid[:, None] * d.a
+        Q = self.Q_half + since_mid * self._dQ(d)
+        since = t_next - (self.t_a + self.t0 * self.unit)
+        growth = np.clip(since * self.lnrho_rate, -0.5, 0.5)
+        s.rho = np.where(act, s.rho, self.rho0 * np.exp(growth))
+        if not cfg.fixed_h:
+            s.h = self.h0 * np.exp(-growth / s.dim)
+        self._set_Q(s, Q)
+        sim._eos(s)
+        # the active particles: density, forces, the step's last half-kick
+        sim._density(s, act)
+        sim._eos(s)
+        new = sim._derivatives(s, act)
+        L = (self.t1[act] - self.t0[act]) * self.unit
+        s.v[act] = self.v_half[act] + 0.5 * L[:, None] * new.a[act]
+        Q = self._Q(s).copy()
+        Q[act] = self.Q_half[act] + 0.5 * L * self._dQ(new)[act]
+        self._set_Q(s, Q)
+        sim._eos(s)
+        visc = sim.viscosity
+        if visc is not None and visc.time_dependent:
+            def now(a):
+                return None if a is None else a[act]
+
+            s.alpha[act] = visc.evolve_alpha(s.alpha[act], L, now(sim.div_v), now(sim.curl_v), s.c[act], s.h[act],
+                                             new.v_sig[act], now(sim._div_prev), sim._dt_prev[act],
+                                             shear2=now(sim.shear2_v), R=now(sim.R_cd))
+            sim._div_prev = sim.div_v.copy() if sim._div_prev is None else sim._merge(sim._div_prev, sim.div_v, act)
+            sim._dt_prev[act] = L
+        sim.derivs = new
+        s.t = t_next
+        sim.particle_updates += int(act.sum())
+        if T_next < TICKS:
+            self._start(act)
+        return dt
+
+    def _set_Q(self, s, Q):
+        if self.sim.config.formulation == "energy":
+            s.u = Q
+        else:
+            s.A = Q
+
+    @property
+    def done(self) -> bool:
+        return self.T == TICKS

@@ -1,0 +1,187 @@
+"""Individual time steps (reference.timebins): the active-only sums against full ones,
+the timeline's bookkeeping, the Saitoh-Makino limiter, conservation to integrator error
+and resumability."""
+import numpy as np
+import pytest
+
+from reference import runner, scenes
+from reference.simulation import Config, Simulation
+from reference.timebins import LIMIT_BINS, TICKS, Timeline, aligned_bin
+from reference.viscosity import Viscosity
+
+BACKENDS = ["numpy", "numba"]
+
+
+def _sim(dim, backend, switch="cullen_dehnen", formulation="entropy"):
+    """A perturbed periodic lattice with a velocity field (every switch has work to do)."""
+    sc = scenes.get_scene("uniform", dim=dim, n={1: 64, 2: 16, 3: 8}[dim], perturb=0.1)
+    ic = sc.initial_conditions()
+    rng = np.random.default_rng(dim)
+    v = 0.1 * rng.standard_normal(ic.x.shape)
+    cfg = Config(backend=backend, viscosity=Viscosity(switch=switch), formulation=formulation)
+    return Simulation(ic.domain, ic.x, v, ic.m, ic.h, ic.gamma, cfg, A=ic.A * (1 + 0.2 * rng.random(len(ic.m))))
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_active_sums_equal_full_sums(dim, backend):
+    """Density, h, f and every derivative of the active particles, summed over only the
+    pairs touching them, equal the full evaluation's to round-off; the inactive
+    particles' entries are left as they were."""
+    full = _sim(dim, backend)
+    part = _sim(dim, backend)
+    # move both the same way, then evaluate all (full) or a third of them (part)
+    for sim in (full, part):
+        sim.state.x = sim.state.x + 0.05 * sim.state.v * sim.state.h[:, None]
+        sim.domain.wrap(sim.state.x)
+    active = np.zeros(full.state.n, bool)
+    active[::3] = True
+    before = part.derivs.a.copy()
+    new_full = full.evaluate()
+    s = part.state
+    # the inactive particles as the integrator would predict them: here, exactly
+    for name in ("h", "rho", "f", "A"):
+        getattr(s, name)[~active] = getattr(full.state, name)[~active]
+    for name in ("div_v", "curl_v", "shear2_v"):
+        setattr(part, name, np.where(active, np.nan, getattr(full, name)))
+    part._density(s, active)
+    part._eos(s)
+    new_part = part._derivatives(s, active)
+    for name in ("rho", "h", "f", "P"):
+        a, b = getattr(full.state, name)[active], getattr(s, name)[active]
+        assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12, name
+    for name in ("a", "du_dt", "dA_dt", "v_sig"):
+        a, b = getattr(new_full, name)[active], getattr(new_part, name)[active]
+        scale = np.max(np.abs(a)) + 1e-300
+        assert np.max(np.abs(a - b)) / scale < 1e-12, name
+    assert np.array_equal(new_part.a[~active], before[~active])
+    for name in ("div_v", "curl_v", "R_cd"):
+        a, b = getattr(full, name)[active], getattr(part, name)[active]
+        assert np.max(np.abs(a - b)) <= 1e-12 * (np.max(np.abs(a)) + 1e-300), name
+
+
+def test_aligned_bin():
+    assert aligned_bin(np.array([0, 1, 2, 12, 2**39]))[0] == 40
+    assert list(aligned_bin(np.array([1, 2, 12, 2**39]))) == [0, 1, 2, 39]
+
+
+class _Watch:
+    """Checks the timeline after every sub-step: steps are powers of two starting on
+    multiples of themselves (or cut short by the limiter), and every particle that just
+    started a step has no neighbour with longer than 2^(LIMIT_BINS+1) of its step left."""
+
+    def __init__(self, sim):
+        self.sim = sim
+        self.worst = 0.0
+        self.cut = 0
+        self.substeps = 0
+
+    def __call__(self, line: Timeline):
+        self.substeps += 1
+        L = line.t1 - line.t0
+        power = (L & (L - 1)) == 0
+        assert np.all(L > 0) and np.all(line.t1 <= TICKS)
+        assert np.all((line.t0 % L == 0)[power])
+        self.cut += int((~power).sum())
+        started = line.t0 == line.T
+        if line.done or not np.any(started):
+            return
+        parent = self.sim._cache.ext.parent
+        p = self.sim._cache.pairs
+        pi, pj = parent[p.i], parent[p.j]
+        left = line.t1 - line.T
+        for a, b in ((pi, pj), (pj, pi)):
+            on = started[a]
+            ratio = left[b[on]] / L[a[on]]
+            if ratio.size:
+                self.worst = max(self.worst, float(ratio.max()))
+
+
+def _sedov(n=24, limiter=True, backend="numba"):
+    sc = scenes.get_scene("sedov", dim=2, n=n, p0=1e-6, t_end=0.02)
+    cfg = runner.make_config(sc, timesteps="individual", timestep_limiter=limiter, backend=backend)
+    return sc, runner.make_simulation(sc, cfg)
+
+
+def _watched_run(sim, t_end, watch):
+    """``sim.run`` with the timeline checked after every sub-step."""
+    advance = Timeline.advance
+
+    def checked(line):
+        dt = advance(line)
+        watch(line)
+        return dt
+
+    Timeline.advance = checked
+    try:
+        return sim.run(t_end, output_times=[0.5 * t_end, t_end])
+    finally:
+        Timeline.advance = advance
+
+
+def test_limiter_bounds_neighbour_steps():
+    """With the limiter, no particle starting a step of length L has a neighbour with
+    more than 2^(LIMIT_BINS + 1) L still to go (4 L by the rule, below 8 L for a step
+    already cut short); without it, a Sedov blast into cold gas has neighbours with
+    more than that left (measured 15 L; the same check is seen to fail)."""
+    _, sim = _sedov()
+    watch = _Watch(sim)
+    _watched_run(sim, 0.02, watch)
+    assert watch.substeps > 10 and watch.cut > 0  # sleeping particles were woken
+    assert watch.worst < 2 ** (LIMIT_BINS + 1)
+    _, off = _sedov(limiter=False)
+    watch_off = _Watch(off)
+    _watched_run(off, 0.02, watch_off)
+    assert watch_off.cut == 0 and watch_off.worst > 2 ** (LIMIT_BINS + 1)
+
+
+def test_limiter_keeps_the_blast_right():
+    """Sedov 2-D into cold gas: with the limiter the individual-step run conserves energy
+    about as well as the global one and matches its density; without it the energy is
+    wrong by far more (Saitoh & Makino 2009's failure), so the comparison can fail."""
+    results = {}
+    for name, kw in (("global", dict(timesteps="global")), ("on", dict(timesteps="individual")),
+                     ("off", dict(timesteps="individual", timestep_limiter=False))):
+        sc = scenes.get_scene("sedov", dim=2, n=24, p0=1e-6, t_end=0.02)
+        res = runner.run_scene(sc, runner.make_config(sc, backend="numba", **kw))
+        E = res.record["E_tot"]
+        results[name] = (abs(E[-1] - E[0]) / E[0], res.state)
+    dE_g, s_g = results["global"]
+    dE_on, s_on = results["on"]
+    dE_off, _ = results["off"]
+    assert dE_on < 5 * max(dE_g, 1e-4)
+    assert dE_off > 10 * dE_on
+    order = np.argsort(s_g.ids), np.argsort(s_on.ids)
+    rho_g, rho_on = s_g.rho[order[0]], s_on.rho[order[1]]
+    assert np.mean(np.abs(rho_on - rho_g)) / np.mean(rho_g) < 0.05
+
+
+@pytest.mark.parametrize("backend", BACKENDS)
+def test_individual_steps_converge_with_cfl(backend):
+    """Sod: with individual steps momentum and energy are conserved to the integrator's
+    error, not round-off; the energy error falls with the CFL factor at second order
+    (measured ratio over a halving ~4; the check asks > 2.5), and the density agrees with
+    the global-step run's."""
+    errs = []
+    for cfl in (0.2, 0.1):
+        sc = scenes.get_scene("sod", n=200, gamma=5 / 3)
+        res = runner.run_scene(sc, runner.make_config(sc, cfl=cfl, timesteps="individual", backend=backend))
+        E = res.record["E_tot"]
+        errs.append(abs(E[-1] - E[0]) / E[0])
+        glob = runner.run_scene(sc, runner.make_config(sc, cfl=cfl, backend=backend))
+        assert np.mean(np.abs(res.state.rho - glob.state.rho)) < 0.01 * np.mean(glob.state.rho)
+    assert errs[0] > 1e-9  # not conserved to round-off: the pair kicks are not simultaneous
+    assert errs[0] / errs[1] > 2.5, errs
+
+
+def test_resume_is_bit_for_bit_with_individual_steps(tmp_path):
+    """A run resumed from its middle snapshot continues exactly as the uninterrupted one
+    (every output is a synchronisation point of the timeline)."""
+    sc = scenes.get_scene("sedov", dim=2, n=16, p0=1e-6, t_end=0.02)
+    cfg = runner.make_config(sc, timesteps="individual", viscosity="cullen_dehnen", backend="numba")
+    whole = runner.run_scene(sc, cfg, out_dir=tmp_path / "a", snapshots=2)
+    runner.run_scene(sc, cfg, out_dir=tmp_path / "b", snapshots=2, t_end=0.02)
+    (tmp_path / "b" / "snapshot_0002.hdf5").unlink()
+    resumed = runner.run_scene(sc, cfg, out_dir=tmp_path / "b", snapshots=2, resume=True)
+    for name in ("x", "v", "A", "h", "rho", "alpha"):
+        assert np.array_equal(getattr(whole.state, name), getattr(resumed.state, name)), name
