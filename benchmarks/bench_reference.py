@@ -1,7 +1,7 @@
 """Throughput and memory of the reference solver (run by hand).
 
     python benchmarks/bench_reference.py            # 1e4, 1e5 in 3-D; 1-D, 2-D; Sod table
-    python benchmarks/bench_reference.py --big      # adds N = 1e6 in 3-D and its peak memory
+    python benchmarks/bench_reference.py --big      # N = 1e6 in 3-D (numba) alone, and its peak memory
 
 Prints, per case: neighbour search, density (h iteration) and force times, pair
 interactions per second per pass, and the Sod table (400, 800, 1600 per unit length).
@@ -32,7 +32,7 @@ def lattice(N, dim, seed=0):
     return np.mod(x, 1.0)
 
 
-def one_pass(N, dim, kernel="cubic"):
+def one_pass(N, dim, kernel="cubic", backend="numpy"):
     x = lattice(N, dim)
     N = len(x)
     k = get_kernel(kernel, dim)
@@ -41,20 +41,20 @@ def one_pass(N, dim, kernel="cubic"):
     v = np.random.default_rng(1).normal(0, 0.1, x.shape)
     h = k.eta * (1.0 / N) ** (1 / dim) * np.ones(N)
     t0 = time.perf_counter()
-    cache = NeighbourCache.build(dom, x, v, h, 0.1)
+    cache = NeighbourCache.build(dom, x, v, h, 0.1, backend=backend)
     t1 = time.perf_counter()
-    res = compute_density(k, dom, x, v, m, h, cache=cache)
+    res = compute_density(k, dom, x, v, m, h, cache=cache, backend=backend)
     t2 = time.perf_counter()
     P = res.rho**(5 / 3)
     c = np.sqrt(5 / 3 * P / res.rho)
     compute_derivatives(k, res.cache, m, res.rho, res.h, res.f, P, c, 5 / 3, Viscosity(),
-                        alpha=np.ones(N))
+                        alpha=np.ones(N), backend=backend)
     t3 = time.perf_counter()
     pairs = len(res.cache.pairs)
     interacting = np.count_nonzero(res.cache.pairs.r_ij < res.h[res.cache.pairs.i])
     nngb = 2 * interacting / N + 1
     dens_per_pass = (t2 - t1) / res.iterations
-    print(f"{dim}-D N={N:>8d}  ngb~{nngb:5.1f}  search {t1 - t0:6.3f} s  density {t2 - t1:6.3f} s "
+    print(f"{backend:5s} {dim}-D N={N:>8d}  ngb~{nngb:5.1f}  search {t1 - t0:6.3f} s  density {t2 - t1:6.3f} s "
           f"({res.iterations} passes)  force {t3 - t2:6.3f} s  density+force (1 pass each) "
           f"{dens_per_pass + t3 - t2:6.3f} s  {pairs / dens_per_pass:9.3e} pairs/s density, "
           f"{pairs / (t3 - t2):9.3e} pairs/s force")
@@ -93,13 +93,18 @@ def stage_skipping():
 
 def main():
     ap = argparse.ArgumentParser()
-    ap.add_argument("--big", action="store_true")
+    ap.add_argument("--big", action="store_true", help="only N = 1e6 in 3-D (compiled backend) and its peak memory")
     args = ap.parse_args()
-    for N, dim in ((10_000, 3), (100_000, 3), (100_000, 1), (100_000, 2)):
-        one_pass(N, dim)
-    if args.big:
-        one_pass(1_000_000, 3)
+    from reference import fast
+
+    fast.warm_up()
+    if args.big:  # alone, so that the peak memory is this case's
+        one_pass(1_000_000, 3, backend="numba")
         print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
+        return
+    for backend in ("numpy", "numba"):
+        for N, dim in ((10_000, 3), (100_000, 3), (100_000, 1), (100_000, 2)):
+            one_pass(N, dim, backend=backend)
     sod_table()
     stage_skipping()
 

@@ -146,7 +146,7 @@ if _nb is not None:
 
     @_jit
     def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
-                balsara, visc_form, beta, eps, viscous, m4, b, n, coef):
+                balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef):
         n_ext, dim = v_ext.shape
         a = np.zeros((n_ext, dim))
         du = np.zeros(n_ext)
@@ -198,6 +198,11 @@ if _nb is not None:
                 duv[j] += m[pi] * heat
             else:
                 vs = c[pi] + c[pj]
+            if alpha_u > 0.0:  # artificial conduction (Price 2008)
+                rho_c = 0.5 * (rho[pi] + rho[pj])
+                flow = alpha_u * np.sqrt(abs(P[pi] - P[pj]) / rho_c) * (u[pi] - u[pj]) / rho_c * 0.5 * (dWi + dWj)
+                duv[i] += m[pj] * flow
+                duv[j] -= m[pi] * flow
             si = m[pj] * T * inv_r
             sj = m[pi] * T * inv_r
             for d in range(dim):
@@ -472,7 +477,7 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
 
 
 def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
-               viscosity):
+               viscosity, conduction=0.0, u=None, P=None):
     """Pair sums of :func:`reference.forces.compute_derivatives` (per extended particle)."""
     b, n, coef = kernel_table(kernel)
     empty = np.empty(0)
@@ -484,6 +489,8 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
                    0.0 if alpha_const is None else float(alpha_const),
                    empty if balsara is None else np.ascontiguousarray(balsara, float), form,
                    viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
+                   float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
+                   empty if not conduction else np.ascontiguousarray(P, float),
                    _is_m4(kernel), b, n, coef)
 
 
@@ -510,6 +517,8 @@ def warm_up() -> float:
     density_sums(k, pairs, ones, ones * 0.3)
     for visc in (None, Viscosity()):
         force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, visc)
+    force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,
+               conduction=1.0, u=ones, P=ones)
     gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
     pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64))
     separations(x, pairs.i, pairs.j, np.zeros(1), pairs.x_ij, pairs.r_ij, sel=touching(pairs, np.ones(8, bool)))

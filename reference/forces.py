@@ -15,6 +15,16 @@ and angular momentum are conserved to round-off. With ``w_ij = v_ij . e_ij``:
 
 The adiabatic part of ``du/dt`` is ``P_i/rho_i^2 d rho_i/dt``; it is returned in both
 formulations so that the energy budget ``sum m v.a + sum m du/dt = 0`` can be checked.
+
+Artificial conduction (Price 2008, JCP 227, 10040, eq. 28; optional, ``conduction =
+alpha_u > 0``) diffuses thermal energy across contact discontinuities, where the pressure
+is continuous but ``u`` jumps:
+
+    du_i/dt += m_j alpha_u v_u (u_i - u_j) / rho_ij (dW_i + dW_j)/2,   v_u = sqrt(|P_i - P_j| / rho_ij)
+
+(``dW < 0``: heat flows from the hotter particle; the pair's two terms cancel in
+``sum m du/dt``, so energy stays conserved to round-off). It is non-adiabatic, so it is
+part of ``du_dt_visc`` (the dissipative heating) and enters ``dA/dt``.
 """
 from __future__ import annotations
 
@@ -47,7 +57,7 @@ FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch
 def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, c, gamma,
                         viscosity: Viscosity | None, alpha=None, balsara=None,
                         grad_h: bool = True, antisymmetric: bool = True, fault: str | None = None,
-                        backend: str = "numpy") -> Derivatives:
+                        backend: str = "numpy", conduction: float = 0.0, u=None) -> Derivatives:
     """Accelerations and heating of the real particles.
 
     ``viscosity=None`` skips the viscous terms entirely (isentropic scenes).
@@ -58,7 +68,8 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     (receding pairs feel viscosity as if approaching), ``entropy_from_total`` (``dA/dt``
     from the whole ``du/dt``, adiabatic part included), ``switch_inverted`` (Balsara's
     factor used as ``1 - B``). ``backend="numba"`` evaluates the same pair sums compiled
-    (:mod:`.fast`); the negative controls always run here.
+    (:mod:`.fast`); the negative controls always run here. ``conduction`` is Price's
+    ``alpha_u`` (0: no conduction term), ``u`` the specific thermal energies it needs.
     """
     if fault not in FAULTS:
         raise ValueError(f"unknown fault {fault!r}")
@@ -71,8 +82,11 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     # per-particle rows gathered once per pair end (through the parent map for ghosts);
     # a (k, N) layout keeps each gathered row contiguous
     rows = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c}
-    if viscosity is not None:
+    if viscosity is not None or conduction:
         rows.update(rho=rho, h=h)
+    if conduction:
+        rows.update(u=u, P=P)
+    if viscosity is not None:
         if viscosity.switch != "none":
             rows["alpha"] = alpha
         if balsara is not None:
@@ -82,7 +96,8 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         from . import fast
 
         a, du, duv, v_sig_ext = fast.force_sums(kernel, pairs, ext.v, p, inv_h, rows["dnorm"], fP, m, c, rho, h,
-                                                rows.get("alpha"), alpha_const, balsara, viscosity)
+                                                rows.get("alpha"), alpha_const, balsara, viscosity,
+                                                conduction=conduction, u=u, P=P)
         return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
     pairs = pairs.compact()
     K = {name: k for k, name in enumerate(rows)}
@@ -128,6 +143,12 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
             scatter_add(duv, Ij, m_i * heat)
         else:
             vs = Pi[K["c"]] + Pj[K["c"]]
+        if conduction:  # Price (2008): heat flows down the u gradient at v_u = sqrt(|dP| / rho_ij)
+            rho_bar = 0.5 * (Pi[K["rho"]] + Pj[K["rho"]])
+            v_u = np.sqrt(np.abs(Pi[K["P"]] - Pj[K["P"]]) / rho_bar)
+            flow = conduction * v_u * (Pi[K["u"]] - Pj[K["u"]]) / rho_bar * 0.5 * (dW_i + dW_j)
+            scatter_add(duv, Ii, m_j * flow)
+            scatter_add(duv, Ij, -m_i * flow)
         if antisymmetric:
             T_on_i = T_on_j = T
         else:  # broken on purpose: each side feels only its own pressure

@@ -10,7 +10,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 __all__ = ["Pairs", "find_pairs", "separations"]
 
@@ -89,6 +88,8 @@ def find_pairs(x, radius, periodic) -> Pairs:
     radius : ndarray, shape (N,)
     periodic : sequence of float, shape (dim,); box length of periodic dims, 0 otherwise
     """
+    from scipy.spatial import cKDTree  # here, not at import: the compiled backend never needs it (0.3 s)
+
     x = np.ascontiguousarray(x, dtype=float)
     n, dim = x.shape
     radius = np.asarray(radius, dtype=float)

@@ -19,15 +19,31 @@ from .scenes import end_time
 from .simulation import Config, Simulation, SimulationError
 from .viscosity import Viscosity
 
-__all__ = ["make_config", "make_simulation", "run_scene"]
+__all__ = ["make_config", "make_simulation", "run_scene", "default_timesteps"]
+
+
+def default_timesteps(scene) -> str:
+    """``individual`` for a blast into cold gas (Sedov), ``global`` elsewhere (``sphverify run
+    --timesteps auto``), as measured (benchmarks/bench_work_precision.py): in a blast the
+    hot centre's steps are orders of magnitude shorter than the cold gas's, so individual
+    steps do a fraction of the particle updates (Sedov 3-D 32^3: 17.5 per particle against
+    115, CPU 15 s against 22 s at the same L1). Where the steps differ by less than a factor
+    two (Sod: 430 updates per particle against 428 steps) every particle shares one bin and
+    the bookkeeping and the rounding of steps down to powers of two only cost (Sod 450: CPU
+    0.60 s against 0.30 s; Gresho 32^2: 256 steps against 171; Noh 2-D 32^2: 2.5 s against
+    2.2 s at this size although 95 updates per particle against 313)."""
+    return "individual" if scene.name == "sedov" else "global"
 
 
 def make_config(scene, *, kernel="cubic", viscosity: str | None = None, form="monaghan97",
-                formulation="entropy", cfl=0.25, eta=None, **kw) -> Config:
+                formulation="entropy", cfl=0.25, eta=None, timesteps="global", **kw) -> Config:
     """A :class:`Config` for ``scene``. ``viscosity`` is a switch name (``none``,
     ``balsara``, ``morris_monaghan``, ``cullen_dehnen``), ``off`` for no viscosity
     stage, or None for the scene's default (a constant-alpha viscosity where the scene
-    has shocks, no viscosity stage where it has none)."""
+    has shocks, no viscosity stage where it has none). ``timesteps``: ``global``,
+    ``individual`` or ``auto`` (:func:`default_timesteps`)."""
+    if timesteps == "auto":
+        timesteps = default_timesteps(scene)
     if viscosity is None:
         visc = Viscosity(form=form) if scene.shocks else None
     elif viscosity == "off":
@@ -35,7 +51,7 @@ def make_config(scene, *, kernel="cubic", viscosity: str | None = None, form="mo
     else:
         visc = Viscosity(form=form, switch=viscosity)
     return Config(kernel=kernel, eta=eta, formulation=formulation, viscosity=visc, cfl=cfl,
-                  fixed_h=scene.fixed_h, **kw)
+                  fixed_h=scene.fixed_h, timesteps=timesteps, **kw)
 
 
 def make_simulation(scene, config: Config) -> Simulation:

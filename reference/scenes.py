@@ -528,5 +528,77 @@ class Uniform(Scene):
         return Comparison(s, v @ e, rho, u, p, np.ones(x.shape[0], bool), *label)
 
 
+@register("square")
+@dataclass(frozen=True)
+class Square(Scene):
+    """The square test (Saitoh & Makino 2013; Hopkins 2015): a dense square (``rho_in``,
+    side 1/2) in pressure equilibrium (``p0`` everywhere) with gas of density 1 in the
+    periodic unit box, at rest or moving with ``velocity`` (diagonal: (v, v)). Equal
+    masses: the square's lattice is ``sqrt(rho_in)`` times finer (``rho_in`` 4: twice),
+    ``n`` counting the outer gas per unit length. The exact solution is the initial state
+    carried with the flow: any pressure blip at the contact and any rounding of the
+    square are the method's errors (standard SPH's spurious surface tension)."""
+
+    n: int = 32
+    rho_in: float = 4.0
+    p0: float = 2.5
+    gamma: float = 5.0 / 3.0
+    velocity: float = 0.0
+    t_end: float = 2.0
+    dim: int = 2
+    shocks = False
+
+    def __post_init__(self):
+        k = math.sqrt(self.rho_in)
+        if not (self.rho_in >= 1 and abs(k - round(k)) < 1e-12):
+            raise ValueError(f"rho_in must be a square number >= 1 (equal masses on lattices), got {self.rho_in}")
+        if self.n < 8 or self.n % 4:
+            raise ValueError(f"n must be a multiple of 4 and at least 8, got {self.n}")
+        if self.dim != 2:
+            raise ValueError("the square test is 2-D")
+
+    def inside(self, x, t):
+        """Whether points are inside the square carried to time ``t`` (periodic)."""
+        shift = np.mod(np.asarray(x, float) - self.velocity * t, 1.0)
+        return np.all((shift >= 0.25) & (shift < 0.75), axis=1)
+
+    def initial_conditions(self):
+        dom = Domain((0.0, 0.0), (1.0, 1.0), ("periodic", "periodic"))
+        outer = _lattice([self.n] * 2, dom.lower, dom.upper)
+        outer = outer[~self.inside(outer, 0.0)]
+        k = round(math.sqrt(self.rho_in))
+        inner = _lattice([k * self.n // 2] * 2, (0.25, 0.25), (0.75, 0.75))
+        x = np.concatenate([inner, outer])
+        N = x.shape[0]
+        m = np.full(N, 1.0 / self.n**2)
+        rho = np.where(self.inside(x, 0.0), self.rho_in, 1.0)
+        v = np.full_like(x, self.velocity)
+        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), self.p0 / rho**self.gamma, self.gamma)
+
+    def exact_at(self, s, t):
+        s = np.asarray(s, dtype=float)
+        return np.ones(s.shape), np.zeros(s.shape), np.full(s.shape, self.p0)
+
+    def compare(self, x, v, t):
+        """Along x through the square's centre line is not a profile: the comparison is of
+        every particle with the carried initial state (density by inside/outside)."""
+        inside = self.inside(x, t)
+        s = np.mod(x[:, 0] - self.velocity * t, 1.0)
+        rho = np.where(inside, self.rho_in, 1.0)
+        return Comparison(s, v[:, 0] - self.velocity, rho, np.zeros(x.shape[0]), np.full(x.shape[0], self.p0),
+                          np.ones(x.shape[0], bool), "x (comoving)", "v_x - v_square")
+
+
+def square_measures(scene, x, P, ids, t, n_inner):
+    """The square test's two numbers: the pressure blip, ``max |P/p0 - 1|`` (the contact's,
+    as the rest is uniform), and the deformation, the fraction of the square's particles
+    (ids ``1..n_inner``, as the scene numbers them) now outside the carried square plus
+    the outer gas's particles now inside it, over the square's count."""
+    inside = scene.inside(x, t)
+    mine = np.asarray(ids) <= n_inner
+    misplaced = np.count_nonzero(mine & ~inside) + np.count_nonzero(~mine & inside)
+    return {"pressure_blip": float(np.max(np.abs(P / scene.p0 - 1.0))), "deformation": misplaced / n_inner}
+
+
 def end_time(scene) -> float:
     return float(getattr(scene, "end_time", None) or scene.t_end)

@@ -52,6 +52,7 @@ class Config:
     predict_h: bool = True       # start each step's h iteration from the continuity equation's h
     timesteps: str = "global"    # "global": one step for all; "individual": power-of-two bins (reference.timebins)
     timestep_limiter: bool = True  # individual steps: Saitoh & Makino's limiter (off only to show why)
+    conduction: float = 0.0      # artificial conduction alpha_u (Price 2008); 0: none
 
     def __post_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -64,6 +65,8 @@ class Config:
             raise ValueError(f"eta must be positive, got {self.eta}")
         if self.backend not in ("auto", "numpy", "numba"):
             raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
+        if not (self.conduction >= 0 and math.isfinite(self.conduction)):
+            raise ValueError(f"conduction (alpha_u) must be a finite number >= 0, got {self.conduction}")
         if self.timesteps not in TIMESTEPS:
             raise ValueError(f"timesteps must be 'global' or 'individual', got {self.timesteps!r}")
 
@@ -254,7 +257,7 @@ class Simulation:
         new = compute_derivatives(self.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
                                   antisymmetric=self.config.antisymmetric, fault=self.config.fault,
-                                  backend=self.backend)
+                                  backend=self.backend, conduction=self.config.conduction, u=s.u)
         if active is None:
             return new
         return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), active)

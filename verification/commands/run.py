@@ -10,7 +10,7 @@ from verification.cli import UsageError, parse_integer, parse_number
 
 def add_parser(sub):
     p = sub.add_parser("run", help="run a scene with the reference solver")
-    p.add_argument("scene", help="sod, sedov, noh, gresho, soundwave or uniform")
+    p.add_argument("scene", help="sod, sedov, noh, gresho, square, soundwave or uniform")
     p.add_argument("--n", default=None,
                    help="particles per unit length along one dimension (sod: in the dense state; SWIFT's current "
                         "SodShock_1D makeIC.py makes 800 + 100 particles: --n 800)")
@@ -24,7 +24,13 @@ def add_parser(sub):
     p.add_argument("--backend", default="auto", choices=("auto", "numpy", "numba"),
                    help="pair sums: numba (compiled, the default when numba imports), numpy (the reference "
                         "code itself), auto")
+    p.add_argument("--timesteps", default="auto", choices=("auto", "global", "individual"),
+                   help="one step for all particles (global), power-of-two bins per particle with the "
+                        "Saitoh-Makino limiter (individual), or auto (default): individual for a blast into cold gas "
+                        "(sedov), global elsewhere (measured faster there)")
     p.add_argument("--cfl", default="0.25", help="Courant factor in (0, 2] (default 0.25)")
+    p.add_argument("--conduction", default="0", help="artificial conduction alpha_u (Price 2008), 0 to 10; "
+                                                     "default 0 (none)")
     p.add_argument("--layout", default=None, help="sod only: periodic (SWIFT) or walls (PySPH)")
     p.add_argument("--lattice", default=None, help="cubic or glass (sedov, noh, gresho, uniform)")
     p.add_argument("--eta", default=None, help="h = eta (m/rho)^(1/dim), h the support radius (default: the kernel's)")
@@ -63,6 +69,9 @@ def run(args):
     cfl = parse_number(args.cfl, "--cfl")
     if not 0 < cfl <= 2:
         raise UsageError(f"--cfl must be in (0, 2], got {args.cfl!r}")
+    conduction = parse_number(args.conduction, "--conduction")
+    if not 0 <= conduction <= 10:
+        raise UsageError(f"--conduction must be between 0 and 10, got {args.conduction!r}")
     eta = parse_number(args.eta, "--eta")
     if eta is not None and not 0.5 <= eta <= 20:
         raise UsageError(f"--eta must be between 0.5 and 20 (support radius over spacing), got {args.eta!r}")
@@ -73,7 +82,8 @@ def run(args):
             raise UsageError(f"--{k} does not apply to scene {args.scene}")
     scene = scenes.get_scene(args.scene, **{k: v for k, v in params.items() if k in known})
     config = runner.make_config(scene, kernel=args.kernel, viscosity=args.viscosity, form=args.viscosity_form,
-                                formulation=args.formulation, cfl=cfl, eta=eta, backend=args.backend)
+                                formulation=args.formulation, cfl=cfl, eta=eta, backend=args.backend,
+                                timesteps=args.timesteps, conduction=conduction)
     out = args.out or f"runs/{args.scene}"
     _check_memory(scene, force=args.force)
     _check_out(out, resume=args.resume, overwrite=args.overwrite)
@@ -89,7 +99,8 @@ def run(args):
     bar.close()
     summary = {"scene": scene.name, "params": scene.params(), "kernel": config.kernel,
                "viscosity": None if config.viscosity is None else config.viscosity.switch,
-               "formulation": config.formulation, "n": result.state.n, "steps": result.steps,
+               "formulation": config.formulation, "timesteps": config.timesteps, "n": result.state.n,
+               "steps": result.steps, "particle_updates": result.simulation.particle_updates,
                "wall_s": result.wall_s, "t_end": result.state.t, "out": str(out),
                "neighbour_builds": result.neighbour_builds,
                "h_unconverged_ids": [int(i) for i in result.unconverged_ids[:100]],

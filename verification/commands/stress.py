@@ -7,7 +7,7 @@ from verification.cli import UsageError
 def add_parser(sub):
     p = sub.add_parser("stress", help="stress-test numerical stability (pairing, CFL, long runs, noise, contrasts, h)")
     p.add_argument("--tests", default=None, help="comma-separated subset of: pairing, tensile, timestep, longtime, "
-                                                 "noise, extreme, hsolve")
+                                                 "noise, extreme, hsolve, limiter")
     p.add_argument("--out", default="runs/stress",
                    help="report folder (default runs/stress; the committed reports/stress is regenerated "
                         "only on purpose, with --out reports/stress)")

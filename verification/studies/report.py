@@ -29,6 +29,7 @@ TITLES = {
     "soundwave2d": "Linear sound wave, 2-D (amplitude 1e-4, one period)",
     "soundwave3d": "Linear sound wave, 3-D (amplitude 1e-4, one period; along x and along the cube's diagonal)",
     "uniform": "Uniform lattice, 2-D: E0 error at rest and perturbed",
+    "square": "Square test, 2-D (density 4 in 1, pressure 2.5, at rest; Saitoh & Makino 2013)",
 }
 
 # measured with other codes on this machine (issue: "Numbers to beat")
@@ -204,6 +205,25 @@ def plot_e0_history(runs, path):
     save_png(fig, path)
 
 
+def plot_square_history(runs, path):
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for k, (label, r) in enumerate(sorted(runs.items())):
+        t = [h["t"] for h in r["square_history"]]
+        axes[0].plot(t, [h["pressure_blip"] for h in r["square_history"]], "o-", color=f"C{k}",
+                     label=f"{label} (n = {r['resolution']:g})")
+        axes[1].plot(t, [h["deformation"] for h in r["square_history"]], "o-", color=f"C{k}",
+                     label=f"{label} (n = {r['resolution']:g})")
+    axes[0].set_ylabel("pressure blip max |P/p0 - 1|")
+    axes[1].set_ylabel("deformation (misplaced particles / square's)")
+    for ax in axes:
+        ax.set_xlabel("t")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("square test (density 4 in 1, at rest): exact solution = the initial state", fontsize=10)
+    save_png(fig, path)
+
+
 def _fmt(v, spec=".3e"):
     return "-" if v is None else format(v, spec)
 
@@ -374,6 +394,33 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
             lines.append(f"| {label} | {r['resolution']:g} | " +
                          " | ".join(f"{h['e0_mean']:.2e}" for h in r["e0_history"]) + " |")
         lines += ["", "![E0 over time](plots/gresho_e0.png)"]
+    squares = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by.get("square", {}).items()
+               if any("square_history" in r for r in runs)}
+    if squares:
+        plot_square_history(squares, plots / "square.png")
+        first = next(iter(squares.values()))["square_history"]
+        lines += ["", "## The square test: the contact's pressure blip and the square's deformation", "",
+                  "A square of density 4 at rest in gas of density 1 at the same pressure (equal masses): the exact "
+                  "solution is the initial state. Standard SPH's pressure is not continuous across the contact "
+                  "(the blip, max |P/p0 - 1|) and the square rounds (deformation: the fraction of its particles "
+                  "now outside it, plus the outer particles now inside, over its count). Artificial conduction "
+                  "(Price 2008, alpha_u = 1) diffuses u across the contact.", "",
+                  "| configuration | n | " + " | ".join(f"blip / deformation at t = {h['t']:.2g}" for h in first) + " |",
+                  "|---|---|" + "---|" * len(first)]
+        for label, r in sorted(squares.items()):
+            lines.append(f"| {label} | {r['resolution']:g} | " + " | ".join(
+                f"{h['pressure_blip']:.3f} / {h['deformation']:.3f}" for h in r["square_history"]) + " |")
+        lines += ["", "![square test](plots/square.png)"]
+    blips = [(label, r) for label in ("default", "conduction") for r in by.get("sod", {}).get(label, [])
+             if r.get("errors", {}).get("contact_blip") is not None]
+    if blips:
+        lines += ["", "## Sod's contact: the pressure blip with and without conduction", "",
+                  "max |P/p* - 1| within 0.05 of the exact contact, where the exact pressure is the star pressure.", "",
+                  "| configuration | n | contact blip | L1 rho | L1 p |", "|---|---|---|---|---|"]
+        for label, r in blips:
+            e = r["errors"]
+            lines.append(f"| {label} | {r['resolution']:g} | {e['contact_blip']:.3f} | {e['l1_rho']:.3e} | "
+                         f"{e['l1_p']:.3e} |")
     plot_conservation({p: v for p, v in by.items() if p != "uniform"}, plots / "conservation.png")
     lines += ["", "## Conservation over time", "", "![energy conservation](plots/conservation.png)", ""]
     for prob in [p for p in TITLES if p in by and p != "uniform"]:

@@ -400,8 +400,70 @@ def hsolve(out_dir, full=False):
                                                    "density contrast"], fig_path, failing_case_seen=tight_caught)
 
 
+# -- the time-step limiter of individual steps ------------------------------------------------
+def limiter(out_dir, full=False):
+    """Sedov 2-D (n = 48, E = 1 into gas at P0 = 1e-6, t = 0.05) with global steps and with
+    individual steps with and without the Saitoh & Makino (2009) limiter. Without it the
+    cold gas ahead of the blast sleeps on steps thousands of times the hot particles' and is
+    hit between its kicks; the run is declared broken when its energy error exceeds 10x
+    the global-step run's or its binned L1(rho) 1.5x. The row without the limiter is the
+    failing case."""
+    from reference import runner, scenes
+    from verification.checks.errors import binned_l1
+
+    n = 64 if full else 48
+    cases = (("global steps", dict(timesteps="global")), ("individual, limiter", dict(timesteps="individual")),
+             ("individual, no limiter", dict(timesteps="individual", timestep_limiter=False)))
+    rows, curves, profiles = [], {}, {}
+    base = None
+    for name, kw in cases:
+        sc = scenes.get_scene("sedov", dim=2, n=n, p0=1e-6, t_end=0.05)
+        sim, res, err = _run(sc, runner.make_config(sc, **kw))
+        if res is None or res.steps == 0:
+            rows.append([name, "-", "-", "-", "-", f"failed: {err}"])
+            continue
+        s, rec = res.state, res.record
+        c = sc.compare(s.x, s.v, s.t)
+        l1 = binned_l1(c.s, s.rho, s.m / s.rho, lambda r: sc.exact_at(r, s.t)[0], c.region)
+        dE = (rec["E_tot"] - rec["E_tot"][0]) / rec["E_tot"][0]
+        base = base or (abs(dE[-1]), l1)
+        broken = err is not None or abs(dE[-1]) > 10 * base[0] or l1 > 1.5 * base[1]
+        updates = sim.particle_updates / s.n
+        rows.append([name, res.steps, f"{updates:.1f}", f"{dE[-1]:.2e}", f"{l1:.3f}", "broken" if broken else "right"])
+        curves[name] = (rec["t"], dE)
+        order = np.argsort(c.s)
+        profiles[name] = (c.s[order], s.rho[order])
+        profiles["exact"] = (np.linspace(0, c.s.max(), 400), sc.exact_at(np.linspace(0, c.s.max(), 400), s.t)[0])
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    colour = {name: f"C{k}" for k, (name, _) in enumerate(cases)}
+    size = {"global steps": 5, "individual, limiter": 2, "individual, no limiter": 2}
+    for name, (r, rho) in profiles.items():
+        if name == "exact":
+            axes[0].plot(r, rho, "k-", lw=1, label="exact (Sedov-Taylor)")
+        else:
+            axes[0].plot(r, rho, ".", ms=size[name], color=colour[name], label=name)
+    axes[0].set_xlabel("radius")
+    axes[0].set_ylabel("density")
+    axes[0].set_xlim(0, 0.5)
+    for name, (t, dE) in curves.items():
+        axes[1].semilogy(t[1:], np.maximum(np.abs(dE[1:]), 1e-12), color=colour[name], label=name)
+    axes[1].set_xlabel("time")
+    axes[1].set_ylabel("|relative energy error|")
+    for ax in axes:
+        ax.legend(fontsize=8, markerscale=4)
+        ax.grid(True, alpha=0.3)
+    fig.suptitle(f"individual time steps and the Saitoh-Makino limiter: Sedov 2-D, n = {n}, P0 = 1e-6", fontsize=10)
+    fig_path = os.path.join(out_dir, "plots", "limiter.png")
+    save_png(fig, fig_path)
+    verdict = "; ".join(f"{r[0]}: {r[-1]}" for r in rows)
+    return StressResult("limiter", verdict, rows, ["time steps", "steps", "updates per particle", "energy error",
+                                                   "binned L1 rho", "verdict"], fig_path,
+                        failing_case_seen=any(r[-1] == "broken" for r in rows))
+
+
 TESTS = {"pairing": pairing, "tensile": tensile, "timestep": timestep, "longtime": longtime, "noise": noise,
-         "extreme": extreme, "hsolve": hsolve}
+         "extreme": extreme, "hsolve": hsolve, "limiter": limiter}
 
 
 def run_stress(out_dir, tests=None, full=False, progress=True):

@@ -25,10 +25,10 @@ from verification.studies.verdicts import fit_order
 
 __all__ = ["RunSpec", "study", "adapter_study", "execute", "run_suite", "fit_order", "PROBLEMS"]
 
-VERSION = 11  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves)
+VERSION = 12  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list)
 
-PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "soundwave1d",
-            "soundwave2d", "soundwave3d", "uniform", "sod_vs_pysph", "sod_vs_swift")
+PROBLEMS = ("sod", "sod_masses", "sedov2d", "sedov2d_dt", "sedov3d", "noh1d", "noh2d", "gresho", "square",
+            "soundwave1d", "soundwave2d", "soundwave3d", "uniform", "sod_vs_pysph", "sod_vs_swift")
 FULL_ONLY = {"soundwave3d"}  # in the full tier, or when asked for with --problems
 
 
@@ -62,6 +62,8 @@ CONFIGS = {  # the small set of configurations compared on each problem
     "cullen_dehnen": {"viscosity": "cullen_dehnen"},
     "wendland4": {"kernel": "wendland4"},
     "energy": {"formulation": "energy"},
+    "individual": {"timesteps": "individual"},  # power-of-two bins with the Saitoh-Makino limiter
+    "conduction": {"conduction": 1.0},  # Price (2008) artificial conduction, alpha_u = 1
 }
 
 # relative amplitude of the sound waves, per dimension, chosen so that two floors lie far
@@ -82,7 +84,7 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
     want = set(problems or PROBLEMS)
     sod_ladder = (100, 200, 400, 800, 1600, 3200) if full else (100, 200, 400, 800)
     if "sod" in want:
-        for label in ("default", "balsara", "cullen_dehnen", "wendland4"):
+        for label in ("default", "balsara", "cullen_dehnen", "wendland4", "individual", "conduction"):
             ladder = sod_ladder if label == "default" or full else sod_ladder[:3]
             specs += [_spec("sod", "sod", label, CONFIGS[label], n=n) for n in ladder]
         specs += [_spec("sod", "sod", "energy", CONFIGS["energy"], n=n) for n in sod_ladder[:3]]
@@ -95,7 +97,7 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
         for total in (900, 3600):
             specs.append(_spec("sod_vs_swift", "sod", "default", {}, n=total * 8 // 9, gamma=5.0 / 3.0))
     if "sedov2d" in want:
-        for label in ("default", "balsara", "energy"):
+        for label in ("default", "balsara", "energy", "individual"):
             specs += [_spec("sedov2d", "sedov", label, CONFIGS[label], dim=2, n=n)
                       for n in ((24, 32, 48, 64, 96) if full else (24, 32, 48))]
     if "sedov2d_dt" in want:  # the energy error against the time step (CFL factor) at fixed n
@@ -104,7 +106,11 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
                 specs.append(RunSpec("sedov2d_dt", "sedov", (("dim", 2), ("n", 24)),
                                      tuple(sorted({**CONFIGS[label], "cfl": cfl}.items())), label, 1.0 / cfl))
     if "sedov3d" in want:
-        specs += [_spec("sedov3d", "sedov", "default", {}, dim=3, n=n) for n in ((16, 24, 32, 48) if full else (12, 16, 24))]
+        specs += [_spec("sedov3d", "sedov", "default", {}, dim=3, n=n) for n in ((16, 24, 32) if full else (12, 16, 24))]
+        # individual steps: a fraction of the particle updates (the cold gas sleeps), so the
+        # full tier reaches 48^3 (~110 000 particles) in about a minute and a half
+        specs += [_spec("sedov3d", "sedov", "individual", CONFIGS["individual"], dim=3, n=n)
+                  for n in ((16, 24, 32, 48) if full else (12, 16, 24))]
     if "noh1d" in want:
         for label in ("default", "energy"):
             specs += [_spec("noh1d", "noh", label, CONFIGS[label], dim=1, n=n)
@@ -116,6 +122,10 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
         for label in ("default", "cullen_dehnen", "wendland4", "energy"):
             specs += [_spec("gresho", "gresho", label, CONFIGS[label], n=n, t_end=t_end)
                       for n in ((16, 32, 64, 128) if full else (16, 24, 32))]
+    if "square" in want:  # Saitoh & Makino (2013): the contact's pressure blip and the square's rounding
+        for label in ("default", "conduction"):
+            specs += [_spec("square", "square", label, CONFIGS[label], n=n, t_end=2.0 if full else 1.0)
+                      for n in ((16, 32, 64) if full else (16, 32))]
     if "soundwave1d" in want:
         for label in ("default", "energy"):
             specs += [_spec("soundwave1d", "soundwave", label, CONFIGS[label], dim=1, n=n, amplitude=WAVE_AMPLITUDE[1])
@@ -175,6 +185,18 @@ def _e0_adapter(code, s, box):
     return _e0_stats(d.a, d.rho, d.h * k, P)
 
 
+def contact_blip(scene, s) -> float:
+    """Sod's pressure blip at the contact: ``max |P / p* - 1|`` over the particles within
+    0.05 of the exact contact where the exact pressure is the star pressure (standard SPH's
+    contact error, which artificial conduction removes: Price 2008)."""
+    sol = scene.exact()
+    x_c = scene.x0 + float(sol.speeds.contact) * s.t
+    x = s.x[:, 0]
+    _, _, p_exact = scene.exact_at(x, s.t)
+    near = (np.abs(x - x_c) < 0.05) & (np.abs(p_exact / float(sol.p_star) - 1.0) < 1e-9)
+    return float(np.max(np.abs(s.P[near] / float(sol.p_star) - 1.0))) if np.any(near) else float("nan")
+
+
 def wave_phase_and_damping(s, u, u_exact, wavelength) -> dict:
     """A sound wave's error split in two: the particles' velocity and the exact one are each
     fitted with ``a sin(ks) + b cos(ks)`` (least squares); the amplitude ratio measures the
@@ -195,23 +217,32 @@ def _run_reference(scene, cfg):
     from reference import runner
     from reference.scenes import end_time
 
+    from reference.scenes import square_measures
+
     history = []  # E0 over time in a shear flow (issue 14): the disorder the vortex's shear brings
-    gresho = scene.name == "gresho"
+    gresho, square = scene.name == "gresho", scene.name == "square"
     t_end = end_time(scene)
     due = [t_end * k / E0_TIMES for k in range(E0_TIMES + 1)]
+    n_inner = int(np.count_nonzero(scene.inside(scene.initial_conditions().x, 0.0))) if square else 0
 
-    def e0_now(sim):  # at t = 0, then at the first step at or past each of the E0_TIMES times
+    def now(sim):  # at t = 0, then at the first step at or past each of the E0_TIMES times
         if due and sim.state.t >= due[0] * (1 - 1e-12):
             while due and sim.state.t >= due[0] * (1 - 1e-12):
                 due.pop(0)
-            mean, mx = _e0_error(sim)
-            history.append({"t": float(sim.state.t), "e0_mean": mean, "e0_max": mx})
+            s = sim.state
+            if square:  # the pressure blip and the square's deformation over time
+                history.append({"t": float(s.t), **square_measures(scene, s.x, s.P, s.ids, s.t, n_inner)})
+            else:
+                mean, mx = _e0_error(sim)
+                history.append({"t": float(s.t), "e0_mean": mean, "e0_max": mx})
 
-    res = runner.run_scene(scene, cfg, monitor=e0_now if gresho else None)
+    res = runner.run_scene(scene, cfg, monitor=now if gresho or square else None)
     s = res.state
     extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations}
     if gresho:
         extra["e0_history"] = history
+    if square:
+        extra["square_history"] = history
     e0 = _e0_error(res.simulation) if scene.name == "uniform" else None
     return s, res.record, res.steps, res.wall_s, extra, e0, float(res.simulation.kernel.eta)
 
@@ -289,6 +320,8 @@ def execute(spec: RunSpec, adapter: str | None = None) -> dict:
         errs["shock_radius"] = shock_position(c.s, s.rho, V, c.region)
     if spec.scene == "soundwave":
         errs.update(wave_phase_and_damping(c.s, c.u, c.u_exact, scene.wavelength))
+    if spec.scene == "sod":
+        errs["contact_blip"] = contact_blip(scene, s)
     out["errors"] = errs
     # a profile for the plots: at most 3000 particles in the region
     idx = np.flatnonzero(c.region)

@@ -54,6 +54,9 @@ __all__ = ["Band", "Expectation", "EXPECTATIONS", "expectation", "fit_order", "l
 
 ORDER_SLACK = 0.2        # the most an order may lie outside its band (2 se when smaller)
 MOMENTUM_TOL = 1e-10     # round-off accumulated over up to ~1e4 steps
+# individual time steps: a pair's kicks act on its two particles at different times, so
+# momentum is conserved to the integrator's error (SWIFT's Sod drifts ~1e-6 here)
+INDIVIDUAL_MOMENTUM_TOL = 1e-5
 REST_TOL = 1e-12
 
 
@@ -148,6 +151,8 @@ EXPECTATIONS = {
     "soundwave2d": Expectation(SMOOTH_MULTID),
     "soundwave3d": Expectation(SMOOTH_MULTID),
     "uniform": Expectation(None, momentum=False, rest=True),
+    "square": Expectation(None, note="measured, not judged: the pressure blip and the deformation are the method's "
+                                     "known errors (Saitoh & Makino 2013), reported over time"),
 }
 
 # the band ``sphverify converge`` applies when none is given: (problem, dimension)
@@ -243,8 +248,13 @@ def judge_row(problem, label, runs) -> RowVerdict:
         n = f"n={r['resolution']:g}"
         if exp.momentum and c.get("momentum") is not None:
             v = c["momentum"]
-            checks.append(Check(f"momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
-                                f"momentum drift {v:.2e} (round-off: <= {MOMENTUM_TOL:.0e} of sum m(|v| + c))", v))
+            if dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual":
+                checks.append(Check(f"momentum {n}", "pass" if v <= INDIVIDUAL_MOMENTUM_TOL else "fail",
+                                    f"momentum drift {v:.2e} (individual steps, integrator error: <= "
+                                    f"{INDIVIDUAL_MOMENTUM_TOL:.0e} of sum m(|v| + c))", v))
+            else:
+                checks.append(Check(f"momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
+                                    f"momentum drift {v:.2e} (round-off: <= {MOMENTUM_TOL:.0e} of sum m(|v| + c))", v))
         if exp.angular_momentum and c.get("angular_momentum") is not None:
             v = c["angular_momentum"]
             checks.append(Check(f"angular momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
