@@ -16,6 +16,7 @@ ahead and returns the seconds it took, which benchmarks report apart from run ti
 """
 from __future__ import annotations
 
+import math
 import sys
 import time
 
@@ -262,12 +263,15 @@ if _nb is not None:
         return cell
 
     @_jit
-    def _cell_pairs(xs, rs, periodic, lo, size, ncell, start, out_a, out_b):
+    def _cell_pairs(xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r):
         """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
         3-D) with ``r_ab < max(r_a, r_b)``: each particle scans the cells within its own
         radius (skipping those whose box is farther), each cell with the periodic image
         shift of its block; a pair both ends find is emitted by the lower index only.
-        Grouped by ``a``; returns the number found (written only while it fits)."""
+        Written as the original indices ``order[a]``, ``order[b]``, lower first, with their
+        separation ``x_i - x_j`` (minimum image) and distance, grouped by ``a``; returns the
+        number found (written only while it fits)."""
+        dim = out_x.shape[0]
         n = xs.shape[0]
         lo_c = np.empty(3, np.int64)
         hi_c = np.empty(3, np.int64)
@@ -325,8 +329,16 @@ if _nb is not None:
                             if b < a and r2 < rb * rb:
                                 continue  # b finds a too, and b is the lower index: emitted there
                             if P < cap:
-                                out_a[P] = a
-                                out_b[P] = b
+                                oa, ob = order[a], order[b]
+                                sign = 1.0 if oa < ob else -1.0
+                                out_a[P] = min(oa, ob)
+                                out_b[P] = max(oa, ob)
+                                out_x[0, P] = sign * d0
+                                if dim > 1:
+                                    out_x[1, P] = sign * d1
+                                if dim > 2:
+                                    out_x[2, P] = sign * d2
+                                out_r[P] = np.sqrt(r2)
                             P += 1
         return P
 
@@ -395,21 +407,23 @@ def find_pairs(x, radius, periodic):
     xs, rs = np.ascontiguousarray(xw[order]), radius[order]
     # one pass into buffers sized from the last search's pairs per particle (a second
     # pass only when they do not fit)
-    cap = int(_PAIRS_PER_PARTICLE.get(dim, 64.0) * 1.25 * n) + 16
+    if dim in _PAIRS_PER_PARTICLE:
+        per = _PAIRS_PER_PARTICLE[dim]
+    else:  # half the mean number within each radius at the mean density (a uniform box)
+        ball = math.pi ** (dim / 2) / math.gamma(dim / 2 + 1) * float(np.mean(radius**dim))
+        per = 0.5 * n / float(np.prod(np.where(extent > 0, extent, 1.0))) * ball
+    cap = int(per * 1.25 * n) + 16
+    itype = _index_dtype(n)
+    order = order.astype(itype)
     while True:
-        a_, b_ = np.empty(cap, np.int64), np.empty(cap, np.int64)
-        P = _cell_pairs(xs, rs, per3, lo3, size3, ncell3, start, a_, b_)
+        i, j, x_ij, r_ij = np.empty(cap, itype), np.empty(cap, itype), np.empty((dim, cap)), np.empty(cap)
+        P = _cell_pairs(xs, rs, per3, lo3, size3, ncell3, start, order, i, j, x_ij, r_ij)
         if P <= cap:
             break
         cap = P
     _PAIRS_PER_PARTICLE[dim] = P / n
-    oa, ob = order[a_[:P]], order[b_[:P]]
-    i, j = np.minimum(oa, ob), np.maximum(oa, ob)
-    itype = _index_dtype(n)
-    i, j = i.astype(itype), j.astype(itype)
-    x_ij, r_ij = np.empty((dim, P)), np.empty(P)
-    _separations(x, i, j, _ALL, -1, periodic, x_ij, r_ij)
-    return Pairs(i, j, x_ij, r_ij)
+    # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
+    return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
 
 
 _ALL = np.empty(0, np.int64)  # no selection: every pair (n_sel = -1)

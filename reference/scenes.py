@@ -521,11 +521,9 @@ class Uniform(Scene):
         return np.ones(s.shape), np.zeros(s.shape), np.ones(s.shape)
 
     def compare(self, x, v, t):
-        e = self.unit
-        s = np.mod(x @ e, self.wavelength)
+        s = x[:, 0]
         rho, u, p = self.exact_at(s, t)
-        label = ("x", "v_x") if self.direction == "x" else ("distance along the diagonal", "v along the diagonal")
-        return Comparison(s, v @ e, rho, u, p, np.ones(x.shape[0], bool), *label)
+        return Comparison(s, v[:, 0], rho, u, p, np.ones(x.shape[0], bool), "x", "v_x")
 
 
 @register("square")

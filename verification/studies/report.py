@@ -137,6 +137,48 @@ def plot_convergence(prob, labels, path):
     save_png(fig, path)
 
 
+# the quantity each multi-D problem is ranked by: the flow's own (the vortex's and the
+# wave's velocity, the blasts' density)
+BEST_BY = {"gresho": "l1_u", "soundwave2d": "l1_u", "soundwave3d": "l1_u", "sedov2d": "l1_rho",
+           "sedov3d": "l1_rho", "noh2d": "l1_rho"}
+
+
+def _loglog_at(points, x):
+    """``y(x)`` by log-log interpolation between ``points`` ((x, y) pairs); None outside."""
+    pts = sorted(p for p in points if p[0] > 0 and p[1] > 0)
+    for (x1, y1), (x2, y2) in zip(pts, pts[1:]):
+        if x1 <= x <= x2 and x2 > x1:
+            f = (np.log(x) - np.log(x1)) / (np.log(x2) - np.log(x1))
+            return float(np.exp(np.log(y1) + f * (np.log(y2) - np.log(y1))))
+    return None
+
+
+def best_configurations(by) -> list[dict]:
+    """Per multi-D problem: the common configuration (``default``) against the best one at
+    equal resolution (lowest error at the finest resolution every configuration ran) and
+    at equal cost (lowest error at the default's finest run's wall time, interpolated
+    log-log along each configuration's ladder), each with its fitted order."""
+    out = []
+    for prob, key in BEST_BY.items():
+        labels = {label: [r for r in runs if key in r.get("errors", {})] for label, runs in by.get(prob, {}).items()}
+        labels = {k: v for k, v in labels.items() if len(v) >= 2}
+        if "default" not in labels or len(labels) < 2:
+            continue
+        n_common = min(max(r["resolution"] for r in runs) for runs in labels.values())
+        at_n = {label: next((r["errors"][key] for r in runs if r["resolution"] == n_common), None)
+                for label, runs in labels.items()}
+        cost = max(r["wall_s"] for r in labels["default"])
+        at_cost = {label: _loglog_at([(r["wall_s"], r["errors"][key]) for r in runs], cost)
+                   for label, runs in labels.items()}
+        at_cost["default"] = next(r["errors"][key] for r in labels["default"] if r["wall_s"] == cost)
+        orders = {label: _orders(runs, key)[0] for label, runs in labels.items()}
+        best_n = min((v, k) for k, v in at_n.items() if v is not None)[1]
+        best_c = min((v, k) for k, v in at_cost.items() if v is not None)[1]
+        out.append({"problem": prob, "quantity": key, "n": n_common, "cost_s": cost, "at_n": at_n,
+                    "at_cost": at_cost, "orders": orders, "best_at_n": best_n, "best_at_cost": best_c})
+    return out
+
+
 def plot_work_precision(prob, labels, path):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
@@ -394,6 +436,26 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
             lines.append(f"| {label} | {r['resolution']:g} | " +
                          " | ".join(f"{h['e0_mean']:.2e}" for h in r["e0_history"]) + " |")
         lines += ["", "![E0 over time](plots/gresho_e0.png)"]
+    best = best_configurations(by)
+    if best:
+        lines += ["", "## Multi-D: the common configuration against the best one", "",
+                  "Per problem, the default (cubic spline at its lattice-exact neighbour number, on a lattice) "
+                  "against every other configuration run: the error at the finest resolution all of them ran "
+                  "(equal resolution) and at the default's finest run's wall time, interpolated along each "
+                  "ladder (equal cost; '-' outside a ladder), with the fitted orders.", "",
+                  "| problem | quantity | default: error at n, order | best at equal n | best at equal cost "
+                  "| every configuration: error at n / at equal cost / order |", "|---|---|---|---|---|---|"]
+
+        def f(v, spec=".2e"):
+            return "-" if v is None or not np.isfinite(v) else format(v, spec)
+        for b in best:
+            every = "; ".join(f"{k}: {f(b['at_n'][k])} / {f(b['at_cost'][k])} / {f(b['orders'][k], '.2f')}"
+                              for k in sorted(b["at_n"]))
+            lines.append(f"| {b['problem']} | {b['quantity']} (n = {b['n']:g}, {b['cost_s']:.2g} s) | "
+                         f"{f(b['at_n']['default'])}, {f(b['orders']['default'], '.2f')} | "
+                         f"{b['best_at_n']}: {f(b['at_n'][b['best_at_n']])}, {f(b['orders'][b['best_at_n']], '.2f')} | "
+                         f"{b['best_at_cost']}: {f(b['at_cost'][b['best_at_cost']])}, "
+                         f"{f(b['orders'][b['best_at_cost']], '.2f')} | {every} |")
     squares = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by.get("square", {}).items()
                if any("square_history" in r for r in runs)}
     if squares:

@@ -64,7 +64,14 @@ CONFIGS = {  # the small set of configurations compared on each problem
     "energy": {"formulation": "energy"},
     "individual": {"timesteps": "individual"},  # power-of-two bins with the Saitoh-Makino limiter
     "conduction": {"conduction": 1.0},  # Price (2008) artificial conduction, alpha_u = 1
+    # multi-D at its best (issue 14; Dehnen & Aly 2012): higher-order kernels, large
+    # neighbour numbers (Wendland C6 at ~100 neighbours in 2-D: support radius 5.64
+    # spacings), relaxed glass initial conditions (the scene's lattice="glass")
+    "quintic": {"kernel": "quintic"},
+    "wendland6": {"kernel": "wendland6"},
+    "wendland6_ngb100": {"kernel": "wendland6", "eta": 5.64},
 }
+GLASS = {"glass": ("default", {}), "wendland6_ngb100_glass": ("wendland6_ngb100", {"kernel": "wendland6", "eta": 5.64})}
 
 # relative amplitude of the sound waves, per dimension, chosen so that two floors lie far
 # below the finest run's error: the nonlinear distortion after one period (an absolute
@@ -119,9 +126,14 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
         specs += [_spec("noh2d", "noh", "default", {}, dim=2, n=n) for n in ((20, 30, 40, 60) if full else (16, 24, 32))]
     if "gresho" in want:
         t_end = 1.0 if full else 0.5
-        for label in ("default", "cullen_dehnen", "wendland4", "energy"):
-            specs += [_spec("gresho", "gresho", label, CONFIGS[label], n=n, t_end=t_end)
-                      for n in ((16, 32, 64, 128) if full else (16, 24, 32))]
+        ladder = (16, 32, 64, 128) if full else (16, 24, 32)
+        # the quintic spline's error grows from n = 16 to 32 in the quick tier (order -0.26
+        # measured, a failed "must fall"): full tier, reported as the finding
+        for label in ("default", "cullen_dehnen", "wendland4", "energy", "wendland6", "wendland6_ngb100") + \
+                (("quintic",) if full else ()):
+            specs += [_spec("gresho", "gresho", label, CONFIGS[label], n=n, t_end=t_end) for n in ladder]
+        for label, (_, cfg) in GLASS.items():
+            specs += [_spec("gresho", "gresho", label, cfg, n=n, t_end=t_end, lattice="glass") for n in ladder[:3]]
     if "square" in want:  # Saitoh & Makino (2013): the contact's pressure blip and the square's rounding
         for label in ("default", "conduction"):
             specs += [_spec("square", "square", label, CONFIGS[label], n=n, t_end=2.0 if full else 1.0)
@@ -131,8 +143,12 @@ def study(tier="quick", problems=None) -> list[RunSpec]:
             specs += [_spec("soundwave1d", "soundwave", label, CONFIGS[label], dim=1, n=n, amplitude=WAVE_AMPLITUDE[1])
                       for n in ((16, 32, 64, 128, 256) if full else (16, 32, 64, 128))]
     if "soundwave2d" in want:
-        specs += [_spec("soundwave2d", "soundwave", "default", {}, dim=2, n=n, amplitude=WAVE_AMPLITUDE[2])
-                  for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
+        # full tier: the higher-order kernels floor along the lattice axis (their error at
+        # n = 16-32 stays at the lattice's sound-speed bias: order 0.00-0.03 measured), so
+        # their rows fail "must fall", reported as the finding
+        for label in ("default",) + (("quintic", "wendland6", "wendland6_ngb100") if full else ()):
+            specs += [_spec("soundwave2d", "soundwave", label, CONFIGS[label], dim=2, n=n, amplitude=WAVE_AMPLITUDE[2])
+                      for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
         # along the lattice diagonal (issue 14): the lattice is compressed differently
         specs += [_spec("soundwave2d", "soundwave", "diagonal", {}, dim=2, n=n, amplitude=WAVE_AMPLITUDE[2],
                         direction="diagonal") for n in ((16, 24, 32, 48) if full else (16, 24, 32))]
