@@ -23,7 +23,6 @@ spline over two spacings where SWIFT puts it in the 8 central particles.
 from __future__ import annotations
 
 import argparse
-import math
 import os
 import sys
 import tempfile
@@ -105,12 +104,9 @@ def whole_process(args):
 
 def cpu_at_error(rows, target):
     """Our CPU time where our L1 equals ``target`` (log-log interpolation; None outside)."""
-    pts = sorted((r.l1, r.cpu) for r in rows)  # (L1, cpu), L1 ascending
-    for (e1, c1), (e2, c2) in zip(pts, pts[1:]):
-        if e1 <= target <= e2:
-            f = (math.log(target) - math.log(e1)) / (math.log(e2) - math.log(e1))
-            return math.exp(math.log(c1) + f * (math.log(c2) - math.log(c1)))
-    return None
+    from verification.studies.report import loglog_at
+
+    return loglog_at([(r.l1, r.cpu) for r in rows], target)
 
 
 def table(title, rows_by_mode, other, other_name):

@@ -555,6 +555,11 @@ class Square(Scene):
         if self.dim != 2:
             raise ValueError("the square test is 2-D")
 
+    @property
+    def n_inner(self) -> int:
+        """The square's particle count (numbered first: ids ``1..n_inner``)."""
+        return (round(math.sqrt(self.rho_in)) * self.n // 2) ** 2
+
     def inside(self, x, t):
         """Whether points are inside the square carried to time ``t`` (periodic)."""
         shift = np.mod(np.asarray(x, float) - self.velocity * t, 1.0)
@@ -564,8 +569,8 @@ class Square(Scene):
         dom = Domain((0.0, 0.0), (1.0, 1.0), ("periodic", "periodic"))
         outer = _lattice([self.n] * 2, dom.lower, dom.upper)
         outer = outer[~self.inside(outer, 0.0)]
-        k = round(math.sqrt(self.rho_in))
-        inner = _lattice([k * self.n // 2] * 2, (0.25, 0.25), (0.75, 0.75))
+        side = math.isqrt(self.n_inner)
+        inner = _lattice([side] * 2, (0.25, 0.25), (0.75, 0.75))
         x = np.concatenate([inner, outer])
         N = x.shape[0]
         m = np.full(N, 1.0 / self.n**2)
@@ -587,12 +592,13 @@ class Square(Scene):
                           np.ones(x.shape[0], bool), "x (comoving)", "v_x - v_square")
 
 
-def square_measures(scene, x, P, ids, t, n_inner):
+def square_measures(scene, x, P, ids, t):
     """The square test's two numbers: the pressure blip, ``max |P/p0 - 1|`` (the contact's,
     as the rest is uniform), and the deformation, the fraction of the square's particles
     (ids ``1..n_inner``, as the scene numbers them) now outside the carried square plus
     the outer gas's particles now inside it, over the square's count."""
     inside = scene.inside(x, t)
+    n_inner = scene.n_inner
     mine = np.asarray(ids) <= n_inner
     misplaced = np.count_nonzero(mine & ~inside) + np.count_nonzero(~mine & inside)
     return {"pressure_blip": float(np.max(np.abs(P / scene.p0 - 1.0))), "deformation": misplaced / n_inner}

@@ -244,11 +244,10 @@ class Simulation:
         balsara = None
         if visc is not None and visc.needs_gradients:
             grads = velocity_gradients(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, backend=self.backend)
-            R = (signed_density_ratio(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h,
-                                      np.sign(self._merge(self.div_v, grads[0], active)))
-                 if visc.switch == "cullen_dehnen" else None)
             self.div_v, self.curl_v, self.shear2_v = (self._merge(old, new, active) for old, new in
                                                       zip((self.div_v, self.curl_v, self.shear2_v), grads))
+            R = (signed_density_ratio(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, np.sign(self.div_v))
+                 if visc.switch == "cullen_dehnen" else None)
             self.R_cd = self._merge(self.R_cd, R, active)
             if visc.switch == "balsara":
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)

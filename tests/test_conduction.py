@@ -53,17 +53,17 @@ def test_square_measures():
     test's pressure blip at t = 0 is the smoothed density against the sharp entropy."""
     sc = scenes.get_scene("square", n=16)
     ic = sc.initial_conditions()
-    n_inner = int(np.sum(sc.inside(ic.x, 0.0)))
+    assert sc.n_inner == int(np.sum(sc.inside(ic.x, 0.0))) == int(np.sum(sc.inside(ic.x[: sc.n_inner], 0.0)))
     ids = np.arange(1, len(ic.x) + 1)
     P0 = np.full(len(ic.x), sc.p0)
-    assert square_measures(sc, ic.x, P0, ids, 0.0, n_inner) == {"pressure_blip": 0.0, "deformation": 0.0}
+    assert square_measures(sc, ic.x, P0, ids, 0.0) == {"pressure_blip": 0.0, "deformation": 0.0}
     moved = np.mod(ic.x + [0.1, 0.0], 1.0)  # a fifth of the square leaves, 0.05 n^2 outer particles enter
-    assert square_measures(sc, moved, P0, ids, 0.0, n_inner)["deformation"] == pytest.approx(0.25, abs=0.02)
+    assert square_measures(sc, moved, P0, ids, 0.0)["deformation"] == pytest.approx(0.25, abs=0.02)
     sim = _sim(sc, 0.0, viscosity="off")
-    assert square_measures(sc, sim.state.x, sim.state.P, sim.state.ids, 0.0, n_inner)["pressure_blip"] > 0.5
+    assert square_measures(sc, sim.state.x, sim.state.P, sim.state.ids, 0.0)["pressure_blip"] > 0.5
     # carried with the flow: a moving square is where it should be
     fast_sq = scenes.get_scene("square", n=16, velocity=1.0)
-    assert square_measures(fast_sq, np.mod(ic.x + 0.3, 1.0), P0, ids, 0.3, n_inner)["deformation"] == 0.0
+    assert square_measures(fast_sq, np.mod(ic.x + 0.3, 1.0), P0, ids, 0.3)["deformation"] == 0.0
 
 
 def test_square_rejects_bad_parameters():

@@ -143,7 +143,7 @@ BEST_BY = {"gresho": "l1_u", "soundwave2d": "l1_u", "soundwave3d": "l1_u", "sedo
            "sedov3d": "l1_rho", "noh2d": "l1_rho"}
 
 
-def _loglog_at(points, x):
+def loglog_at(points, x):
     """``y(x)`` by log-log interpolation between ``points`` ((x, y) pairs); None outside."""
     pts = sorted(p for p in points if p[0] > 0 and p[1] > 0)
     for (x1, y1), (x2, y2) in zip(pts, pts[1:]):
@@ -168,7 +168,7 @@ def best_configurations(by) -> list[dict]:
         at_n = {label: next((r["errors"][key] for r in runs if r["resolution"] == n_common), None)
                 for label, runs in labels.items()}
         cost = max(r["wall_s"] for r in labels["default"])
-        at_cost = {label: _loglog_at([(r["wall_s"], r["errors"][key]) for r in runs], cost)
+        at_cost = {label: loglog_at([(r["wall_s"], r["errors"][key]) for r in runs], cost)
                    for label, runs in labels.items()}
         at_cost["default"] = next(r["errors"][key] for r in labels["default"] if r["wall_s"] == cost)
         orders = {label: _orders(runs, key)[0] for label, runs in labels.items()}

@@ -433,7 +433,9 @@ def limiter(out_dir, full=False):
         curves[name] = (rec["t"], dE)
         order = np.argsort(c.s)
         profiles[name] = (c.s[order], s.rho[order])
-        profiles["exact"] = (np.linspace(0, c.s.max(), 400), sc.exact_at(np.linspace(0, c.s.max(), 400), s.t)[0])
+        if "exact" not in profiles:  # the same scene and end time in every case
+            r = np.linspace(0, c.s.max(), 400)
+            profiles["exact"] = (r, sc.exact_at(r, s.t)[0])
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     colour = {name: f"C{k}" for k, (name, _) in enumerate(cases)}

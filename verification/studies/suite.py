@@ -239,7 +239,6 @@ def _run_reference(scene, cfg):
     gresho, square = scene.name == "gresho", scene.name == "square"
     t_end = end_time(scene)
     due = [t_end * k / E0_TIMES for k in range(E0_TIMES + 1)]
-    n_inner = int(np.count_nonzero(scene.inside(scene.initial_conditions().x, 0.0))) if square else 0
 
     def now(sim):  # at t = 0, then at the first step at or past each of the E0_TIMES times
         if due and sim.state.t >= due[0] * (1 - 1e-12):
@@ -247,7 +246,7 @@ def _run_reference(scene, cfg):
                 due.pop(0)
             s = sim.state
             if square:  # the pressure blip and the square's deformation over time
-                history.append({"t": float(s.t), **square_measures(scene, s.x, s.P, s.ids, s.t, n_inner)})
+                history.append({"t": float(s.t), **square_measures(scene, s.x, s.P, s.ids, s.t)})
             else:
                 mean, mx = _e0_error(sim)
                 history.append({"t": float(s.t), "e0_mean": mean, "e0_max": mx})

@@ -248,13 +248,11 @@ def judge_row(problem, label, runs) -> RowVerdict:
         n = f"n={r['resolution']:g}"
         if exp.momentum and c.get("momentum") is not None:
             v = c["momentum"]
-            if dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual":
-                checks.append(Check(f"momentum {n}", "pass" if v <= INDIVIDUAL_MOMENTUM_TOL else "fail",
-                                    f"momentum drift {v:.2e} (individual steps, integrator error: <= "
-                                    f"{INDIVIDUAL_MOMENTUM_TOL:.0e} of sum m(|v| + c))", v))
-            else:
-                checks.append(Check(f"momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
-                                    f"momentum drift {v:.2e} (round-off: <= {MOMENTUM_TOL:.0e} of sum m(|v| + c))", v))
+            individual = dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual"
+            tol, kind = ((INDIVIDUAL_MOMENTUM_TOL, "individual steps, integrator error") if individual
+                         else (MOMENTUM_TOL, "round-off"))
+            checks.append(Check(f"momentum {n}", "pass" if v <= tol else "fail",
+                                f"momentum drift {v:.2e} ({kind}: <= {tol:.0e} of sum m(|v| + c))", v))
         if exp.angular_momentum and c.get("angular_momentum") is not None:
             v = c["angular_momentum"]
             checks.append(Check(f"angular momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
