@@ -594,18 +594,6 @@ class Square(Scene):
                           np.ones(x.shape[0], bool), "x (comoving)", "v_x - v_square")
 
 
-def square_measures(scene, x, P, ids, t):
-    """The square test's two numbers: the pressure blip, ``max |P/p0 - 1|`` (the contact's,
-    as the rest is uniform), and the deformation, the fraction of the square's particles
-    (ids ``1..n_inner``, as the scene numbers them) now outside the carried square plus
-    the outer gas's particles now inside it, over the square's count."""
-    inside = scene.inside(x, t)
-    n_inner = scene.n_inner
-    mine = np.asarray(ids) <= n_inner
-    misplaced = np.count_nonzero(mine & ~inside) + np.count_nonzero(~mine & inside)
-    return {"pressure_blip": float(np.max(np.abs(P / scene.p0 - 1.0))), "deformation": misplaced / n_inner}
-
-
 @register("kh")
 @dataclass(frozen=True)
 class KelvinHelmholtz(Scene):

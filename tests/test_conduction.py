@@ -3,8 +3,8 @@ import numpy as np
 import pytest
 
 from reference import fast, runner, scenes
-from reference.scenes import square_measures
-from verification.studies.suite import contact_blip
+from verification.problems.square import square_measures as _measures
+from verification.problems.sod import contact_blip
 
 
 def _sim(scene, conduction, backend="numpy", **kw):
@@ -46,6 +46,10 @@ def test_conduction_removes_the_contact_blip():
     sc = scenes.get_scene("sod", n=200)
     blips = [contact_blip(sc, runner.run_scene(sc, runner.make_config(sc, conduction=a)).state) for a in (0.0, 1.0)]
     assert blips[0] > 0.1 and blips[1] < 0.5 * blips[0], blips
+
+
+def square_measures(scene, x, P, ids, t):
+    return _measures(scene.inside(x, t), P, scene.p0, np.asarray(ids) <= scene.n_inner)
 
 
 def test_square_measures():

@@ -6,8 +6,14 @@ import pytest
 
 from analytic.kelvin_helmholtz import KelvinHelmholtz, growth_rate, linear_operator, mode_amplitude
 from reference import runner, scenes
+from verification import problems
+from verification.problems import kh as kh_problem
+from verification.problems.shared import CONFIGS
 from verification.studies import suite as suite_mod
-from verification.studies.verdicts import judge_row
+
+
+def judge_row(problem, label, runs):
+    return problems.get(problem).judge(label, runs)
 
 
 def _tanh_layers(delta, ny):
@@ -116,11 +122,11 @@ def test_measures_against_linear_theory_detect_slow_growth():
     """The measures of the theory's own history are zero; a mode growing 0.5 slower is
     caught in both the rate and the amplitude."""
     sc = scenes.get_scene("kh", n=32)
-    t = np.linspace(0.0, 1.5, suite_mod.KH_SAMPLES + 1)
+    t = np.linspace(0.0, 1.5, kh_problem.KH_SAMPLES + 1)
     M_lin = sc.exact().amplitude_history(t)
-    exact = suite_mod.kh_measures(sc, t, M_lin)
+    exact = kh_problem.kh_measures(sc.exact(), t, M_lin)
     assert exact["growth_error"] < 1e-12 and exact["growth_rate_error"] < 1e-12
-    slow = suite_mod.kh_measures(sc, t, M_lin * np.exp(-0.5 * t))
+    slow = kh_problem.kh_measures(sc.exact(), t, M_lin * np.exp(-0.5 * t))
     assert slow["growth_rate_linear"] - slow["growth_rate"] == pytest.approx(0.5, rel=1e-9)
     assert slow["growth_error"] == pytest.approx(np.mean(0.5 * t[t >= 0.75]), rel=1e-9)
     assert 2.5 < exact["growth_rate_eigen"] < 3.2
@@ -129,7 +135,7 @@ def test_measures_against_linear_theory_detect_slow_growth():
 @pytest.fixture(scope="module")
 def coarse_runs():
     """The quick tier's coarsest Kelvin-Helmholtz runs (n = 32), default and switch."""
-    return {label: suite_mod.execute(suite_mod._spec("kh", "kh", label, suite_mod.CONFIGS[label], n=32))
+    return {label: suite_mod.execute(suite_mod.spec("kh", "kh", label, CONFIGS[label], n=32))
             for label in ("default", "cullen_dehnen")}
 
 
@@ -152,7 +158,7 @@ def test_report_shows_the_growth_against_linear_theory(coarse_runs, tmp_path):
 
     doc = write_report(list(coarse_runs.values()), tmp_path, tier="quick", wall_s=1.0, jobs=1, executor="local")
     text = (tmp_path / "index.md").read_text()
-    assert "## Kelvin-Helmholtz: the seeded mode against linear theory" in text
+    assert "### The seeded mode against linear theory" in text
     k = coarse_runs["default"]["kh"]
     assert f"| default | 32 | {k['growth_rate']:.3f} | {k['growth_rate_linear']:.3f} |" in text
     assert (tmp_path / "plots" / "kh_growth.png").stat().st_size > 10_000
@@ -181,19 +187,19 @@ def test_unresolved_layers_are_not_asymptotic():
 
 
 def test_adapter_runs_are_measured_too():
-    res = suite_mod.execute(suite_mod._spec("kh", "kh", "default", {}, n=16, t_end=0.3),
+    res = suite_mod.execute(suite_mod.spec("kh", "kh", "default", {}, n=16, t_end=0.3),
                             adapter="verification.adapters.protocol:ReferenceCode")
     assert "failed" not in res, res.get("failed")
-    assert len(res["kh"]["amplitude"]) == suite_mod.KH_SAMPLES + 1
+    assert len(res["kh"]["amplitude"]) == kh_problem.KH_SAMPLES + 1
     assert res["kh"]["amplitude"][0] == pytest.approx(0.01, rel=1e-9)
 
 
 # ------------------------------------------------ the square in motion (Galilean invariance)
 def _square_pair(adapter=None, n=16):
-    from verification.studies.report import judge_all
+    from verification.studies.verdicts import judge_all
 
-    cfg = suite_mod.CONFIGS["viscous"]
-    runs = [suite_mod.execute(suite_mod._spec("square", "square", label, cfg, n=n, t_end=1.0, **kw), adapter)
+    cfg = CONFIGS["viscous"]
+    runs = [suite_mod.execute(suite_mod.spec("square", "square", label, cfg, n=n, t_end=1.0, **kw), adapter)
             for label, kw in (("viscous", {}), ("moving", {"velocity": 1.0}))]
     return {v.label: v for v in judge_all(runs)}
 
@@ -217,7 +223,7 @@ def test_absolute_velocity_viscosity_breaks_galilean_invariance():
 
 
 def test_galilean_check_needs_a_square_at_rest():
-    from verification.studies.verdicts import galilean_checks
+    from verification.problems.square import galilean_checks
 
     moving = [{"resolution": 16, "square_history": [{"t": 0.0, "pressure_blip": 1.0, "deformation": 0.0}]}]
     assert galilean_checks(moving, [])[0].status == "fail"

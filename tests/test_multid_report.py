@@ -1,6 +1,7 @@
 """The report's multi-D tables (issue 14): whether a ladder's orders have settled, and the
 measured reasons printed under rows that fail."""
-from verification.studies.report import FINDINGS, SETTLED, asymptotic_ranges, write_report
+from verification import problems
+from verification.studies.report import SETTLED, asymptotic_ranges, write_report
 
 
 def _runs(problem, label, errors, key="l1_u"):
@@ -19,11 +20,12 @@ def test_settled_drifting_and_too_short():
 
 
 def test_failing_rows_print_their_measured_reason(tmp_path):
-    from verification.studies.suite import execute, _spec
+    from verification.problems import spec as _spec
+    from verification.studies.suite import execute
 
     # the 3-D wave along the lattice axis floors: with two coarse runs its error does not fall
     runs = [execute(_spec("soundwave3d", "soundwave", "default", {}, dim=3, n=n, amplitude=1e-4)) for n in (12, 16)]
     doc = write_report(runs, tmp_path, tier="full", wall_s=1.0, jobs=1, executor="local")
     text = (tmp_path / "index.md").read_text()
     assert not doc["passed"]
-    assert f"* soundwave3d / default: {FINDINGS['soundwave3d', 'default']}" in text
+    assert f"* soundwave3d / default: {problems.get('soundwave3d').findings['default']}" in text

@@ -9,7 +9,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from analytic import riemann
-from verification.checks.check import check_snapshot
+from verification.studies.check import check_snapshot
 from verification.cli import main
 from verification.readers.snapshots import SnapshotError, read_snapshot
 

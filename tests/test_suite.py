@@ -7,7 +7,10 @@ import pytest
 from verification.studies import suite
 from verification.cli import main
 from verification.studies.report import write_report
-from verification.studies.suite import _spec, fit_order, run_suite
+from verification import problems
+from verification.checks.verdict import fit_order
+from verification.problems import spec as _spec
+from verification.studies.suite import run_suite
 
 
 def tiny_study():
@@ -91,8 +94,9 @@ def test_study_tiers():
     quick = suite.study("quick")
     full = suite.study("full")
     assert len(full) > len(quick)
-    assert {s.problem for s in quick} == set(suite.PROBLEMS) - suite.FULL_ONLY
-    assert {s.problem for s in full} == set(suite.PROBLEMS)
+    full_only = {p.name for p in problems.REGISTRY.values() if p.full_only}
+    assert {s.problem for s in quick} == set(problems.names()) - full_only
+    assert {s.problem for s in full} == set(problems.names())
     assert {s.problem for s in suite.study("quick", ["soundwave3d"])} == {"soundwave3d"}  # asked for: run
     assert len({s.key() for s in quick}) == len(quick)
 
@@ -114,7 +118,9 @@ def test_gresho_records_e0_over_time():
     """Issue 14: E0 in a shear flow. The Gresho vortex starts on a lattice (E0 at round-off)
     and its shear disorders it: E0 grows to ~1e-2 within the run; a flow without shear
     (the lattice at rest) keeps its E0 at round-off."""
-    from verification.studies.suite import E0_TIMES, RunSpec, execute
+    from verification.problems.base import RunSpec
+    from verification.problems.gresho import E0_TIMES
+    from verification.studies.suite import execute
 
     out = execute(RunSpec("gresho", "gresho", (("n", 16),), (), "default", 16.0))
     hist = out["e0_history"]
@@ -126,7 +132,7 @@ def test_gresho_records_e0_over_time():
 
 
 def test_wave_phase_and_damping_recovers_a_known_shift_and_decay():
-    from verification.studies.suite import wave_phase_and_damping
+    from verification.problems.soundwave import wave_phase_and_damping
 
     s = np.linspace(0, 1, 400, endpoint=False)
     exact = 1e-3 * np.sin(2 * np.pi * s)

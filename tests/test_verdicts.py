@@ -11,7 +11,14 @@ from verification.cli import main
 from verification.readers.snapshots import read_snapshot
 from verification.studies import suite
 from verification.studies.converge import converge
-from verification.studies.verdicts import SHOCK, compare_baseline, judge_row, local_orders
+from verification import problems
+from verification.checks.verdict import local_orders
+from verification.problems.shared import SHOCK
+from verification.studies.verdicts import compare_baseline
+
+
+def judge_row(problem, label, runs):
+    return problems.get(problem).judge(label, runs)
 
 DATA = Path(__file__).resolve().parent / "data"
 SWIFT = [DATA / "swift" / f"sodshock_1d_{n}.hdf5" for n in (450, 900, 1800)]
@@ -52,10 +59,10 @@ def test_momentum_and_failed_runs_fail_a_row():
 
 def test_not_asymptotic_blast_and_its_reason():
     coarse = fake_runs("sedov2d", (0.1, 0.1, 0.1), ns=(24, 32, 48),
-                       errors={"shock_radius_exact": 0.3}, support=0.1)
+                       errors={"shock_radius_exact": 0.3, "shock_radius": 0.31}, support=0.1)
     v = judge_row("sedov2d", "default", coarse)
     assert v.verdict == "not asymptotic" and "kernel support radii" in v.checks[0].message
-    fine = fake_runs("sedov2d", (0.1, 0.9, 0.9), ns=(24, 32, 48), errors={"shock_radius_exact": 0.3}, support=0.01)
+    fine = fake_runs("sedov2d", (0.1, 0.9, 0.9), ns=(24, 32, 48), errors={"shock_radius_exact": 0.3, "shock_radius": 0.305}, support=0.01)
     assert judge_row("sedov2d", "default", fine).verdict == "fail"  # asymptotic, and order 0.1 is too low
 
 
@@ -82,7 +89,7 @@ def test_converge_swift_ladder_orders():
     assert study.orders["rho"]["order"] == pytest.approx(0.86, abs=0.02)  # SWIFT's SPHENIX ~0.85
     assert study.passed and study.band is SHOCK
     # the same numbers as check, file by file
-    from verification.checks.check import check_snapshot
+    from verification.studies.check import check_snapshot
 
     assert study.files[0]["l1_rho"] == check_snapshot(read_snapshot(SWIFT[0]), "sod").summary["l1_rho"]
 
@@ -195,7 +202,7 @@ def test_committed_quick_report_is_a_passing_baseline():
 
 @pytest.mark.parametrize("bad", ["[]", "{}", "\x00\x01 random bytes", '{"key": "x"}'])
 def test_damaged_cache_entries_are_recomputed(tmp_path, bad):
-    spec = suite._spec("soundwave1d", "soundwave", "default", {}, dim=1, n=16, amplitude=1e-6)
+    spec = suite.spec("soundwave1d", "soundwave", "default", {}, dim=1, n=16, amplitude=1e-6)
     (tmp_path / "cache").mkdir()
     (tmp_path / "cache" / f"{spec.key()}.json").write_text(bad)
     r = suite.run_suite([spec], tmp_path, jobs=1, progress=False)[0]
@@ -203,10 +210,10 @@ def test_damaged_cache_entries_are_recomputed(tmp_path, bad):
 
 
 def test_reference_through_the_adapter_reproduces_the_suite():
-    specs = [suite._spec("sod", "sod", "default", {}, n=100),
-             suite._spec("noh1d", "noh", "default", {}, dim=1, n=50),
-             suite._spec("gresho", "gresho", "default", {}, n=16, t_end=0.5),
-             suite._spec("uniform", "uniform", "perturb=0.1", {}, dim=2, n=32, perturb=0.1, t_end=0.05)]
+    specs = [suite.spec("sod", "sod", "default", {}, n=100),
+             suite.spec("noh1d", "noh", "default", {}, dim=1, n=50),
+             suite.spec("gresho", "gresho", "default", {}, n=16, t_end=0.5),
+             suite.spec("uniform", "uniform", "perturb=0.1", {}, dim=2, n=32, perturb=0.1, t_end=0.05)]
     for spec in specs:
         a = suite.execute(spec)
         b = suite.execute(spec, "verification.adapter:ReferenceCode")

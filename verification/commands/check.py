@@ -7,7 +7,8 @@ from verification.cli import UsageError, parse_floats, parse_integer, parse_numb
 
 def add_parser(sub):
     p = sub.add_parser("check", help="compare a snapshot (SWIFT, GADGET, GIZMO, PySPH, Phantom, ...) with an exact solution")
-    p.add_argument("snapshot")
+    p.add_argument("snapshot", nargs="+", help="a snapshot; for a problem measured over time (kh, square), the "
+                                               "snapshots of one run")
     add_problem_options(p)
     p.add_argument("--max-l1", default=None, help="threshold E for all of l1_rho, l1_u, l1_p, or rho=E1,u=E2,p=E3")
     p.add_argument("--plot", default=None, help="write a PNG of the particles over the exact profile")
@@ -19,17 +20,19 @@ def add_parser(sub):
 
 
 def add_problem_options(p):
-    """The problem and reader options shared by ``check`` and ``converge``."""
-    p.add_argument("--problem", required=True, help="sod, sedov, noh, gresho or soundwave")
+    """The problem and reader options shared by ``check`` and ``converge``: the generic
+    ones, then every registered problem's parameters (each read from the file unless
+    given; a problem refuses the ones it does not take)."""
+    from verification import problems
+    from verification.problems.shared import OPTION_KINDS
+
+    p.add_argument("--problem", required=True,
+                   help="a problem: " + ", ".join(problems.names()) + "; or a family, for a snapshot of any "
+                        "dimension: " + ", ".join(problems.families()))
     p.add_argument("--gamma", default=None, help="adiabatic index (default: from the file, else the problem's)")
-    p.add_argument("--left", default=None, help="sod left state RHO,U,P (default 1,0,1)")
-    p.add_argument("--right", default=None, help="sod right state RHO,U,P (default 0.125,0,0.1)")
-    p.add_argument("--x0", default=None, help="sod interface position")
     p.add_argument("--time", default=None, help="time (default: from the file)")
-    p.add_argument("--region", default=None, help="comparison region A,B (x for sod, r for radial problems)")
-    p.add_argument("--centre", default=None, help="centre X,Y[,Z] of radial problems (default: box centre)")
-    p.add_argument("--energy", default="1", help="sedov blast energy (Kamm & Timmes convention)")
-    p.add_argument("--rho0", default="1", help="ambient / background density")
+    p.add_argument("--region", default=None, help="comparison region A,B along the problem's profile coordinate "
+                                                  "(x for sod, r for radial problems)")
     p.add_argument("--mass", default=None, help="particle mass, for files that store none")
     p.add_argument("--dim", default=None, help="dimension, when the file does not say")
     p.add_argument("--h-factor", default=None, help="support radius over the file's h (overrides the code's)")
@@ -38,6 +41,13 @@ def add_problem_options(p):
                      help="treat the box as periodic (the default when the file has a BoxSize)")
     box.add_argument("--open", dest="periodic", action="store_const", const=False,
                      help="treat the domain as open or walled, not periodic")
+    helps = {}
+    for prob in problems.REGISTRY.values():
+        for name, text in prob.options.items():
+            helps.setdefault(name, text)
+    for name in OPTION_KINDS:
+        if name in helps:
+            p.add_argument(f"--{name.replace('_', '-')}", dest=f"opt_{name}", default=None, help=helps[name])
 
 
 def reader_kwargs(args) -> dict:
@@ -45,29 +55,43 @@ def reader_kwargs(args) -> dict:
             "h_factor": parse_number(args.h_factor, "--h-factor", positive=True)}
 
 
-def problem_kwargs(args) -> dict:
-    """Keyword arguments of :func:`verification.checks.check.check_snapshot` from the options."""
-    from verification.checks.check import PROBLEMS
+def _option(name, text):
+    from verification.problems.shared import OPTION_KINDS
 
-    if args.problem not in PROBLEMS:
-        raise UsageError(f"unknown problem {args.problem!r}; choose one of {', '.join(PROBLEMS)}")
-    centre = None
-    if args.centre is not None:
-        centre = parse_floats(args.centre, "--centre")
-        if len(centre) not in (1, 2, 3):
-            raise UsageError(f"--centre: expected 1 to 3 finite coordinates, got {args.centre!r}")
+    kind, flag = OPTION_KINDS[name], f"--{name.replace('_', '-')}"
+    if isinstance(kind, tuple):
+        if text not in kind:
+            raise UsageError(f"{flag}: choose one of {', '.join(kind)}, got {text!r}")
+        return text
+    if kind == "state":
+        values = parse_floats(text, flag, 3)
+        if not (values[0] > 0 and values[2] > 0):
+            raise UsageError(f"{flag}: expected RHO,U,P with RHO > 0 and P > 0, got {text!r}")
+        return values
+    if kind == "vector":
+        values = parse_floats(text, flag)
+        if len(values) not in (1, 2, 3):
+            raise UsageError(f"{flag}: expected 1 to 3 finite coordinates, got {text!r}")
+        return values
+    return parse_number(text, flag, positive=kind == "positive", non_negative=kind == "non_negative")
+
+
+def problem_kwargs(args) -> dict:
+    """Keyword arguments of :func:`verification.studies.check.check_snapshot` from the options."""
+    from verification import problems
+
+    known = problems.names() + problems.families()
+    if args.problem not in known:
+        raise UsageError(f"unknown problem {args.problem!r}; choose one of {', '.join(known)}")
     region = None if args.region is None else parse_floats(args.region, "--region", 2)
-    if region is not None and not (0 <= region[1] - region[0] and region[0] < region[1]):
+    if region is not None and not region[0] < region[1]:
         raise UsageError(f"--region: expected A,B with A < B, got {args.region!r}")
     gamma = parse_number(args.gamma, "--gamma")
     if gamma is not None and not gamma > 1:
         raise UsageError(f"--gamma must be greater than 1, got {args.gamma!r}")
-    states = {k: None if getattr(args, k) is None else parse_floats(getattr(args, k), f"--{k}", 3)
-              for k in ("left", "right")}
-    return dict(gamma=gamma, **states, x0=parse_number(args.x0, "--x0"),
-                time=parse_number(args.time, "--time", positive=True), region=region, centre=centre,
-                energy=parse_number(args.energy, "--energy", positive=True),
-                rho0=parse_number(args.rho0, "--rho0", positive=True), periodic=args.periodic)
+    options = {k[4:]: _option(k[4:], v) for k, v in vars(args).items() if k.startswith("opt_") and v is not None}
+    return dict(gamma=gamma, time=parse_number(args.time, "--time", non_negative=True), region=region,
+                periodic=args.periodic, **options)
 
 
 def parse_thresholds(text):
@@ -90,18 +114,31 @@ def parse_thresholds(text):
 
 
 def run(args):
-    from verification.checks.check import check_snapshot, plot_check
+    from verification.checks.check import plot_check
     from verification.output.jsonio import check_output_path, dumps
     from verification.readers.snapshots import read_snapshot
+    from verification.studies.check import check_series, check_snapshot, problem_for
 
     kw = problem_kwargs(args)
     thresholds = parse_thresholds(args.max_l1)
     if args.plot:
         check_output_path(args.plot)
-    snap = read_snapshot(args.snapshot, **reader_kwargs(args))
+    if len(set(args.snapshot)) < len(args.snapshot):
+        raise UsageError("the same snapshot is given twice")
+    snaps = [read_snapshot(p, **reader_kwargs(args)) for p in args.snapshot]
     thermo_tol = parse_number(args.thermo_tol, "--thermo-tol", non_negative=True)
-    res = check_snapshot(snap, args.problem, thermo_tol=thermo_tol, **kw)
+    prob = problem_for(args.problem, snaps[0].dim)
+    series = None
+    if prob.series:
+        results, series = check_series(snaps, prob, thermo_tol=thermo_tol, **kw)
+        res = results[-1]
+    elif len(snaps) > 1:
+        raise UsageError(f"{prob.name} is judged from one snapshot; give one (converge takes several resolutions)")
+    else:
+        res = check_snapshot(snaps[0], prob, thermo_tol=thermo_tol, **kw)
     sm = res.summary
+    if series is not None:
+        sm["series"] = {"files": [s.path for s in sorted(snaps, key=lambda s: s.time)], **series}
     failed = {k: sm[f"l1_{k}"] for k, v in thresholds.items() if not sm[f"l1_{k}"] <= v}
     sm["thresholds"] = {f"l1_{k}": v for k, v in thresholds.items()}
     sm["passed"] = not failed
@@ -113,6 +150,8 @@ def run(args):
     else:
         print(f"{sm['file']} ({sm['code']}): {sm['problem']} at t = {sm['time']:.6g}, gamma = {sm['gamma']:.6g} "
               f"({sm['gamma_source']}), {sm['n']} of {sm['n_total']} particles in region {sm['region']}")
+        print("  parameters: " + ", ".join(f"{k} = {_shown(v['value'])} ({v['source']})"
+                                           for k, v in sm["parameters"].items()))
         for k in ("rho", "u", "p"):
             flag = "  FAIL" if k in failed else ""
             print(f"  l1_{k} = {sm['l1_' + k]:.4e}{flag}")
@@ -120,6 +159,22 @@ def run(args):
         for key, item in sm.get("consistency", {}).items():
             flag = {None: "", True: "  pass", False: "  FAIL"}[item["passed"]]
             print(f"  thermodynamics: {item['message']}{flag}")
+        for key in MEASURES:
+            if isinstance(sm.get(key), float):
+                print(f"  {key} = {sm[key]:.4g}")
+        for key, val in (series or {}).items():
+            if isinstance(val, float):
+                print(f"  over the series: {key} = {val:.4g}")
         for note in sm["notes"]:
             print(f"  note: {note}")
     return 1 if failed or not sm.get("consistent", True) else 0
+
+
+# the problems' own measures of a snapshot, printed when present
+MEASURES = ("shock_radius", "shock_radius_sph", "amplitude_ratio", "phase_error", "vmax")
+
+
+def _shown(v):
+    if isinstance(v, list):
+        return "(" + ", ".join(f"{x:.6g}" for x in v) + ")"
+    return v if isinstance(v, str) else f"{v:.6g}"

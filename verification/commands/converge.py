@@ -15,7 +15,8 @@ def add_parser(sub):
     add_problem_options(p)
     p.add_argument("--expect-order", default=None,
                    help="LO:HI, the band every judged order must lie in (default: the suite's band for the problem)")
-    p.add_argument("--quantity", default="rho,u,p", help="quantities whose orders are judged (default rho,u,p)")
+    p.add_argument("--quantity", default=None,
+                   help="quantities whose orders are judged (default: the problem's, rho,u,p for the L1s)")
     p.add_argument("--max-l1", default=None, help="also require every file's L1 below E, or rho=E1,u=E2,p=E3")
     p.add_argument("--out", default=None, help="write a report (index.md, results.json, plots) into this folder")
     p.add_argument("--no-reference", action="store_true",
@@ -26,7 +27,7 @@ def add_parser(sub):
 
 
 def parse_band(text):
-    from verification.studies.verdicts import Band
+    from verification.checks.verdict import Band
 
     lo, sep, hi = str(text).partition(":")
     try:
@@ -42,15 +43,15 @@ def run(args):
     from verification.output.jsonio import atomic_write_text, check_output_path, dumps
     from verification.output.junit import Case, junit_xml
     from verification.readers.snapshots import read_snapshot
-    from verification.studies.converge import (QUANTITIES, converge, reference_ladder,
-                                               write_converge_report)
+    from verification.studies.converge import converge, quantity_key, reference_ladder, write_converge_report
 
     kw = problem_kwargs(args)
     band = parse_band(args.expect_order) if args.expect_order is not None else None
-    quantities = [q.strip() for q in args.quantity.split(",") if q.strip()]
-    bad = [q for q in quantities if q not in QUANTITIES]
-    if not quantities or bad:
-        raise UsageError(f"--quantity: choose among rho, u, p, got {args.quantity!r}")
+    quantities = None
+    if args.quantity is not None:
+        quantities = [q.strip() for q in args.quantity.split(",") if q.strip()]
+        if not quantities:
+            raise UsageError(f"--quantity: name at least one quantity, got {args.quantity!r}")
     thresholds = parse_thresholds(args.max_l1)
     if len(args.snapshots) < 2:
         raise UsageError("give at least two snapshots (three for an order with an uncertainty)")
@@ -60,7 +61,8 @@ def run(args):
         check_output_path(args.junit)
     rk = reader_kwargs(args)
     snaps = [read_snapshot(p, **rk) for p in args.snapshots]
-    study = converge(snaps, args.problem, band=band, quantities=tuple(quantities), max_l1=thresholds, **kw)
+    study = converge(snaps, args.problem, band=band, quantities=quantities, max_l1=thresholds, **kw)
+    quantities = study.quantities
     doc = study.as_dict()
     if args.out:
         from pathlib import Path
@@ -82,8 +84,8 @@ def run(args):
               f"({study.band_source})")
         for f in study.files:
             print(f"  {f['file']}: N = {f['n_total']}, resolution {f['resolution']:.4g}, "
-                  f"l1_rho {f['l1_rho']:.4e}, l1_u {f['l1_u']:.4e}, l1_p {f['l1_p']:.4e}")
-        for q in QUANTITIES:
+                  + ", ".join(f"{quantity_key(q)} {f[quantity_key(q)]:.4e}" for q in study.measured))
+        for q in study.measured:
             o = study.orders[q]
             if o["order"] is None:
                 continue

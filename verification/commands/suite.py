@@ -17,7 +17,8 @@ def add_parser(sub):
     tier.add_argument("--quick", action="store_true",
                       help="the quick tier (default; under a minute on 2 idle cores, longer on a loaded machine)")
     tier.add_argument("--full", action="store_true", help="longer ladders (tens of minutes)")
-    p.add_argument("--problems", default=None, help="comma-separated subset of the problems")
+    p.add_argument("--problems", default=None, help="comma-separated subset of the problems (see "
+                                                     "verification/problems/: one module per family)")
     p.add_argument("--out", default=None,
                    help="output folder (default runs/suite-quick or runs/suite-full; the committed report in "
                         "reports/quick is regenerated only with --out reports/quick)")
@@ -57,9 +58,11 @@ def run(args):
     from verification.output.jsonio import atomic_write_text, check_output_path, dumps
     from verification.output.junit import Case, junit_xml
     from verification.studies.report import write_report
-    from verification.studies.suite import PROBLEMS, adapter_study, run_suite, study
+    from verification import problems as registry
+    from verification.studies.suite import adapter_study, run_suite, study
     from verification.studies.verdicts import compare_baseline
 
+    PROBLEMS = registry.names()
     tier = "full" if args.full else "quick"
     problems = None
     if args.problems is not None:

@@ -69,6 +69,7 @@ class Snapshot:
     units: dict = field(default_factory=dict)
     extra: dict = field(default_factory=dict)  # other stored fields: "A" (entropic function), "c" (sound speed)
     run_id: str | None = None  # sphverify's Header RunID: one per run, so mixed series can be refused
+    precision: float = float(np.finfo(float).eps)  # unit roundoff of the stored fields (float32 files: 6e-8)
 
     @property
     def n(self) -> int:
@@ -359,7 +360,9 @@ def _read_hdf5(p, mass, h_factor):
                 m = np.full(n, float(mass))
             else:
                 _fail(p, "holds no masses (no Masses dataset, MassTable[0] = 0): give --mass")
-        rho = get("Densities", "Density").astype(float)
+        rho = get("Densities", "Density")
+        precision = float(np.finfo(rho.dtype).eps) if np.issubdtype(rho.dtype, np.floating) else None
+        rho = rho.astype(float)
         u = get("InternalEnergies", "InternalEnergy", required=False)
         P = get("Pressures", "Pressure", required=False)
         h = get("SmoothingLengths", "SmoothingLength", required=False)
@@ -411,7 +414,8 @@ def _read_hdf5(p, mass, h_factor):
                         h=None if h is None else h.astype(float) * factor, ids=ids,
                         time=None if t is None else float(_scalar(t)), gamma=gamma, dim=dim, box=box,
                         box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra,
-                        run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None)
+                        run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None,
+                        precision=precision or float(np.finfo(float).eps))
 
 
 def _pysph_arrays(p, arrays, mass, h_factor, t, code):

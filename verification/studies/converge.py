@@ -1,17 +1,21 @@
 """``sphverify converge``: a convergence study of another code's snapshots.
 
 Given snapshots of one problem at increasing resolution, each is judged as ``check``
-judges it (same errors, same comparison region); the resolution of a file is its
-particles per unit length in the comparison region, ``(N_region / V_region)^(1/dim)``
-(``V_region`` the region's geometric volume: the tube segment times the box's cross
-section for Sod, the ball or annulus for radial problems, the particles' own volume
-``sum m/rho`` where neither is known). The least-squares order of each L1 against
+judges it (same errors, same comparison region, parameters read from each file); the
+resolution of a file is its particles per unit length in the comparison region,
+``(N_region / V_region)^(1/dim)`` (``V_region`` the region's geometric volume: the slab
+along the profile coordinate times the box's cross section, the ball or annulus for
+radial problems, the particles' own volume ``sum m/rho`` where neither is known). A
+problem measured over time (Kelvin-Helmholtz, the square) takes one series of snapshots
+per resolution, told apart by particle number, and its own quantities (the growth
+error; the blip and the deformation). The least-squares order of each quantity against
 resolution, its standard error and the local orders between successive files are
-compared with the band the physics expects (:mod:`.verdicts`), or the one given.
+compared with the band the problem expects (declared in its module in
+:mod:`verification.problems`), or the one given.
 
-Where the files are a standard Sod set-up that the reference can run (SWIFT's periodic
-box [0, 2] or PySPH's tube [-0.5, 0.5]), the report puts the reference's own ladder in
-the same set-up, at the same particle numbers, beside the code's.
+Where the files are a set-up the reference can run (for Sod: SWIFT's periodic box
+[0, 2] or PySPH's tube [-0.5, 0.5]; the problem says), the report puts the reference's
+own ladder in the same set-up, at the same particle numbers, beside the code's.
 """
 from __future__ import annotations
 
@@ -21,26 +25,32 @@ from pathlib import Path
 
 import numpy as np
 
-from verification.checks.check import check_snapshot
-from verification.studies.verdicts import Band, check_band, fit_order, local_orders
+from verification.checks.verdict import Band, fit_order, local_orders
+from verification.studies.check import check_series, check_snapshot, problem_for
 
-__all__ = ["ConvergenceStudy", "converge", "QUANTITIES"]
+__all__ = ["ConvergenceStudy", "converge", "quantity_key"]
 
-QUANTITIES = ("rho", "u", "p")
+L1S = ("rho", "u", "p")
+
+
+def quantity_key(q) -> str:
+    """The key of a judged quantity in a file's entry: ``l1_rho`` for ``rho``, else itself."""
+    return f"l1_{q}" if q in L1S else q
 
 
 @dataclass
 class ConvergenceStudy:
     problem: str
-    files: list        # per file: file, code, n, n_total, resolution, l1_*, time, gamma, dim
+    files: list        # per file (or series): file, code, n, n_total, resolution, the quantities, time, gamma, dim
     orders: dict       # per quantity: order, se, local
     band: Band
     band_source: str
-    quantities: tuple
+    quantities: tuple  # the judged ones
     max_l1: dict
     failures: list     # per failure: quantity, kind ("order" or "max_l1"), message
-    results: list      # the CheckResult of each file (for plots)
+    results: list      # the CheckResult of each file (the last of each series), for plots
     notes: list
+    measured: tuple = L1S  # every quantity with an order
 
     @property
     def passed(self) -> bool:
@@ -52,7 +62,7 @@ class ConvergenceStudy:
 
     def as_dict(self) -> dict:
         d = {"problem": self.problem, "files": self.files}
-        for q in QUANTITIES:
+        for q in self.measured:
             o = self.orders.get(q, {})
             d[f"order_{q}"] = o.get("order")
             d[f"order_{q}_se"] = o.get("se")
@@ -69,7 +79,7 @@ def _region_volume(res, snap) -> float | None:
     sm = res.summary
     lo, hi = sm["region"]
     dim = snap.dim
-    if sm["problem"] in ("sod", "soundwave"):
+    if sm.get("coordinate") != "r":  # a slab along the profile coordinate
         if dim == 1:
             return float(hi - lo)
         if snap.box is not None:
@@ -97,7 +107,7 @@ def _same(a, b, rel=1e-6):
     return a.shape == b.shape and bool(np.all(np.abs(a - b) <= rel * np.maximum(np.abs(a), np.abs(b)) + 1e-300))
 
 
-def _consistent(snaps, results):
+def _consistent(snaps, results, slab):
     """Bad input when the files are not one problem at several resolutions."""
     first, r0 = snaps[0], results[0].summary
     for snap, res in zip(snaps[1:], results[1:]):
@@ -112,24 +122,54 @@ def _consistent(snaps, results):
                              f"{first.path}'s {None if first.box is None else first.box.tolist()}")
         if bool(first.periodic) != bool(snap.periodic):
             raise ValueError(f"{snap.path}: periodic={bool(snap.periodic)} differs from {first.path}'s")
-        if r0.get("region") != sm.get("region") and r0["problem"] != "sod":
+        if not slab and not _same(r0.get("region"), sm.get("region")):
             raise ValueError(f"{snap.path}: comparison region {sm.get('region')} differs from {first.path}'s "
                              f"{r0.get('region')}")
 
 
-def converge(snaps, problem, *, band: Band | None = None, quantities=QUANTITIES, max_l1=None, **check_kw):
-    """Judge the snapshots ``snaps`` (one problem, increasing resolution). ``band``
-    defaults to the expected band of the problem in the files' dimension."""
+def _entries(snaps, prob, check_kw):
+    """Per resolution: the file's (or series') entry, its last snapshot and its CheckResult."""
+    if not prob.series:
+        results = [check_snapshot(s, prob, **check_kw) for s in snaps]
+        return [({}, s, r) for s, r in zip(snaps, results)]
+    by_n = {}
+    for s in snaps:
+        by_n.setdefault(s.n, []).append(s)
+    out = []
+    for n, series in sorted(by_n.items()):
+        results, measures = check_series(series, prob, **check_kw)
+        last = sorted(series, key=lambda s: s.time)[-1]
+        out.append(({k: v for k, v in measures.items() if not isinstance(v, (dict, list))}, last, results[-1]))
+    return out
+
+
+def converge(snaps, problem, *, band: Band | None = None, quantities=None, max_l1=None, **check_kw):
+    """Judge the snapshots ``snaps`` (one problem, increasing resolution; for a problem
+    measured over time, one series of snapshots per resolution, grouped by particle
+    number). ``band`` defaults to the problem's expected band in the files' dimension;
+    ``quantities`` to the problem's (the L1s of rho, u, p)."""
     if len(snaps) < 2:
         raise ValueError("a convergence study needs at least two snapshots (three for an order with an uncertainty)")
-    results = [check_snapshot(s, problem, **check_kw) for s in snaps]
-    _consistent(snaps, results)
+    prob = problem_for(problem, snaps[0].dim)
+    measured = prob.converge_quantities()
+    quantities = tuple(quantities or measured)
+    bad = [q for q in quantities if q not in measured]
+    if bad:
+        raise ValueError(f"--quantity: {prob.name} measures {', '.join(measured)}, not {', '.join(bad)}")
+    entries = _entries(snaps, prob, check_kw)
+    if len(entries) < 2:
+        raise ValueError(f"{prob.name} is measured over time: give the snapshots of runs at two resolutions or "
+                         "more (a series per resolution, told apart by their particle numbers)")
+    lasts, results = [e[1] for e in entries], [e[2] for e in entries]
+    slab = results[0].summary.get("coordinate") != "r"
+    _consistent(lasts, results, slab or prob.family == "sod")
     files = []
-    for snap, res in zip(snaps, results):
+    for extra, snap, res in entries:
         sm = res.summary
+        values = {quantity_key(q): (sm[quantity_key(q)] if q in L1S else extra.get(q)) for q in measured}
         files.append({"file": str(snap.path), "code": snap.code, "n": int(sm["n"]), "n_total": int(sm["n_total"]),
                       "resolution": _resolution(res, snap), "time": sm["time"], "gamma": sm["gamma"],
-                      "dim": snap.dim, **{f"l1_{q}": sm[f"l1_{q}"] for q in QUANTITIES}})
+                      "dim": snap.dim, **values})
     order = np.argsort([f["resolution"] for f in files], kind="stable")
     files = [files[k] for k in order]
     results = [results[k] for k in order]
@@ -139,11 +179,11 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=QUANTITIES,
         raise ValueError("two snapshots have the same resolution: a convergence study needs distinct resolutions")
     source = "given with --expect-order"
     if band is None:
-        band = check_band(problem, snaps[0].dim)
-        source = f"the suite's band for {problem} in {snaps[0].dim}-D: {band.source}"
+        band = prob.converge_band(snaps[0].dim)
+        source = f"the suite's band for {prob.name} in {snaps[0].dim}-D: {band.source}"
     orders, failures = {}, []
-    for q in QUANTITIES:
-        errs = [f[f"l1_{q}"] for f in files]
+    for q in measured:
+        errs = [f[quantity_key(q)] for f in files]
         o, se = fit_order(resolutions, errs)
         orders[q] = {"order": o, "se": se, "local": local_orders(resolutions, errs)}
     for q in quantities:
@@ -157,57 +197,35 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=QUANTITIES,
                              "message": f"order_{q} = {o:.2f}{sd} outside the expected [{band.lo:g}, {band.hi:g}]"})
     for q, limit in (max_l1 or {}).items():
         for f in files:
-            if not f[f"l1_{q}"] <= limit:
+            if not f[quantity_key(q)] <= limit:
                 failures.append({"quantity": q, "kind": "max_l1", "message": f"{Path(f['file']).name}: "
-                                 f"l1_{q} = {f[f'l1_{q}']:.3e} above --max-l1 {limit:g}"})
+                                 f"{quantity_key(q)} = {f[quantity_key(q)]:.3e} above --max-l1 {limit:g}"})
     if len(files) == 2:
         notes.append("two files give an order without an uncertainty; three or more give its standard error")
-    return ConvergenceStudy(problem, files, orders, band, source, tuple(quantities), dict(max_l1 or {}), failures,
-                            results, notes)
+    return ConvergenceStudy(prob.name, files, orders, band, source, quantities, dict(max_l1 or {}), failures,
+                            results, notes, measured)
 
 
 # -- the reference's ladder in the same set-up --------------------------------------------
-def reference_setup(study: ConvergenceStudy, snaps):
-    """Scene parameters of the reference in the files' Sod set-up, or None when the
-    files are not a set-up the reference's scenes have (1-D Sod in SWIFT's periodic box
-    [0, 2] or between walls at +-0.5)."""
-    if study.problem != "sod" or snaps[0].dim != 1:
-        return None
-    sm = study.results[0].summary
-    left, right = tuple(sm["left"]), tuple(sm["right"])
-    gamma, t = float(sm["gamma"]), float(sm["time"])
-    s0 = snaps[0]
-    if s0.periodic and s0.box is not None and _same(s0.box[0], 2.0) and _same(sm["x0"], 1.0):
-        layout, lengths = "periodic", (1.0, 1.0)
-    elif not s0.periodic and abs(sm["x0"]) < 1e-9 and _same(sm["region"], [-0.4, 0.4]):
-        layout, lengths = "walls", (0.5, 0.5)
-    else:
-        return None
-    out = []
-    for f in study.files:
-        n = f["n_total"] / (lengths[0] + lengths[1] * right[0] / left[0])
-        out.append(dict(n=int(round(n)), gamma=gamma, t_end=t, layout=layout, left=left, right=right))
-    return out
-
-
 def reference_ladder(study, snaps, cache_dir, progress=False):
-    """Run the reference at the files' particle numbers in their set-up (cached), and
-    measure it the same way: returns a list of {resolution, l1_*} or None."""
-    setups = reference_setup(study, snaps)
+    """Run the reference at the files' particle numbers in their set-up (cached), where
+    the problem has such a set-up, and measure it the same way: a list of
+    {n, resolution, l1_*} or None."""
+    prob = problem_for(study.problem, snaps[0].dim)
+    setups = prob.reference_setup(study, snaps)
     if setups is None:
         return None
-    from verification.studies.suite import _spec, run_suite
+    from verification.studies.suite import run_suite
 
-    specs = [_spec("converge_reference", "sod", "default", {}, **p) for p in setups]
+    specs = [prob.spec("converge_reference", {}, **params) for params, _ in setups]
     runs = run_suite(specs, cache_dir.parent, jobs=1, progress=progress)
     out = []
-    for r in runs:
+    for r, (_, region_length) in zip(runs, setups):
         if "errors" not in r:
             continue
         e = r["errors"]
-        n_region = e["n_compared"]
-        reg = 1.0 if dict(r["spec"]["params"]).get("layout", "periodic") == "periodic" else 0.8
-        out.append({"n": r["n"], "resolution": n_region / reg, **{f"l1_{q}": e[f"l1_{q}"] for q in QUANTITIES}})
+        out.append({"n": r["n"], "resolution": e["n_compared"] / region_length,
+                    **{f"l1_{q}": e[f"l1_{q}"] for q in L1S}})
     return out
 
 
@@ -215,17 +233,19 @@ def plot_convergence(study, path, reference=None):
     from verification.output.plotting import pyplot, save_png
 
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8), constrained_layout=True)
+    fig, axes = plt.subplots(1, len(study.measured), figsize=(4.4 * len(study.measured), 3.8),
+                             constrained_layout=True, squeeze=False)
+    axes = axes[0]
     code = study.files[0]["code"]
     res = np.array([f["resolution"] for f in study.files])
-    for ax, q in zip(axes, QUANTITIES):
-        e = np.array([f[f"l1_{q}"] for f in study.files])
+    for ax, q in zip(axes, study.measured):
+        e = np.array([f[quantity_key(q)] for f in study.files])
         o = study.orders[q]
         label = f"{code}: order {o['order']:.2f}" if o["order"] is not None else code
         ax.loglog(res, e, "o-", color="C0", label=label)
         if o["order"] is not None:
             ax.loglog(res, e[-1] * (res / res[-1]) ** (-o["order"]), ":", color="C0", lw=1)
-        if reference:
+        if reference and q in L1S:
             rr = np.array([r["resolution"] for r in reference])
             re_ = np.array([r[f"l1_{q}"] for r in reference])
             ro, _ = fit_order(rr, re_)
@@ -234,12 +254,12 @@ def plot_convergence(study, path, reference=None):
         for slope, ls in ((study.band.lo, "-"), (study.band.hi, "-")):
             ax.loglog(res, e[0] * (res / res[0]) ** (-slope), ls, color="0.8", lw=0.8)
         ax.set_xlabel("resolution (particles per unit length in the region)")
-        ax.set_ylabel(f"L1 {q}")
+        ax.set_ylabel(f"L1 {q}" if q in L1S else q.replace("_", " "))
         ax.set_title(f"{q}" + (" (judged)" if q in study.quantities else ""), fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     verdict = "PASS" if study.passed else "FAIL"
-    fig.suptitle(f"{study.problem}: L1 against resolution, {verdict} (grey: expected slopes "
+    fig.suptitle(f"{study.problem}: error against resolution, {verdict} (grey: expected slopes "
                  f"{study.band.lo:g} and {study.band.hi:g}; dotted: fit)", fontsize=10)
     return save_png(fig, path, dpi=110)
 
@@ -252,9 +272,9 @@ def plot_profiles(study, path):
     labels = {"rho": "density", "u": study.results[0].summary.get("velocity", "velocity"), "p": "pressure"}
     for k, (f, res) in enumerate(zip(study.files, study.results)):
         reg = res.region
-        for ax, q in zip(axes, QUANTITIES):
+        for ax, q in zip(axes, L1S):
             ax.plot(res.s[reg], res.values[q][reg], ".", ms=1.5, color=f"C{k}", label=f"N = {f['n_total']}")
-    for ax, q in zip(axes, QUANTITIES):
+    for ax, q in zip(axes, L1S):
         curve = study.results[-1].curve
         ax.plot(curve["s"], curve[q], "-", color="k", lw=1.0, label="exact")
         ax.set_xlabel(study.results[0].summary.get("coordinate", "x"))
@@ -279,12 +299,13 @@ def write_converge_report(study, out_dir, reference=None):
              "within min(2 se, 0.2) of the band.", "",
              "Resolution: particles per unit length in the comparison region, (N_region / V_region)^(1/dim). "
              "Errors: the volume-weighted L1 of `sphverify check` over the same region.", "",
-             "| file | code | N | N in region | resolution | L1 rho | L1 u | L1 p |", "|---|---|---|---|---|---|---|---|"]
+             "| file | code | N | N in region | resolution | " + " | ".join(quantity_key(q) for q in study.measured)
+             + " |", "|---|---|---|---|---|" + "---|" * len(study.measured)]
     for f in study.files:
         lines.append(f"| {Path(f['file']).name} | {f['code']} | {f['n_total']} | {f['n']} | {f['resolution']:.4g} | "
-                     f"{f['l1_rho']:.4e} | {f['l1_u']:.4e} | {f['l1_p']:.4e} |")
+                     + " | ".join(f"{f[quantity_key(q)]:.4e}" for q in study.measured) + " |")
     lines += ["", "| quantity | order | standard error | local orders | judged |", "|---|---|---|---|---|"]
-    for q in QUANTITIES:
+    for q in study.measured:
         o = study.orders[q]
         loc = ", ".join("-" if v is None else f"{v:.2f}" for v in o["local"])
         lines.append(f"| {q} | {'-' if o['order'] is None else format(o['order'], '.3f')} | "

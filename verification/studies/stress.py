@@ -255,7 +255,7 @@ def noise(out_dir, full=False):
     velocity noise (rms v / c) over time. Damped when the final noise is below its peak/2."""
     from reference import runner, scenes
 
-    from verification.studies.suite import _e0_error
+    from verification.problems.measures import e0_of_simulation
 
     amps = (0.01, 0.05, 0.1, 0.3) if not full else (0.01, 0.03, 0.05, 0.1, 0.2, 0.3)
     rows, curves = [], {}
@@ -266,7 +266,7 @@ def noise(out_dir, full=False):
             sim, res, err = _run(sc, runner.make_config(sc, viscosity=visc), [0.05 * k for k in range(1, 11)],
                                  lambda s: hist.append(float(np.sqrt(np.mean(s.v**2)) / np.mean(s.c))))
             sim0 = runner.make_simulation(sc, runner.make_config(sc, viscosity=visc))
-            e0, _ = _e0_error(sim0)
+            e0, _ = e0_of_simulation(sim0)
             peak, final = max(hist), hist[-1]
             rows.append([visc, amp, f"{e0:.3e}", f"{peak:.3e}", f"{final:.3e}", "damped" if final < 0.5 * peak else "persistent"])
             curves[(visc, amp)] = hist

@@ -1,0 +1,257 @@
+"""One module per problem (issue 20): the registry's contract, a throwaway problem run,
+judged and reported end to end from one module, incomplete problems refused, and every
+problem's foreign-snapshot comparison reading its parameters from the file."""
+import json
+
+import numpy as np
+import pytest
+
+from verification import problems
+from verification.cli import main
+from verification.problems.base import Problem, register, unregister
+from verification.problems.sod import SodFamily
+from verification.readers.snapshots import Snapshot
+from verification.studies.check import check_series, check_snapshot
+from verification.studies.verdicts import judge_all
+
+
+@pytest.mark.parametrize("name", problems.names())
+def test_every_problem_declares_every_piece(name):
+    p = problems.get(name)
+    assert p.title and p.literature and p.family and p.scene
+    assert (p.band is not None and p.band.source) or p.unjudged
+    for tier in ("quick", "full"):
+        runs = p.runs(tier)
+        assert runs and all(r.problem == name for r in runs)
+        assert len({r.key() for r in runs}) == len(runs)
+    assert type(p).compare_snapshot is not Problem.compare_snapshot
+    assert set(p.options) <= set(__import__("verification.problems.shared", fromlist=["x"]).OPTION_KINDS)
+
+
+def test_an_incomplete_problem_is_refused_at_registration():
+    class NoTitle(SodFamily):
+        name = "sod_untitled"
+        literature = "x"
+
+        def runs(self, tier):
+            return [self.spec("default", {}, n=64)]
+
+    with pytest.raises(TypeError, match="title"):
+        register(NoTitle)
+
+    class NoSnapshot(Problem):
+        name, family, scene, title, literature, unjudged = "bare", "bare", "sod", "t", "l", "why"
+
+        def runs(self, tier):
+            return [self.spec("default", {}, n=64)]
+
+    with pytest.raises(TypeError, match="foreign snapshot"):
+        register(NoSnapshot)
+    assert "sod_untitled" not in problems.REGISTRY and "bare" not in problems.REGISTRY
+
+
+class SodToro1(SodFamily):
+    """A throwaway problem, complete in one class: Toro's test 1 states in SWIFT's box."""
+
+    name = "sod_toro1_test"
+    title = "Toro's test 1 (a throwaway problem of the tests)"
+    literature = "first order at the discontinuities (Toro 2009, table 4.1)"
+
+    def runs(self, tier):
+        return [self.spec("default", {}, n=n, left=(1.0, 0.75, 1.0), right=(0.125, 0.0, 0.1), t_end=0.1)
+                for n in (64, 128, 256)]
+
+
+@pytest.fixture
+def toro1():
+    register(SodToro1)
+    yield problems.get("sod_toro1_test")
+    unregister("sod_toro1_test")
+
+
+def test_a_new_problem_is_run_judged_and_reported_end_to_end(toro1, tmp_path):
+    code = main(["suite", "--problems", "sod_toro1_test", "--out", str(tmp_path), "--no-progress", "--jobs", "1"])
+    doc = json.loads((tmp_path / "results.json").read_text())
+    row = [v for v in doc["verdicts"] if v["problem"] == "sod_toro1_test"]
+    assert len(row) == 1 and row[0]["orders"]["rho"]["order"] > 0.5
+    assert code == (0 if row[0]["verdict"] == "pass" else 1)
+    md = (tmp_path / "index.md").read_text()
+    assert "## Toro's test 1 (a throwaway problem of the tests)" in md
+    assert (tmp_path / "plots" / "convergence_sod_toro1_test.png").stat().st_size > 5000
+
+
+def test_runs_of_an_unregistered_problem_fail_their_row():
+    runs = [{"problem": "ghost", "label": "default", "resolution": 10.0, "errors": {"l1_rho": 1.0}}]
+    (v,) = judge_all(runs)
+    assert v.verdict == "fail" and "not registered" in v.checks[0].message
+
+
+def test_the_shock_position_check_belongs_to_the_blasts_not_to_a_key():
+    from verification.problems import get
+
+    run = {"problem": "sedov2d", "label": "default", "resolution": 24.0, "n": 576, "support_radius": 0.1,
+           "conservation": {}, "errors": {"l1_rho": 1.0, "l1_u": 1.0, "l1_p": 1.0}}
+    names = [c.name for c in get("sedov2d").judge("default", [run]).checks]
+    assert "shock position n=24" in names  # a blast run without its shock radius fails, not skips
+    sod = dict(run, problem="sod", errors=dict(run["errors"], shock_radius=0.2, shock_radius_exact=0.3))
+    assert not any(c.name.startswith("shock") for c in get("sod").judge("default", [sod]).checks)
+
+
+# -- foreign snapshots: parameters from the file ---------------------------------------------
+def _snapshot(x, v, m, rho, P, *, dim, box, t, gamma=5.0 / 3.0, ids=None, path="synthetic"):
+    return Snapshot(path=path, code="synthetic", x=np.asarray(x, float).reshape(len(m), dim),
+                    v=np.asarray(v, float).reshape(len(m), dim), m=np.asarray(m, float), rho=np.asarray(rho, float),
+                    P=np.asarray(P, float), ids=ids, time=t, gamma=gamma, dim=dim,
+                    box=None if box is None else np.asarray(box, float), box_lower=None if box is None else
+                    np.zeros(dim), periodic=box is not None)
+
+
+def _lattice(n, dim, L=1.0):
+    axes = [(np.arange(n) + 0.5) * L / n] * dim
+    return np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=-1)
+
+
+def test_noh_inflow_speed_and_density_are_read_from_the_file():
+    from analytic import noh
+
+    sol, t = noh.solve(gamma=5 / 3, nu=2, rho0=0.5, u0=2.0), 0.15
+    x = _lattice(80, 2, 2.0) - 1.0
+    r = np.hypot(*x.T)
+    x, r = x[r < 0.95], r[r < 0.95]
+    rho, ur, p = sol.profile(r, t)
+    v = ur[:, None] * x / r[:, None]
+    snap = _snapshot(x, v, rho * (2.0 / 80) ** 2, rho, np.maximum(p, 1e-9), dim=2, box=None, t=t)
+    res = check_snapshot(snap, "noh")
+    par = res.summary["parameters"]
+    assert par["u0"]["source"] == "file" and par["u0"]["value"] == pytest.approx(2.0, rel=1e-12)
+    assert par["rho0"]["value"] == pytest.approx(0.5, rel=1e-9)
+    assert np.allclose(par["centre"]["value"], 0.0, atol=1e-9)
+    assert res.summary["l1_u"] < 1e-9 and res.summary["shock_radius"] == pytest.approx(0.1)
+    # the defaults (u0 = 1, rho0 = 1) would be badly wrong on this file: a flag is used, with a warning
+    forced = check_snapshot(snap, "noh", u0=1.0, rho0=1.0)
+    assert forced.summary["l1_u"] > 0.5 and any("disagrees with the file" in n for n in forced.summary["notes"])
+
+
+def test_sound_wave_amplitude_wavelength_and_direction_are_read_from_the_file():
+    from analytic import soundwave
+
+    lam, A, t = 0.5, 3e-3, 0.1
+    sol = soundwave.solve(gamma=1.4, rho0=2.0, p0=0.9, amplitude=A, wavelength=lam)
+    x = _lattice(64, 2)
+    e = np.array([1.0, 1.0]) / np.sqrt(2.0)
+    s = x[:, 0]
+    rho, u, p = sol.profile(s, t)
+    snap = _snapshot(x, np.outer(u, [1.0, 0.0]), rho / rho.sum() * 2.0, rho, p, dim=2, box=[1.0, 1.0], t=t,
+                     gamma=1.4)
+    res = check_snapshot(snap, "soundwave")
+    par = {k: v["value"] for k, v in res.summary["parameters"].items()}
+    assert par["wavelength"] == pytest.approx(lam) and par["direction"] == "x"
+    assert par["amplitude"] == pytest.approx(A) and par["rho0"] == pytest.approx(2.0, rel=1e-12)
+    assert res.summary["l1_u"] < 1e-8 * sol.sound_speed and abs(res.summary["phase_error"]) < 1e-6
+    assert res.summary["problem"] == "soundwave2d"
+    assert e is not None
+
+
+def test_sod_states_are_read_where_the_waves_have_not_arrived():
+    from analytic import riemann
+
+    left, right, t = (2.0, 0.0, 3.0), (0.5, 0.0, 0.2), 0.1
+    sol = riemann.solve(left, right, gamma=1.4)
+    x = (np.arange(2000) + 0.5) / 1000.0  # SWIFT's box [0, 2], interfaces at 1 and at 0
+    rho, u, p, _ = sol.sample(x, t, x0=1.0)
+    far = np.abs(x - 1.0) > 0.5
+    rho, u, p = np.where(far, np.where(x < 1, left[0], right[0]), rho), np.where(far, 0.0, u), \
+        np.where(far, np.where(x < 1, left[2], right[2]), p)
+    snap = _snapshot(x, u, rho / 1000.0, rho, p, dim=1, box=[2.0], t=t, gamma=1.4)
+    res = check_snapshot(snap, "sod")
+    assert res.summary["left"] == pytest.approx(list(left)) and res.summary["right"] == pytest.approx(list(right))
+    assert res.summary["parameters"]["left"]["source"] == "file" and res.summary["l1_rho"] < 1e-12
+
+
+def test_sedov_energy_from_the_file_in_swifts_1d_convention(tmp_path):
+    """SWIFT's SedovBlast_1D puts E = 1 in the whole slab: compared as Kamm & Timmes's E =
+    0.5 per half-space, read from the file (a slab with E = 1 per half-space read as such
+    would put the shock 26% further out and multiply the L1)."""
+    from reference import runner, scenes
+
+    sc = scenes.get_scene("sedov", dim=1, n=200, energy=0.5, rho0=0.7, p0=1e-5, t_end=0.05)
+    res = runner.run_scene(sc, runner.make_config(sc), out_dir=tmp_path, snapshots=1)
+    from verification.readers.snapshots import read_snapshot
+
+    snap = read_snapshot(sorted(tmp_path.glob("snapshot_*.hdf5"))[-1])
+    out = check_snapshot(snap, "sedov")
+    par = {k: v["value"] for k, v in out.summary["parameters"].items()}
+    assert par["energy"] == pytest.approx(0.5, rel=2e-2)   # the run's energy error is ~1e-3
+    assert par["rho0"] == pytest.approx(0.7, rel=1e-12) and par["p0"] == pytest.approx(1e-5, rel=1e-3)
+    assert par["centre"] == pytest.approx([0.5], abs=1e-9)
+    assumed = check_snapshot(snap, "sedov", energy=1.0, rho0=1.0)
+    assert assumed.summary["l1_rho"] > 3 * out.summary["l1_rho"]
+    assert len([n for n in assumed.summary["notes"] if "disagrees" in n]) == 2
+    assert res.state.n == snap.n
+
+
+def test_centre_of_the_wrong_length_is_bad_input(capsys):
+    path = "tests/data/swift/sodshock_1d_450.hdf5"
+    assert main(["check", path, "--problem", "sedov", "--centre", "1,1"]) == 2
+    assert main(["check", path, "--problem", "sod", "--energy", "2"]) == 2  # not an option of sod
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "--centre" in err and "does not apply to sod" in err
+
+
+def test_kh_and_square_are_judged_from_a_series_with_the_suites_measures(tmp_path):
+    from reference import runner, scenes
+    from verification.problems.shared import CONFIGS
+    from verification.readers.snapshots import read_snapshot
+    from verification.studies.suite import execute
+
+    for name, kw, cfg in (("kh", dict(n=16, t_end=0.3), {}), ("square", dict(n=16, t_end=0.4), CONFIGS["viscous"])):
+        sc = scenes.get_scene(name, **kw)
+        out = tmp_path / name
+        runner.run_scene(sc, runner.make_config(sc, **cfg), out_dir=out, snapshots=4)
+        snaps = [read_snapshot(f) for f in sorted(out.glob("snapshot_*.hdf5"))]
+        results, series = check_series(snaps, name)
+        suite_run = execute(problems.get(name).spec("x", cfg, **kw))
+        if name == "kh":
+            assert results[0].summary["parameters"]["amplitude"]["value"] == pytest.approx(0.01, rel=1e-6)
+            assert results[0].summary["parameters"]["layer"]["value"] == pytest.approx(0.025, rel=2e-2)
+            # at the snapshot times the series and the suite see the same amplitude, to the difference
+            # between the two runs (output times shorten the snapshot run's steps; the suite's sampler
+            # interpolates log M between its steps): measured 1e-3
+            t_suite = np.asarray(suite_run["kh"]["times"])
+            for t, M in zip(series["kh"]["times"], series["kh"]["amplitude"]):
+                k = int(np.argmin(np.abs(t_suite - t)))
+                if abs(t_suite[k] - t) < 1e-9:
+                    assert M == pytest.approx(suite_run["kh"]["amplitude"][k], rel=5e-3)
+        else:
+            hist = {round(h["t"], 9): h for h in suite_run["square_history"]}
+            same = [h for h in series["square_history"] if round(h["t"], 9) in hist]
+            assert same and len(series["square_history"]) == len(snaps)
+            for h in same:
+                    assert h["deformation"] == pytest.approx(hist[round(h["t"], 9)]["deformation"], abs=0.02)
+                    assert h["pressure_blip"] == pytest.approx(hist[round(h["t"], 9)]["pressure_blip"], rel=0.05)
+        with pytest.raises(ValueError, match="series"):
+            check_series(snaps[:1], name)
+
+
+def test_check_lists_the_registry_in_its_help(capsys):
+    with pytest.raises(SystemExit):
+        main(["check", "--help"])
+    out = capsys.readouterr().out
+    assert all(name in out for name in problems.names())
+
+
+@pytest.mark.parametrize("tier", ["quick", "full"])
+def test_committed_reports_are_judged_identically_by_the_registry(tier):
+    """The numbers did not change when the problems moved into their modules: every row
+    of the committed reports, re-judged from its stored runs, has the committed verdict,
+    checks and orders."""
+    from pathlib import Path
+
+    from verification.output.jsonio import plain
+    from verification.studies.report import _summary
+    from verification.studies.verdicts import group
+
+    doc = json.loads((Path(__file__).resolve().parent.parent / "reports" / tier / "results.json").read_text())
+    verdicts = judge_all(doc["runs"])
+    assert [plain(v.as_dict()) for v in verdicts] == doc["verdicts"]
+    assert plain(_summary(verdicts, group(doc["runs"]))[1]) == doc["orders"]

@@ -1,0 +1,115 @@
+"""The suite's generic figures, drawn from its runs (dicts as :func:`verification.studies.
+suite.execute` returns them): a run's profiles over the exact solution, the L1 errors of
+each configuration against resolution, error against wall time, and energy over time.
+A problem's own figures are drawn by its module."""
+from __future__ import annotations
+
+import numpy as np
+
+from verification.checks.verdict import fit_order
+from verification.output.plotting import pyplot, save_png
+
+__all__ = ["plot_profiles", "plot_l1_convergence", "ladder_axis", "plot_work_precision", "plot_conservation",
+           "orders_of"]
+
+QUANTITY_NAMES = {"l1_rho": "L1 density error", "l1_u": "L1 velocity error"}
+
+
+def orders_of(runs, key):
+    """The fitted order of the error ``key`` over the runs that have it."""
+    ok = [r for r in runs if "errors" in r and key in r["errors"]]
+    return fit_order([r["resolution"] for r in ok], [r["errors"][key] for r in ok])
+
+
+def plot_profiles(title, run, path):
+    """Density, velocity and pressure of one run's particles over the exact profile."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+    pr, ex = run["profile"], run["exact_profile"]
+    for ax, key, lab in zip(axes, ("rho", "u", "p"), ("density", pr["velocity"], "pressure")):
+        who = run["adapter"].split(":")[-1] if run.get("adapter") else "reference"
+        ax.plot(pr["s"], pr[key], ".", ms=2, color="C0", label=f"{who}, N = {run['n']}")
+        ax.plot(ex["s"], ex[key], "-", color="k", lw=1, label="exact")
+        ax.set_xlabel(pr["coordinate"])
+        ax.set_ylabel(lab)
+    axes[0].legend(fontsize=8)
+    fig.suptitle(f"{title}: finest run, t = {run['t_end']:.3g}", fontsize=10)
+    save_png(fig, path)
+
+
+def ladder_axis(ax, labels):
+    """x axis ticked at every resolution the configurations ran."""
+    ladder = sorted({r["resolution"] for runs in labels.values() for r in runs})
+    ax.xaxis.set_minor_formatter(pyplot().NullFormatter())
+    ax.set_xticks(ladder)
+    ax.set_xticklabels([f"{v:g}" for v in ladder])
+    ax.set_xlabel("n (particles per unit length)")
+
+
+def plot_l1_convergence(title, labels, path):
+    """L1 of density, velocity and pressure against resolution, a line per configuration
+    with its fitted slope (dotted)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
+    for ax, key in zip(axes, ("l1_rho", "l1_u", "l1_p")):
+        for k, (label, runs) in enumerate(sorted(labels.items())):
+            ok = [r for r in runs if "errors" in r]
+            if not ok:
+                continue
+            n = np.array([r["resolution"] for r in ok])
+            e = np.array([r["errors"][key] for r in ok])
+            order, se = orders_of(ok, key)
+            txt = f"{label}: order {order:.2f}" if order is not None else label
+            ax.loglog(n, e, "o-", color=f"C{k}", label=txt)
+            if order is not None:
+                ref = e[-1] * (n / n[-1]) ** (-order)
+                ax.loglog(n, ref, ":", color=f"C{k}", lw=1)
+        ys = [r["errors"][key] for runs in labels.values() for r in runs if "errors" in r and r["errors"].get(key)]
+        if ys and max(ys) < 3 * min(ys):  # a flat error: show it flat over a decade, not as a zoom on round-off
+            ax.set_ylim(min(ys) / 3, max(ys) * 3)
+            ax.yaxis.set_minor_formatter(pyplot().NullFormatter())
+        ladder_axis(ax, labels)
+        ax.set_ylabel(key.replace("_", " ") + " (volume-weighted)")
+        ax.legend(fontsize=7)
+        ax.grid(True, which="both", alpha=0.3)
+    fig.suptitle(f"{title}: error against resolution (dotted: fitted slope)", fontsize=10)
+    save_png(fig, path)
+
+
+def plot_work_precision(name, labels, path, key="l1_rho", ylabel=None):
+    """Error ``key`` against wall time, a line per configuration."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
+    for k, (label, runs) in enumerate(sorted(labels.items())):
+        ok = [r for r in runs if key in r.get("errors", {})]
+        if ok:
+            ax.loglog([r["wall_s"] for r in ok], [r["errors"][key] for r in ok], marker="o", color=f"C{k % 10}",
+                      ls="-" if k < 10 else "--", label=label)
+    ax.set_xlabel("wall time (s)")
+    ax.set_ylabel(ylabel or QUANTITY_NAMES.get(key, key))
+    ax.set_title(f"work-precision: {name}", fontsize=10)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=8)
+    save_png(fig, path)
+
+
+def plot_conservation(by, path):
+    """Energy error over time of the finest default run of each problem."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(7.5, 4.5), constrained_layout=True)
+    for k, (prob, labels) in enumerate(sorted(by.items())):
+        runs = labels.get("default") or next(iter(labels.values()))
+        run = runs[-1]
+        if "energy_history" not in run:
+            continue
+        t = np.array(run["energy_history"]["t"])
+        dE = np.abs(np.array(run["energy_history"]["dE"]))
+        if t.size and t[-1] > 0:
+            ax.semilogy(t / t[-1], np.maximum(dE, 1e-17), color=f"C{k % 10}", label=prob,
+                        ls="-" if k < 10 else "--")
+    ax.set_xlabel("t / t_end")
+    ax.set_ylabel("|E(t) - E(0)| / |E(0)|")
+    ax.set_title("energy conservation of the finest default run of each problem", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=7, ncol=2)
+    save_png(fig, path)

@@ -1,0 +1,363 @@
+"""What a standard problem is, declared in one place: the :class:`Problem` base class
+every problem module extends, the run specification the suite caches
+(:class:`RunSpec`), and the registry the engines read.
+
+A problem (one row family of the suite's report) declares its scene and parameters, its
+title and literature, the band it is judged against with the band's source, its runs in
+each tier, what it measures during and after a run, which quantities are judged and
+ranked, how its resolved length is measured for "not asymptotic", its findings, its
+report section and plots, how a foreign snapshot (or a series of snapshots) is compared
+with its exact solution and which of its parameters a file determines, and its cost
+exponent for scheduling. The engines (:mod:`verification.studies.suite`, ``verdicts``,
+``report``, ``check`` and ``converge``) iterate over the registry and never name a
+problem (Athena++'s regression runner and Parthenon's test suites are built this way: a
+new test is one module, the runner is not modified).
+
+:func:`register` checks each problem at registration: a problem missing a title, a
+literature note, a band's source, runs in either tier or a foreign-snapshot comparison
+is an error there, not a silent hole in the report.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from verification.checks.verdict import Band, Check, RowVerdict, combine, fit_order, local_orders
+
+__all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Problem", "REGISTRY", "register", "unregister", "parameter",
+           "given_vector",
+           "MOMENTUM_TOL", "INDIVIDUAL_MOMENTUM_TOL", "REST_TOL"]
+
+VERSION = 12  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list)
+
+MOMENTUM_TOL = 1e-10     # round-off accumulated over up to ~1e4 steps
+# individual time steps: a pair's kicks act on its two particles at different times, so
+# momentum is conserved to the integrator's error (SWIFT's Sod drifts ~1e-6 here)
+INDIVIDUAL_MOMENTUM_TOL = 1e-5
+REST_TOL = 1e-12
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    problem: str          # suite problem name (a row of the report)
+    scene: str            # reference scene
+    params: tuple         # scene parameters as sorted (key, value) pairs
+    config: tuple = ()    # make_config keyword pairs
+    label: str = "default"
+    resolution: float = 0.0  # the ladder coordinate (n per unit length)
+
+    def key(self, adapter: str | None = None) -> str:
+        """Cache key: the spec (and the adapter's ``module:object``, when one runs it)."""
+        parts = [VERSION, self.scene, self.params, self.config] + ([adapter] if adapter else [])
+        blob = json.dumps(parts, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+    def describe(self) -> str:
+        return f"{self.problem}[{self.label}] n={self.resolution:g}"
+
+
+def spec(problem, scene, label="default", config=None, **params) -> RunSpec:
+    """A :class:`RunSpec` whose ladder coordinate is the scene's ``n``."""
+    return RunSpec(problem, scene, tuple(sorted(params.items())), tuple(sorted((config or {}).items())),
+                   label, float(params.get("n", 0)))
+
+
+class Monitor:
+    """What a problem measures during a run, without changing its steps: ``observe`` is
+    called at t = 0 and after every step with the particle state (anything with ``t``,
+    ``x``, ``v``, ``m``, ``rho``, ``P``) and, for the reference solver, its
+    :class:`reference.simulation.Simulation`; ``result`` is merged into the run's record."""
+
+    def observe(self, state, sim=None):
+        raise NotImplementedError
+
+    def result(self) -> dict:
+        return {}
+
+
+class Problem:
+    """One row family of the suite (see the module docstring). Class attributes declare
+    the data; methods the behaviour, each with a default that most problems keep."""
+
+    name = ""                 # the row family: results' "problem", the report's section
+    family = ""               # the module's family: check/converge also accept it
+    scene = ""                # the reference scene its runs use
+    dim = 1                   # the set-up's dimension
+    title = ""
+    literature = ""
+    band: Band | None = None  # the expected order; None only with ``unjudged`` saying why
+    unjudged = ""
+    momentum = True           # momentum conserved (to round-off, or the integrator's error)
+    momentum_note = ""        # why momentum is not judged, when it is not
+    angular_momentum = False  # angular momentum conserved to round-off (open multi-D domains)
+    min_supports: float | None = None  # least resolved length in support radii for a fitted run
+    resolved = "the shock radius"      # what that length is, for the reason
+    other_codes: tuple = ()   # (code, particles, L1 rho) measured in the same set-up
+    findings: dict = {}       # label -> the measured reason printed under that failing row
+    ranked: str | None = None  # the error key configurations are ranked by (multi-D tables)
+    cost_exponent = 1.0       # run time ~ resolution ** this, for scheduling the longest first
+    full_only = False         # in the full tier, or when asked for
+    has_profile = True        # runs carry a profile and L1s against the exact one
+    series = False            # a foreign code is judged from a series of snapshots
+    time_positive = True      # a foreign snapshot must be at t > 0 (an evolving exact solution)
+    default_gamma = 5.0 / 3.0
+    options: dict = {}        # the problem's parameters ``check``/``converge`` take: name -> help
+    coordinate_help = ""      # what ``--region`` means for it
+
+    # -- the runs ------------------------------------------------------------------
+    def runs(self, tier: str) -> list[RunSpec]:
+        raise NotImplementedError
+
+    def spec(self, label="default", config=None, **params) -> RunSpec:
+        return spec(self.name, self.scene, label, config, **params)
+
+    def monitor(self, scene, ids=None) -> Monitor | None:
+        """The measures taken during a run (``ids``: the particles' ids when the state
+        carries none, as an adapter's driver keeps the scene's order)."""
+        return None
+
+    def measures(self, scene, state, comparison, record: dict) -> dict:
+        """Errors beyond the L1s, from the final state (``record``: the run's measures
+        so far, the monitor's among them)."""
+        return {}
+
+    # -- the verdict -----------------------------------------------------------------
+    def value(self, run, q):
+        """The judged quantity ``q`` of a run (a band quantity)."""
+        return run.get("errors", {}).get(f"l1_{q}")
+
+    def resolved_length(self, run) -> float | None:
+        """The length a run must resolve for its order to count (a blast's shock radius),
+        or None."""
+        return None
+
+    def supports(self, run) -> float | None:
+        """The resolved length over the run's kernel support radius."""
+        R, hs = self.resolved_length(run), run.get("support_radius")
+        return None if not R or not hs else float(R) / float(hs)
+
+    def rows(self, by_label: dict) -> list:
+        """``(label, runs)`` of each report row (one per configuration)."""
+        return sorted(by_label.items())
+
+    def run_checks(self, run) -> list:
+        """Checks of one run beyond conservation (a blast's shock position, a lattice at rest)."""
+        return []
+
+    def extra_checks(self, label, runs, by_label) -> list:
+        """Checks of a row as a whole (Galilean invariance against another row)."""
+        return []
+
+    def judge(self, label, runs, by_label=None) -> RowVerdict:
+        """Verdict of one row: fitted orders in the band, then per run its conservation,
+        its own checks and the other codes' accuracy in the same set-up, then the row's
+        own checks; no run may fail."""
+        checks: list[Check] = []
+        orders: dict = {}
+        for r in runs:
+            if "errors" not in r:
+                checks.append(Check(f"run n={r.get('resolution', 0):g}", "fail",
+                                    f"run failed: {r.get('failed', 'no result')}"))
+        ok = [r for r in runs if "errors" in r]
+        if self.band is not None:
+            orders = self._order_checks(ok, checks)
+        for r in ok:
+            checks += self._conservation_checks(r) + self.run_checks(r)
+            for code, npart, l1 in self.other_codes:
+                if r.get("n") == npart:
+                    mine = r["errors"]["l1_rho"]
+                    checks.append(Check(f"accuracy vs {code} N={npart}", "pass" if mine <= 2.0 * l1 else "fail",
+                                        f"L1 rho {mine:.2e} against {code}'s {l1:.1e} in the same setup (<= 2x)",
+                                        mine))
+        checks += self.extra_checks(label, runs, by_label or {label: runs})
+        return RowVerdict(self.name, label, combine(checks), checks, orders)
+
+    def _order_checks(self, ok, checks) -> dict:
+        band, orders = self.band, {}
+        fit_runs, reason = ok, None
+        if self.min_supports is not None:
+            fit_runs = [r for r in ok if (self.supports(r) or 0.0) >= self.min_supports]
+            if len(fit_runs) < 2:
+                spans = ", ".join(f"n={r['resolution']:g}: {self.supports(r):.1f}" for r in ok if self.supports(r))
+                reason = (f"{self.resolved} spans fewer than {self.min_supports:g} kernel support radii "
+                          f"in all but {len(fit_runs)} run(s) ({spans})")
+        for q in band.quantities:
+            pts = [(r["resolution"], self.value(r, q)) for r in fit_runs if self.value(r, q) is not None]
+            n, err = [p[0] for p in pts], [p[1] for p in pts]
+            order, se = fit_order(n, err) if len(pts) >= 2 else (None, None)
+            orders[q] = {"order": order, "se": se, "local": local_orders(n, err), "resolutions": n,
+                         "band": [band.lo, band.hi]}
+            if reason is not None:
+                checks.append(Check(f"order_{q}", "not asymptotic", reason))
+            elif order is None:
+                checks.append(Check(f"order_{q}", "fail", "fewer than two runs with a finite, positive error"))
+            else:
+                sd = "" if se is None else f" ± {se:.2f}"
+                checks.append(Check(f"order_{q}", "pass" if band.accepts(order, se) else "fail",
+                                    f"order {order:.2f}{sd}, expected [{band.lo:g}, {band.hi:g}] ({band.source})",
+                                    order))
+        return orders
+
+    def _conservation_checks(self, r) -> list:
+        c, n, out = r.get("conservation", {}), f"n={r['resolution']:g}", []
+        if self.momentum and c.get("momentum") is not None:
+            v = c["momentum"]
+            individual = dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual"
+            tol, kind = ((INDIVIDUAL_MOMENTUM_TOL, "individual steps, integrator error") if individual
+                         else (MOMENTUM_TOL, "round-off"))
+            out.append(Check(f"momentum {n}", "pass" if v <= tol else "fail",
+                             f"momentum drift {v:.2e} ({kind}: <= {tol:.0e} of sum m(|v| + c))", v))
+        if self.angular_momentum and c.get("angular_momentum") is not None:
+            v = c["angular_momentum"]
+            out.append(Check(f"angular momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
+                             f"angular momentum drift {v:.2e} (round-off in an open domain: <= {MOMENTUM_TOL:.0e})",
+                             v))
+        return out
+
+    # -- the report ------------------------------------------------------------------
+    def resolution_text(self, resolution) -> str:
+        return f"{resolution:g}"
+
+    def judged_text(self) -> str:
+        """How the summary names an order that is not an L1's (empty for the L1s)."""
+        return ""
+
+    def summary_quantity(self) -> str | None:
+        """The band quantity shown in the summary's order column, when not the L1s."""
+        if self.band is None or set(self.band.quantities) <= {"rho", "u", "p"}:
+            return None
+        return self.band.quantities[0]
+
+    def report_section(self, by_label, plots) -> list:
+        """Markdown lines of the problem's own measurements (after its table), plots
+        written into ``plots``."""
+        return []
+
+    def plot_convergence(self, by_label, path) -> bool:
+        """The convergence plot of every configuration; False when the problem has none."""
+        from verification.output.figures import plot_l1_convergence
+
+        plot_l1_convergence(self.title, by_label, path)
+        return True
+
+    def wants_work_precision(self, by_label) -> bool:
+        return len(by_label) > 1
+
+    # -- foreign snapshots --------------------------------------------------------------
+    def snapshot_parameters(self, snap, given: dict, t: float, gamma: float, notes: list) -> dict:
+        """The problem's parameters for ``snap``: each taken from the file where it
+        determines it, else ``given`` (the command line), else the default; returns
+        ``{name: (value, source)}``. A given value that disagrees with the file beyond
+        the file's precision is used, with a warning appended to ``notes``."""
+        raise NotImplementedError
+
+    def compare_snapshot(self, snap, t, gamma, params: dict, region):
+        """``(s, u, exact_rho, exact_u, exact_p, mask, curve, info)`` of ``snap`` against
+        the exact solution (``params`` as :meth:`snapshot_parameters` gives them, values
+        only; ``region`` the user's, or None for the problem's default)."""
+        raise NotImplementedError
+
+    def snapshot_measures(self, snap, result, params) -> dict:
+        """The problem's measures of one foreign snapshot beyond the L1s (the suite's)."""
+        return {}
+
+    def series_measures(self, snaps, results, params) -> dict:
+        """A series problem's measures of a foreign run from its snapshots in time."""
+        return {}
+
+    def converge_quantities(self) -> tuple:
+        """The quantities ``converge`` fits an order to (``rho``, ``u``, ``p``: the L1s)."""
+        return ("rho", "u", "p")
+
+    def converge_band(self, dim) -> Band:
+        """The band ``converge`` applies to a foreign ladder in ``dim`` dimensions."""
+        if self.band is None:
+            raise ValueError(f"no expected order is known for {self.name}: {self.unjudged}; "
+                             "give --expect-order LO:HI")
+        return self.band
+
+    def reference_setup(self, study, snaps):
+        """Scene parameters for the reference's own ladder beside a foreign one (the
+        same set-up at the same particle numbers), or None where the reference has no
+        such set-up."""
+        return None
+
+    def describe(self) -> str:
+        return f"{self.name}: {self.title}"
+
+
+REGISTRY: dict[str, Problem] = {}
+
+_REQUIRED_TEXT = ("name", "family", "scene", "title", "literature")
+
+
+def register(cls):
+    """Class decorator: instantiate the problem, check that it declares every piece, and
+    add it to :data:`REGISTRY` (in registration order: the report's order)."""
+    p = cls()
+    missing = [k for k in _REQUIRED_TEXT if not getattr(p, k)]
+    if p.band is None and not p.unjudged:
+        missing.append("band (or 'unjudged': why it has none)")
+    if p.band is not None and not p.band.source:
+        missing.append("the band's source")
+    for tier in ("quick", "full"):
+        try:
+            if not p.runs(tier):
+                missing.append(f"runs in the {tier} tier")
+        except NotImplementedError:
+            missing.append("runs(tier)")
+            break
+    for method in ("snapshot_parameters", "compare_snapshot"):
+        if getattr(type(p), method) is getattr(Problem, method):
+            missing.append(f"{method} (a foreign snapshot's comparison)")
+    if missing:
+        raise TypeError(f"problem {cls.__name__} ({p.name or '?'}) is incomplete: it lacks {', '.join(missing)}")
+    if p.name in REGISTRY:
+        raise TypeError(f"problem {p.name!r} is registered twice")
+    REGISTRY[p.name] = p
+    return cls
+
+
+def unregister(name: str) -> None:
+    """Remove a problem (tests register throwaway problems)."""
+    REGISTRY.pop(name, None)
+
+
+# -- helpers the problem modules share -------------------------------------------------
+def parameter(name, given, inferred, default, precision, notes, what=None):
+    """``(value, source)`` of one parameter: the command line's when given (with a warning
+    in ``notes`` when it disagrees with the file's ``inferred`` value beyond the file's
+    ``precision``), else the file's (the default itself where the two agree to that
+    precision: set-ups use round values), else the default."""
+    what = what or name
+    if given is not None:
+        if inferred is not None and np.any(np.abs(np.asarray(given, float) - np.asarray(inferred, float))
+                                           > precision):
+            notes.append(f"--{name.replace('_', '-')} {_show(given)} disagrees with the file, which gives "
+                         f"{what} = {_show(inferred)} (precision {precision:.1e}); using the given value")
+        return given, "flag"
+    if inferred is not None:
+        # a value the file agrees with to its precision is the set-up's own round value
+        same = np.all(np.abs(np.asarray(inferred, float) - np.asarray(default, float)) <= precision)
+        return (default if same else inferred), "file"
+    return default, "default"
+
+
+def _show(v):
+    if isinstance(v, (tuple, list, np.ndarray)):
+        return "(" + ", ".join(f"{float(x):.6g}" for x in v) + ")"
+    return f"{float(v):.6g}"
+
+
+def given_vector(given, name, dim):
+    """A vector option (``--centre``) as a tuple of ``dim`` values, or None when not given;
+    a vector of another length is bad input."""
+    v = given.get(name)
+    if v is None:
+        return None
+    if len(v) != dim:
+        raise ValueError(f"--{name}: {len(v)} value(s) given for a {dim}-D snapshot (give {dim})")
+    return tuple(float(x) for x in v)

@@ -1,0 +1,224 @@
+"""The Sedov-Taylor blast: the suite's rows ``sedov2d``, ``sedov2d_dt`` (the energy error
+against the time step) and ``sedov3d``, and the comparison of another code's blast.
+
+Exact solution: Kamm & Timmes (2007) (:mod:`analytic.sedov`), ambient pressure zero. In
+planar geometry ``E`` is the energy per unit area of one half-space, so a slab holding
+``E_total`` has ``E = E_total / 2``; in 2-D it is per unit length.
+
+**Not asymptotic.** A blast converges at its asymptotic order only once the shock radius
+spans many smoothing lengths: SPH spreads a shock over about two kernel support radii,
+which must be a small part of ``R``. Runs with ``R < 8`` support radii are left out of
+the fits; a row left with fewer than two runs is "not asymptotic" (its band is not
+applied and the summary says so, with the numbers). Blasts are also judged where they
+are not asymptotic: the density peak of every run must lie within one kernel support
+radius of the exact shock radius (a wrong energy or equation of state moves it further).
+
+Foreign snapshots: radial profiles about the blast centre, region ``r <= 0.45 L`` in a
+box of side L (``1.2 R`` without a box). What the file determines, and is read from it:
+the ambient density (the box's mass over its volume; without a box, the median density
+of the outermost tenth of the particles), the ambient pressure (the median pressure of
+the outermost tenth), the blast energy (the run's total energy, which the code
+conserves, less the ambient thermal energy; halved in 1-D for the half-space
+convention) and the centre (the excess-energy-weighted mean position, a circular mean
+in a periodic box). SWIFT's SedovBlast examples put E = 1 in the whole box: read from the
+file, a 1-D run is compared with E = 0.5, as Kamm & Timmes count it.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from verification.checks.check import box_centre, radial, radial_comparison
+from verification.checks.verdict import Band, Check, fit_order
+from verification.problems.base import Problem, given_vector, parameter, register
+from verification.problems.shared import CONFIGS, SHOCK
+
+LEAPFROG = Band(1.7, 2.5, ("energy",), "kick-drift-kick leapfrog: energy error O(dt^2)")
+
+
+class SedovFamily(Problem):
+    family = "sedov"
+    scene = "sedov"
+    band = SHOCK
+    min_supports = 8.0
+    resolved = "the shock radius"
+    options = {"energy": "sedov blast energy, Kamm & Timmes convention (default: the file's total energy less the ambient thermal energy)",
+               "rho0": "ambient density (default: from the file)",
+               "p0": "ambient pressure (default: from the file)",
+               "centre": "centre X,Y[,Z] (default: from the file's energy, else the box centre)"}
+    coordinate_help = "r"
+
+    def measures(self, scene, state, comparison, record):
+        from verification.checks.errors import shock_position
+
+        c = comparison
+        return {"shock_radius_exact": float(scene.exact().shock_radius(state.t)),
+                "shock_radius": shock_position(c.s, state.rho, state.m / state.rho, c.region)}
+
+    def resolved_length(self, run):
+        return run.get("errors", {}).get("shock_radius_exact")
+
+    def run_checks(self, r):
+        e = r["errors"]
+        R, R_sph, hs = e.get("shock_radius_exact"), e.get("shock_radius"), r.get("support_radius")
+        if not (R and R_sph is not None and hs):
+            return [Check(f"shock position n={r['resolution']:g}", "fail", "the run records no shock position")]
+        off = abs(R_sph - R)
+        return [Check(f"shock position n={r['resolution']:g}", "pass" if off <= hs else "fail",
+                      f"density peak at r = {R_sph:.4f} against the exact shock at {R:.4f}: "
+                      f"{off:.4f} off, within one kernel support radius ({hs:.4f}) required", off)]
+
+    # -- foreign snapshots ----------------------------------------------------------------
+    def snapshot_parameters(self, snap, given, t, gamma, notes):
+        u = snap.u if snap.u is not None else snap.P / ((gamma - 1.0) * snap.rho)
+        periodic = bool(snap.periodic) and snap.box is not None
+        centre0 = box_centre(snap)
+        r0 = radial(snap, centre0)[0]
+        outer = r0 >= np.quantile(r0, 0.9)
+        rho0 = float(np.sum(snap.m) / np.prod(snap.box)) if periodic else float(np.median(snap.rho[outer]))
+        p0 = float(np.median(snap.P[outer]))
+        volume = float(np.prod(snap.box)) if periodic else float(np.sum(snap.m / snap.rho))
+        e = u + 0.5 * np.einsum("nd,nd->n", snap.v, snap.v)
+        E_total = float(np.sum(snap.m * e))
+        E_blast = (E_total - p0 * volume / (gamma - 1.0)) * (0.5 if snap.dim == 1 else 1.0)
+        excess = np.maximum(e - p0 / ((gamma - 1.0) * rho0), 0.0) * snap.m
+        centre = None
+        if excess.sum() > 0:
+            if periodic:
+                lo = snap.box_lower if snap.box_lower is not None else np.zeros(snap.dim)
+                ang = 2 * np.pi * (snap.x - lo) / snap.box
+                mean = np.arctan2(excess @ np.sin(ang), excess @ np.cos(ang))
+                centre = lo + np.mod(mean, 2 * np.pi) / (2 * np.pi) * snap.box
+            else:
+                centre = excess @ snap.x / excess.sum()
+        prec = 8.0 * snap.precision
+        out = {"energy": parameter("energy", given.get("energy"), E_blast if E_blast > 0 else None, 1.0,
+                                   prec * E_total, notes, "the blast energy"),
+               "rho0": parameter("rho0", given.get("rho0"), rho0, 1.0, prec * rho0, notes, "the ambient density"),
+               "p0": parameter("p0", given.get("p0"), p0, 0.0, prec * max(p0, 1e-300) + float(np.ptp(snap.P[outer])),
+                               notes, "the ambient pressure"),
+               "centre": parameter("centre", given_vector(given, "centre", snap.dim), None if centre is None else tuple(centre),
+                                   tuple(centre0), 1e-3 * float(np.min(snap.box)) if snap.box is not None else 1e-3,
+                                   notes, "the blast centre")}
+        if E_blast <= 0 and given.get("energy") is None:
+            notes.append("the file's total energy does not exceed the ambient thermal energy: the blast energy "
+                         "defaults to 1")
+        return out
+
+    def compare_snapshot(self, snap, t, gamma, params, region):
+        from analytic import sedov  # scipy.integrate: imported only for blasts
+
+        sol = sedov.solve(gamma=gamma, nu=snap.dim, energy=float(params["energy"]), rho0=float(params["rho0"]))
+        R = float(sol.shock_radius(t))
+        rmax = 0.45 * float(np.min(snap.box)) if snap.box is not None else 1.2 * R
+        return radial_comparison(snap, params["centre"], lambda r: sol.profile(r, t), rmax, region, "v_r",
+                                  {"shock_radius": R})
+
+    def snapshot_measures(self, snap, result, params):
+        from verification.checks.errors import shock_position
+
+        return {"shock_radius_sph": shock_position(result.s, snap.rho, snap.m / snap.rho, result.region)}
+
+
+_SEDOV2D = ("the blast's L1 rho converges at ~0.5 over n = 64-192 (where the shock spans 8-24 supports), "
+            "below the band's 0.6: the local orders (default 0.58, 0.77, 0.14) fall as the error at the shock "
+            "shrinks and the centre's, where the exact density vanishes and SPH's cannot (binned L1 0.063 at "
+            "n = 128, 0.067 at 192), takes over; the energy error also grows with n (0.37% at 64, 0.56% at 192; "
+            "the energy is deposited over a fixed number of spacings, so the initial hot spot shrinks as n grows)")
+
+
+@register
+class Sedov2D(SedovFamily):
+    name = "sedov2d"
+    dim = 2
+    title = "Sedov-Taylor blast, 2-D (gamma 5/3, shock at r = 0.3)"
+    literature = "~1 or below in density L1 (shock-dominated; e.g. Rosswog 2015)"
+    findings = {label: _SEDOV2D for label in ("default", "energy", "individual", "balsara")}
+    ranked = "l1_rho"
+    cost_exponent = 2
+
+    def runs(self, tier):
+        # full tier: the default to n = 192, where the shock radius spans 8-24 kernel supports
+        # (the fit's runs; 64 is the first with 8.1), the others to 96
+        full, specs = tier == "full", []
+        for label in ("default", "balsara", "energy", "individual", "wendland6_ngb100"):
+            ladder = ((24, 32, 48, 64, 96) + ((128, 192) if label == "default" else ())) if full else (24, 32, 48)
+            specs += [self.spec(label, CONFIGS[label], dim=2, n=n) for n in ladder]
+        return specs
+
+
+@register
+class SedovDt(SedovFamily):
+    """The energy error against the time step (CFL factor) at fixed n: the ladder
+    coordinate is 1/CFL, so the order is the order in the time step."""
+
+    name = "sedov2d_dt"
+    dim = 2
+    title = "Sedov-Taylor blast, 2-D, n = 24: energy error against the time step (CFL 0.1, 0.05, 0.025)"
+    literature = ("the leapfrog's energy error falls as dt^2 (the order shown is the order in dt); entropy and "
+                  "thermal-energy formulations both. CFL 0.3 is pre-asymptotic for the thermal-energy formulation "
+                  "(measured local orders 0.9, 1.6, 1.8, 1.9 from CFL 0.3 to 0.019), hence the ladder 0.1-0.025")
+    band = LEAPFROG
+    min_supports = None
+
+    def runs(self, tier):
+        from verification.problems.base import RunSpec
+
+        return [RunSpec(self.name, self.scene, (("dim", 2), ("n", 24)),
+                        tuple(sorted({**CONFIGS[label], "cfl": cfl}.items())), label, 1.0 / cfl)
+                for label in ("default", "energy") for cfl in (0.1, 0.05, 0.025)]
+
+    def value(self, run, q):
+        return run.get("conservation", {}).get("energy") if q == "energy" else super().value(run, q)
+
+    def resolution_text(self, resolution):
+        return f"CFL {1.0 / resolution:g}"
+
+    def judged_text(self):
+        return "energy in dt"
+
+    def plot_convergence(self, by_label, path):
+        """The energy error against the CFL factor, with the fitted order and slope 2."""
+        from verification.output.plotting import pyplot, save_png
+
+        plt = pyplot()
+        fig, ax = plt.subplots(figsize=(6.5, 4.2), constrained_layout=True)
+        for k, (label, runs) in enumerate(sorted(by_label.items())):
+            ok = [r for r in runs if "conservation" in r]
+            x = np.array([r["resolution"] for r in ok])
+            e = np.array([r["conservation"]["energy"] for r in ok])
+            order, _ = fit_order(x, e)
+            ax.loglog(1.0 / x, e, "o-", color=f"C{k}", label=f"{label}: order {order:.2f} in dt" if order else label)
+            if label == "default" and ok:  # the expected slope 2 through the finest default run
+                ax.loglog(1.0 / x, e[-1] * (x / x[-1]) ** -2.0, ":", color="0.5", label="slope 2")
+        ax.set_xlabel("CFL factor (time step)")
+        ax.set_ylabel("max |E - E0| / |E0|")
+        ax.set_title(self.title, fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+        save_png(fig, path)
+        return True
+
+    def converge_band(self, dim):
+        return SHOCK  # a foreign ladder of blasts is judged in space: the time-step ladder is the suite's
+
+
+@register
+class Sedov3D(SedovFamily):
+    name = "sedov3d"
+    dim = 3
+    title = "Sedov-Taylor blast, 3-D (gamma 5/3, shock at r = 0.3)"
+    literature = ("~1 or below (shock-dominated); the quick tier's 12-24 particles per unit length put only 3-7 "
+                  "kernel supports inside the shock radius, which is pre-asymptotic (the fitted order there is not "
+                  "meaningful; `--full` goes to 48)")
+    ranked = "l1_rho"
+    cost_exponent = 3
+
+    def runs(self, tier):
+        full = tier == "full"
+        specs = [self.spec("default", {}, dim=3, n=n) for n in ((16, 24, 32) if full else (12, 16, 24))]
+        # individual steps: a fraction of the particle updates (the cold gas sleeps), so the
+        # full tier reaches 96^3 (~885 000 particles, 25 min here), where the shock radius spans
+        # 11.8 kernel supports; 72^3 spans 8.9 (64^3 only 7.9: the fit needs 8)
+        return specs + [self.spec("individual", CONFIGS["individual"], dim=3, n=n)
+                        for n in ((16, 24, 32, 48, 72, 96) if full else (12, 16, 24))]
+

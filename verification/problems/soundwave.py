@@ -1,0 +1,237 @@
+"""Linear sound waves: the suite's rows ``soundwave1d``, ``soundwave2d`` and
+``soundwave3d`` (along a lattice axis and along its diagonal), their phase and damping,
+and the comparison of another code's wave.
+
+Exact solution: :mod:`analytic.soundwave`, a travelling wave. In 1-D on a lattice the
+error falls at second order (the kernel's truncation error, no E0 error) until the
+wave's O(A^2) nonlinear floor. In 2-D/3-D at fixed neighbour number SPH does not
+converge formally; the band asks that the error falls. Along a lattice axis the
+compressed lattice's density bias shifts the sound speed by a fixed amount with every
+kernel tried (order ~0 from n = 16): the band is kept and those rows fail, because a code
+that converges there is better, not differently judged.
+
+Relative amplitude per dimension (:data:`WAVE_AMPLITUDE`), chosen so that two floors lie
+far below the finest run's error: the nonlinear distortion after one period (an absolute
+error ~2.6 A^2 c in v, which at A = 1e-4 floored the 1-D velocity error at n = 128) and
+the kernel's density bias on a lattice, which does not scale with A (~1.5e-7 for the
+2-D cubic spline at eta 2.3718; it would dominate a 2-D wave of amplitude 1e-6).
+
+Foreign snapshots (a periodic box of side L): the file determines the mean density (the
+box's mass over its volume), the mean pressure, the direction and the wavelength (of the
+candidates along x with 1 to 4 wavelengths per box and along the box's diagonal, the one
+whose fitted velocity amplitude is largest). The amplitude at a later time is the initial
+one times the scheme's damping, which is what the comparison measures: it is read as the
+measured amplitude rounded to one significant figure (amplitudes are set as round
+numbers), with a note; ``--amplitude`` sets it.
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from verification.checks.check import SnapshotComparison
+from verification.problems.base import Problem, parameter, register
+from verification.problems.shared import CONFIGS, SMOOTH_1D, SMOOTH_MULTID
+
+WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4, 3: 1e-4}
+
+
+def wave_phase_and_damping(s, u, u_exact, wavelength) -> dict:
+    """A sound wave's error split in two: the particles' velocity and the exact one are each
+    fitted with ``a sin(ks) + b cos(ks)`` (least squares); the amplitude ratio measures the
+    damping, the phase difference the sound-speed error (a phase lag ``dphi`` after time
+    ``t`` means ``c_measured / c = 1 - dphi / (k c t)``)."""
+    z, z0 = _fit(s, u, wavelength), _fit(s, u_exact, wavelength)
+    return {"amplitude_ratio": float(abs(z) / abs(z0)), "phase_error": float(np.angle(z / z0))}
+
+
+def _fit(s, q, wavelength) -> complex:
+    """``b + i a`` of the least-squares fit ``q ~ a sin(ks) + b cos(ks)``."""
+    k = 2 * np.pi / wavelength
+    basis = np.stack([np.sin(k * s), np.cos(k * s)], axis=1)
+    a, b = np.linalg.lstsq(basis, q, rcond=None)[0]
+    return complex(b, a)
+
+
+_AXIS_FLOOR = ("along a lattice axis the compressed lattice's density bias shifts the sound speed by a fixed "
+               "amount (see the phase table), so the error floors: SPH at fixed neighbour number on a lattice "
+               "does not converge here; along the diagonal it does (the diagonal row)")
+
+
+class SoundWaveFamily(Problem):
+    family = "soundwave"
+    scene = "soundwave"
+    band = SMOOTH_MULTID
+    ranked = "l1_u"
+    options = {"amplitude": "sound wave relative amplitude (default: the file's, rounded to one figure)",
+               "wavelength": "sound wave wavelength (default: from the file)",
+               "rho0": "mean density (default: the box's mass over its volume)",
+               "p0": "mean pressure (default: the file's)",
+               "direction": "sound wave direction, x or diagonal (default: from the file)"}
+    coordinate_help = "x (or the distance along the diagonal)"
+
+    def wave(self, n, label="default", config=None, **kw):
+        return self.spec(label, config or {}, dim=self.dim, n=n, amplitude=WAVE_AMPLITUDE[self.dim], **kw)
+
+    def measures(self, scene, state, comparison, record):
+        c = comparison
+        return wave_phase_and_damping(c.s, c.u, c.u_exact, scene.wavelength)
+
+    def report_section(self, by_label, plots):
+        waves = [(label, r) for label, runs in sorted(by_label.items()) for r in runs
+                 if "amplitude_ratio" in r.get("errors", {})]
+        if not waves:
+            return []
+        lines = ["### Phase and damping", "",
+                 "The particles' velocity and the exact one are each fitted with `a sin(ks) + b cos(ks)` after one "
+                 "period: the amplitude ratio measures the damping, the phase difference the sound-speed error "
+                 "(a phase error dphi after one period is a relative sound-speed error of about dphi / 2 pi). In 2-D "
+                 "along a lattice axis the compressed lattice's density bias shifts the sound speed by ~2% whatever "
+                 "the resolution; along the diagonal the shift is smaller and falls with resolution.", "",
+                 "| configuration | n | amplitude ratio | phase error (rad) | ~ relative sound-speed error |",
+                 "|---|---|---|---|---|"]
+        for label, r in waves:
+            e = r["errors"]
+            lines.append(f"| {label} | {r['resolution']:g} | {e['amplitude_ratio']:.6f} | "
+                         f"{e['phase_error']:+.2e} | {abs(e['phase_error']) / (2 * np.pi):.1e} |")
+        return lines + [""]
+
+    # -- foreign snapshots ----------------------------------------------------------------
+    def snapshot_parameters(self, snap, given, t, gamma, notes):
+        if snap.box is None or not snap.periodic:
+            raise ValueError(f"{snap.path}: a sound wave needs a periodic box (the file has none; --periodic says "
+                             "the box is periodic)")
+        lo = snap.box_lower if snap.box_lower is not None else np.zeros(snap.dim)
+        L = float(snap.box[0])
+        rho0 = float(np.sum(snap.m) / np.prod(snap.box))
+        V = snap.m / snap.rho
+        p0 = float(np.sum(V * snap.P) / np.sum(V))
+        candidates = [("x", L / m) for m in (1, 2, 3, 4)] + ([("diagonal", L / math.sqrt(snap.dim))]
+                                                              if snap.dim > 1 else [])
+        want = given.get("direction")
+        if want is not None and want not in ("x", "diagonal"):
+            raise ValueError(f"--direction must be x or diagonal, got {want!r}")
+        fits = []
+        for direction, lam in candidates:
+            e = _unit(direction, snap.dim)
+            fits.append((abs(_fit((snap.x - lo) @ e, snap.v @ e, lam)), direction, lam))
+        amp_v, direction, lam = max(fits)
+        c0 = math.sqrt(gamma * p0 / rho0)
+        measured = amp_v / c0
+        rounded = float(f"{measured:.0e}") if measured > 0 else None
+        if rounded is not None and given.get("amplitude") is None:
+            notes.append(f"the wave's amplitude at t = {t:.4g} is {measured:.4e} (the initial one times the "
+                         f"damping): taken as {rounded:g}; --amplitude sets it")
+        prec = 8 * snap.precision
+        return {"rho0": parameter("rho0", given.get("rho0"), rho0, 1.0, prec * rho0, notes, "the mean density"),
+                "p0": parameter("p0", given.get("p0"), p0, 0.6, prec * p0 + rho0 * c0**2 * measured, notes,
+                                "the mean pressure"),
+                "direction": (want, "flag") if want is not None else (direction, "file"),
+                "wavelength": parameter("wavelength", given.get("wavelength"), lam, 1.0, prec * L, notes,
+                                        "the wavelength"),
+                "amplitude": parameter("amplitude", given.get("amplitude"), rounded, 1e-4, 0.5 * (rounded or 0.0),
+                                       notes, "the amplitude")}
+
+    def compare_snapshot(self, snap, t, gamma, params, region):
+        from analytic import soundwave
+
+        lam = float(params["wavelength"])
+        sol = soundwave.solve(gamma=gamma, rho0=float(params["rho0"]), p0=float(params["p0"]),
+                              amplitude=float(params["amplitude"]), wavelength=lam)
+        lo = snap.box_lower if snap.box_lower is not None else np.zeros(snap.dim)
+        e = _unit(params["direction"], snap.dim)
+        s = np.mod((snap.x - lo) @ e, lam)
+        u = snap.v @ e
+        rho_e, u_e, p_e = sol.profile(s, t)
+        mask = np.ones(snap.n, bool) if region is None else (s >= region[0]) & (s <= region[1])
+        fine = np.linspace(0.0, lam, 2001)
+        cr, cu, cp = sol.profile(fine, t)
+        name = ("x", "v_x") if params["direction"] == "x" else ("distance along the diagonal", "v along the diagonal")
+        return SnapshotComparison(s, u, rho_e, u_e, p_e, mask, {"s": fine, "rho": cr, "u": cu, "p": cp},
+                                  {"region": [0.0, lam] if region is None else list(region), "coordinate": name[0],
+                                   "velocity": name[1]})
+
+    def snapshot_measures(self, snap, result, params):
+        reg = result.region
+        return wave_phase_and_damping(result.s[reg], result.values["u"][reg], result.exact["u"][reg],
+                                      float(params["wavelength"]))
+
+
+def _unit(direction, dim):
+    e = np.zeros(dim)
+    if direction == "x":
+        e[0] = 1.0
+    else:
+        e[:] = 1.0 / math.sqrt(dim)
+    return e
+
+
+@register
+class SoundWave1D(SoundWaveFamily):
+    name = "soundwave1d"
+    dim = 1
+    band = SMOOTH_1D
+    ranked = None
+    title = "Linear sound wave, 1-D (amplitude 1e-6, one period)"
+    literature = ("up to 2 for a smooth inviscid flow (lattice, no E0 error in 1-D), until the O(A^2) nonlinear "
+                  "floor (at amplitude 1e-4 it floored the velocity error at n = 128; the suite uses 1e-6)")
+
+    def runs(self, tier):
+        return [self.wave(n, label, CONFIGS[label]) for label in ("default", "energy")
+                for n in ((16, 32, 64, 128, 256) if tier == "full" else (16, 32, 64, 128))]
+
+
+@register
+class SoundWave2D(SoundWaveFamily):
+    name = "soundwave2d"
+    dim = 2
+    cost_exponent = 2
+    title = "Linear sound wave, 2-D (amplitude 1e-4, one period)"
+    literature = ("up to 2 in principle, but measured here ~0.4: compressing a square lattice along x changes its "
+                  "aspect ratio and with it the SPH density's lattice bias, which raises the sound speed by ~2% "
+                  "whatever the resolution (phase error 0.20 rad at n = 16, 0.15 at n = 32, against 0.014 and "
+                  "0.003 in 1-D); it is SPH's zeroth-order error in another guise, which more neighbours reduce "
+                  "(Dehnen & Aly 2012 find the Wendland/quintic kernels at large N converge best). Along the lattice "
+                  "diagonal the bias shifts the sound speed less and falls with resolution (phase error 0.15, "
+                  "0.094, 0.069 rad at n = 16, 24, 32): the order of the diagonal row is ~1.2")
+    findings = {label: _AXIS_FLOOR for label in ("quintic", "wendland6", "wendland6_ngb100")}
+
+    def runs(self, tier):
+        full = tier == "full"
+        ladder = (16, 24, 32, 48) if full else (16, 24, 32)
+        # full tier: the higher-order kernels floor along the lattice axis (their error at
+        # n = 16-32 stays at the lattice's sound-speed bias: order 0.00-0.03 measured), so
+        # their rows fail "must fall", reported as the finding
+        specs = [self.wave(n, label, CONFIGS[label])
+                 for label in ("default",) + (("quintic", "wendland6", "wendland6_ngb100") if full else ())
+                 for n in ladder]
+        # along the lattice diagonal (issue 14): the lattice is compressed differently
+        return specs + [self.wave(n, "diagonal", {}, direction="diagonal") for n in ladder]
+
+
+@register
+class SoundWave3D(SoundWaveFamily):
+    name = "soundwave3d"
+    dim = 3
+    cost_exponent = 3
+    full_only = True
+    title = "Linear sound wave, 3-D (amplitude 1e-4, one period; along x and along the cube's diagonal)"
+    literature = ("as in 2-D: along a lattice axis the compressed cubic lattice's density bias sets a sound-speed "
+                  "floor (phase error ~0.11 rad, ~1.7%, by n = 16, approached from below at coarser n where the "
+                  "kernel's dispersion error partly cancels it), so the axis row need not converge; along the "
+                  "cube's diagonal the error falls (phase error 0.46, 0.19, 0.14 rad at n = 8, 12, 16)")
+    findings = {"default": _AXIS_FLOOR,
+                "wendland6_ngb200": "the Wendland C6 kernel at ~200 neighbours over-estimates the lattice's "
+                                    "density by a fixed 5e-4 (Dehnen & Aly 2012 discuss this bias of Wendland "
+                                    "kernels), five times the wave's amplitude, so L1 rho floors; its velocity "
+                                    "error floors too, at 2.1e-6 (the cubic spline's 7.0e-6)"}
+
+    def runs(self, tier):
+        # along a lattice axis and along the cube's diagonal (issue 14); full tier (or asked
+        # for): at n <= 16 the axis wave is pre-asymptotic, its dispersion error (negative)
+        # still cancelling part of the lattice's sound-speed bias (positive), so its error
+        # grows towards that floor (phase error 0.05, 0.10, 0.11 rad at n = 8, 12, 16)
+        return [self.wave(n, label, cfg, **kw) for label, cfg, kw in
+                (("default", {}, {}), ("diagonal", {}, {"direction": "diagonal"}),
+                 ("wendland6_ngb200", CONFIGS["wendland6_ngb200"], {})) for n in (12, 16, 24, 32)]

@@ -1,0 +1,221 @@
+"""The square test (Saitoh & Makino 2013; Hopkins 2015): the suite's row family
+``square``: a square of density 4 at rest (or moving) in gas of density 1 at the same
+pressure. The exact solution is the initial state carried with the flow: the contact's
+pressure blip (``max |P/p0 - 1|``) and the square's deformation (the fraction of its
+particles outside it, plus the outer particles inside, over its count) are the method's
+errors, measured over time, not judged against a band. With the viscosity on, the square
+at rest (``viscous``) and moving at speed 1 along the diagonal (``moving``) must agree to
+round-off over the run's first half: SPH is Galilean invariant (pairwise forces of
+relative positions and velocities, a time step from relative signal speeds).
+
+Foreign runs are judged from a series of snapshots (``check`` or ``converge`` with the
+run's files): the first snapshot names the square's particles (by ``ParticleIDs``, those
+inside the square at that time), and every snapshot gives the blip and the deformation.
+The file determines the pressure ``p0`` (the median pressure), the inner density (the
+median density inside over the median outside) and the velocity (the mass-weighted mean).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from verification.checks.check import SnapshotComparison
+from verification.checks.verdict import Check
+from verification.problems.base import Monitor, Problem, parameter, register
+from verification.problems.measures import at_times
+from verification.problems.shared import CONFIGS
+
+SAMPLES = 5               # blip and deformation at t = 0 and this many equal intervals
+GALILEAN_TOL = 1e-8       # round-off, amplified by the flow's chaos over the first half of the run
+
+
+def square_measures(inside, P, p0, mine) -> dict:
+    """The blip ``max |P/p0 - 1|`` and the deformation of a state: ``inside`` whether each
+    particle is inside the carried square, ``mine`` whether it is one of the square's."""
+    misplaced = np.count_nonzero(mine & ~inside) + np.count_nonzero(~mine & inside)
+    return {"pressure_blip": float(np.max(np.abs(P / p0 - 1.0))), "deformation": misplaced / np.count_nonzero(mine)}
+
+
+class SquareHistory(Monitor):
+    """Blip and deformation at :data:`SAMPLES` times (ids ``1..n_inner`` are the square's,
+    as the scene numbers them; ``ids``: the particles' ids where the state has none)."""
+
+    def __init__(self, scene, ids=None):
+        from reference.scenes import end_time
+
+        self.scene, self.ids, self.history = scene, ids, []
+        self.tick = at_times(end_time(scene), SAMPLES, self._record)
+
+    def _record(self, s):
+        ids = s.ids if self.ids is None else self.ids
+        m = square_measures(self.scene.inside(s.x, s.t), s.P, self.scene.p0, np.asarray(ids) <= self.scene.n_inner)
+        self.history.append({"t": float(s.t), **m})
+
+    def observe(self, state, sim=None):
+        self.tick(state.t, state)
+
+    def result(self):
+        return {"square_history": self.history}
+
+
+def galilean_checks(moving, rest) -> list:
+    """The moving square against the square at rest (both with the viscosity on), at each
+    resolution both ran: blip and deformation in the comoving frame must agree to
+    round-off. Judged over the run's first half, before the flow's chaos amplifies
+    round-off (measured 2e-14 at t = 0.4, 2e-11 at t = 1, n = 32); a scheme with an
+    advection error or a viscosity of absolute velocities differs at O(0.1)."""
+    at_rest = {r["resolution"]: r for r in rest if "square_history" in r}
+    checks = []
+    for r in moving:
+        b = at_rest.get(r["resolution"])
+        if b is None:
+            continue
+        if "square_history" not in r:
+            checks.append(Check(f"Galilean invariance n={r['resolution']:g}", "fail",
+                                f"the moving square's run failed where the square at rest ran: {r.get('failed', '?')}"))
+            continue
+        t_half = 0.5 * max(h["t"] for h in r["square_history"])
+        pairs = [(h, g) for h, g in zip(r["square_history"], b["square_history"]) if h["t"] <= t_half * (1 + 1e-9)]
+        d_blip = max(abs(h["pressure_blip"] - g["pressure_blip"]) for h, g in pairs)
+        d_def = max(abs(h["deformation"] - g["deformation"]) for h, g in pairs)
+        worst = max(d_blip, d_def)
+        checks.append(Check(f"Galilean invariance n={r['resolution']:g}", "pass" if worst <= GALILEAN_TOL else "fail",
+                            f"moving square against the square at rest up to t = {t_half:.3g}: blip differs by "
+                            f"{d_blip:.1e}, deformation by {d_def:.1e} (round-off: <= {GALILEAN_TOL:.0e})", worst))
+    if not checks:
+        checks.append(Check("Galilean invariance", "fail", "no resolution with both a moving and a resting square"))
+    return checks
+
+
+@register
+class Square(Problem):
+    name = "square"
+    family = "square"
+    scene = "square"
+    dim = 2
+    title = "Square test, 2-D (density 4 in 1, pressure 2.5, at rest; Saitoh & Makino 2013)"
+    literature = ("the contact's pressure blip and the square's rounding are standard SPH's spurious surface "
+                  "tension (Saitoh & Makino 2013; Hopkins 2015); artificial conduction (Price 2008) reduces the "
+                  "blip. SPH is Galilean invariant, so the moving square must match the square at rest")
+    band = None
+    unjudged = ("measured, not judged: the pressure blip and the deformation are the method's known errors "
+                "(Saitoh & Makino 2013), reported over time")
+    series = True
+    time_positive = False
+    options = {"p0": "the square test's pressure (default: the file's median)",
+               "rho_in": "the square's density (default: from the file)",
+               "velocity": "the square's speed along the diagonal (default: the file's mean velocity)"}
+    coordinate_help = "x (comoving)"
+
+    def runs(self, tier):  # Saitoh & Makino (2013): the contact's pressure blip and the square's rounding
+        full = tier == "full"
+        ladder, t_end = ((16, 32, 64), 2.0) if full else ((16, 32), 1.0)
+        specs = [self.spec(label, CONFIGS[label], n=n, t_end=t_end) for label in ("default", "conduction")
+                 for n in ladder]
+        # with the viscosity on, at rest and moving along the diagonal at speed 1 (Mach ~0.8
+        # in the outer gas): SPH is Galilean invariant, so blip and deformation must match
+        # (a grid's would not; nor would a viscosity of absolute velocities)
+        return specs + [self.spec(label, CONFIGS["viscous"], n=n, t_end=t_end, **kw)
+                        for label, kw in (("viscous", {}), ("moving", {"velocity": 1.0})) for n in ladder]
+
+    def monitor(self, scene, ids=None):
+        return SquareHistory(scene, ids)
+
+    def extra_checks(self, label, runs, by_label):
+        return galilean_checks(runs, by_label.get("viscous", [])) if label == "moving" else []
+
+    def report_section(self, by_label, plots):
+        squares = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by_label.items()
+                   if any("square_history" in r for r in runs)}
+        squares = {k: r for k, r in squares.items() if "square_history" in r}
+        if not squares:
+            return []
+        plot_square_history(squares, plots / "square.png")
+        first = next(iter(squares.values()))["square_history"]
+        lines = ["### The contact's pressure blip and the square's deformation", "",
+                 "A square of density 4 at rest in gas of density 1 at the same pressure (equal masses): the exact "
+                 "solution is the initial state. Standard SPH's pressure is not continuous across the contact "
+                 "(the blip, max |P/p0 - 1|) and the square rounds (deformation: the fraction of its particles "
+                 "now outside it, plus the outer particles now inside, over its count). Artificial conduction "
+                 "(Price 2008, alpha_u = 1) diffuses u across the contact.", "",
+                 "| configuration | n | " + " | ".join(f"blip / deformation at t = {h['t']:.2g}" for h in first) + " |",
+                 "|---|---|" + "---|" * len(first)]
+        for label, r in sorted(squares.items()):
+            lines.append(f"| {label} | {r['resolution']:g} | " + " | ".join(
+                f"{h['pressure_blip']:.3f} / {h['deformation']:.3f}" for h in r["square_history"]) + " |")
+        return lines + ["", "![square test](plots/square.png)", ""]
+
+    # -- foreign snapshots ----------------------------------------------------------------
+    def snapshot_parameters(self, snap, given, t, gamma, notes):
+        if snap.dim != 2:
+            raise ValueError(f"{snap.path}: the square test is 2-D, the file is {snap.dim}-D")
+        M = float(np.sum(snap.m))
+        vel = float(np.sum(snap.m * snap.v[:, 0]) / M)
+        p0 = float(np.median(snap.P))
+        inside = _inside(snap, vel, t)
+        rho_in = float(np.median(snap.rho[inside]) / np.median(snap.rho[~inside])) if inside.any() and (~inside).any() \
+            else None
+        prec = 8 * snap.precision
+        return {"p0": parameter("p0", given.get("p0"), p0, 2.5, prec * p0 + 0.5 * p0, notes, "the pressure"),
+                "rho_in": parameter("rho_in", given.get("rho_in"), None if rho_in is None else round(rho_in, 1), 4.0,
+                                    0.25, notes, "the square's density"),
+                "velocity": parameter("velocity", given.get("velocity"), vel, 0.0,
+                                      prec + float(np.std(snap.v[:, 0])), notes, "the square's velocity")}
+
+    def compare_snapshot(self, snap, t, gamma, params, region):
+        vel, p0 = float(params["velocity"]), float(params["p0"])
+        inside = _inside(snap, vel, t)
+        s = np.mod(snap.x[:, 0] - vel * t, 1.0)
+        rho = np.where(inside, float(params["rho_in"]), 1.0)
+        mask = np.ones(snap.n, bool) if region is None else (s >= region[0]) & (s <= region[1])
+        fine = np.linspace(0.0, 1.0, 401)
+        return SnapshotComparison(s, snap.v[:, 0] - vel, rho, np.zeros(snap.n), np.full(snap.n, p0), mask,
+                                  {"s": fine, "rho": np.where((fine >= 0.25) & (fine < 0.75), params["rho_in"], 1.0),
+                                   "u": 0 * fine, "p": np.full(fine.shape, p0)},
+                                  {"region": [0.0, 1.0], "coordinate": "x (comoving)", "velocity": "v_x - v_square"})
+
+    def series_measures(self, snaps, results, params):
+        first = snaps[0]
+        if first.ids is None:
+            raise ValueError(f"{first.path}: the square test needs ParticleIDs to follow the square's particles")
+        vel = float(params["velocity"])
+        square_ids = set(np.asarray(first.ids)[_inside(first, vel, first.time or 0.0)].tolist())
+        history = []
+        for snap in snaps:
+            mine = np.isin(np.asarray(snap.ids), list(square_ids))
+            m = square_measures(_inside(snap, vel, snap.time or 0.0), snap.P, float(params["p0"]), mine)
+            history.append({"t": float(snap.time or 0.0), **m})
+        return {"square_history": history, "pressure_blip": history[-1]["pressure_blip"],
+                "deformation": history[-1]["deformation"]}
+
+    def converge_quantities(self):
+        return ("pressure_blip", "deformation")
+
+
+def _inside(snap, velocity, t):
+    """Whether each particle is inside the square of side 1/2 centred in the unit box,
+    carried with ``velocity`` along the diagonal to time ``t``."""
+    lo = snap.box_lower if snap.box_lower is not None else np.zeros(2)
+    L = snap.box if snap.box is not None else np.ones(2)
+    shift = np.mod((snap.x - lo) / L - velocity * t / L, 1.0)
+    return np.all((shift >= 0.25) & (shift < 0.75), axis=1)
+
+
+def plot_square_history(runs, path):
+    from verification.output.plotting import pyplot, save_png
+
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
+    for k, (label, r) in enumerate(sorted(runs.items())):
+        t = [h["t"] for h in r["square_history"]]
+        axes[0].plot(t, [h["pressure_blip"] for h in r["square_history"]], "o-", color=f"C{k}",
+                     label=f"{label} (n = {r['resolution']:g})")
+        axes[1].plot(t, [h["deformation"] for h in r["square_history"]], "o-", color=f"C{k}",
+                     label=f"{label} (n = {r['resolution']:g})")
+    axes[0].set_ylabel("pressure blip max |P/p0 - 1|")
+    axes[1].set_ylabel("deformation (misplaced particles / square's)")
+    for ax in axes:
+        ax.set_xlabel("t")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle("square test (density 4 in 1, at rest): exact solution = the initial state", fontsize=10)
+    save_png(fig, path)

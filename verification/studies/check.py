@@ -1,0 +1,121 @@
+"""Judge another code's snapshot (or a series of snapshots) against a problem's exact
+solution: the engine behind ``sphverify check`` and ``converge``.
+
+Every registered problem (and every family's name, for a snapshot of any dimension its
+physics allows) can be judged: the problem says which of its parameters the file
+determines and reads them from it, saying where each came from (``file``, ``flag``,
+``default``, or how it was found); its comparison gives the profile coordinate, the
+velocity component, the exact solution and the region; the L1 errors are those of the
+suite. Problems measured over time (Kelvin-Helmholtz's mode amplitude, the square's
+deformation) are judged from a series of snapshots of one run.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from verification import problems
+from verification.checks.check import CheckResult, thermodynamic_consistency
+from verification.checks.errors import particle_errors
+from verification.readers.snapshots import Snapshot
+
+__all__ = ["check_snapshot", "check_series", "problem_for"]
+
+
+def problem_for(name, dim=None):
+    """The problem ``name`` (a registered problem or a family) for a snapshot of ``dim``."""
+    return problems.resolve(name, dim)
+
+
+def _given(problem, options):
+    """The problem's options that were given; an option the problem does not take is bad input."""
+    given = {k: v for k, v in options.items() if v is not None}
+    bad = sorted(set(given) - set(problem.options))
+    if bad:
+        takes = ", ".join(f"--{k.replace('_', '-')}" for k in problem.options) or "none"
+        raise ValueError(f"{', '.join('--' + k.replace('_', '-') for k in bad)} does not apply to {problem.name} "
+                         f"(its options: {takes})")
+    return given
+
+
+def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=None, periodic=None, thermo_tol=None,
+                   **options) -> CheckResult:
+    """Compare ``snap`` with the exact solution of ``problem`` (a name or a
+    :class:`~verification.problems.base.Problem`). ``periodic`` overrides what the file
+    says (or what is assumed) about its box; ``options`` are the problem's parameters
+    (its ``options``), each read from the file when not given."""
+    if periodic is not None:
+        snap.periodic = bool(periodic)
+    prob = problem if isinstance(problem, problems.Problem) else problem_for(problem, snap.dim)
+    given = _given(prob, options)
+    t = snap.time if time is None else float(time)
+    if t is None:
+        raise ValueError(f"{snap.path}: the file holds no time: give --time")
+    if prob.time_positive and not t > 0:
+        raise ValueError(f"{snap.path}: time must be positive to compare with the exact solution, got {t}")
+    stored = {"u": snap.u is not None, "P": snap.P is not None}
+    g = float(gamma) if gamma is not None else (snap.gamma if snap.gamma is not None else prob.default_gamma)
+    gamma_source = "flag" if gamma is not None else ("file" if snap.gamma is not None else "default")
+    if not g > 1:
+        raise ValueError(f"gamma must be greater than 1, got {g}")
+    snap.with_gamma(g)
+    if snap.P is None:
+        raise ValueError(f"{snap.path}: holds neither pressures nor internal energies")
+    notes = []
+    found = prob.snapshot_parameters(snap, given, t, g, notes)
+    params = {k: v for k, (v, _) in found.items()}
+    cmp = prob.compare_snapshot(snap, t, g, params, region)
+    info = dict(cmp.info)
+    notes += info.pop("notes", [])
+    if not np.any(cmp.region):
+        raise ValueError(f"{snap.path}: no particles in the comparison region {info.get('region')}: "
+                         f"does the problem fit the data?")
+    V = snap.m / snap.rho
+    summary = {"file": snap.path, "code": snap.code, "problem": prob.name, "family": prob.family, "time": t,
+               "gamma": g, "gamma_source": gamma_source, "dim": snap.dim, "n": int(np.count_nonzero(cmp.region)),
+               "n_total": snap.n}
+    for key, q, qe in (("rho", snap.rho, cmp.rho_exact), ("u", cmp.u, cmp.u_exact), ("p", snap.P, cmp.p_exact)):
+        e = particle_errors(q, qe, V, cmp.region)
+        summary[f"l1_{key}"] = e["l1"]
+        summary[f"l2_{key}"] = e["l2"]
+        summary[f"linf_{key}"] = e["linf"]
+        summary[f"l1_{key}_count"] = e["l1_count"]
+    summary.update(info)
+    summary["parameters"] = {k: {"value": _plain(v), "source": src} for k, (v, src) in found.items()}
+    summary["l1_definition"] = ("volume-weighted mean over the particles in the region: "
+                                "sum_i V_i |q_i - q_exact(x_i)| / sum_i V_i, V_i = m_i / rho_i; "
+                                "l1_*_count is the plain particle mean")
+    summary["notes"] = notes
+    summary["consistency"] = thermodynamic_consistency(snap, g, stored, thermo_tol)
+    summary["consistent"] = all(item["passed"] is not False for item in summary["consistency"].values())
+    result = CheckResult(summary=summary, s=cmp.s, values={"rho": snap.rho, "u": cmp.u, "p": snap.P},
+                         exact={"rho": cmp.rho_exact, "u": cmp.u_exact, "p": cmp.p_exact}, region=cmp.region,
+                         curve=cmp.curve)
+    summary.update(prob.snapshot_measures(snap, result, params))
+    return result
+
+
+def check_series(snaps, problem, **kw) -> tuple:
+    """A series problem judged from one run's snapshots (sorted by time): each snapshot's
+    :func:`check_snapshot` (parameters read from the first, then held fixed) and the
+    problem's measures over time. Returns ``(results, measures)``."""
+    if len(snaps) < 2:
+        raise ValueError("a problem measured over time needs a series of snapshots of one run (at least two)")
+    snaps = sorted(snaps, key=lambda s: s.time if s.time is not None else -1.0)
+    prob = problem if isinstance(problem, problems.Problem) else problem_for(problem, snaps[0].dim)
+    if not prob.series:
+        raise ValueError(f"{prob.name} is judged from one snapshot, not a series")
+    if len({s.n for s in snaps}) > 1:
+        raise ValueError("the snapshots of a series must be one run: they hold different particle numbers")
+    first = check_snapshot(snaps[0], prob, **kw)
+    fixed = {k: v["value"] for k, v in first.summary["parameters"].items()}
+    options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in fixed.items()}
+    rest = {k: v for k, v in kw.items() if k not in options}
+    results = [first] + [check_snapshot(s, prob, **rest, **options) for s in snaps[1:]]
+    params = {k: v for k, v in options.items()}
+    return results, prob.series_measures(snaps, results, params)
+
+
+def _plain(v):
+    if isinstance(v, (tuple, list, np.ndarray)):
+        return [float(x) for x in v]
+    return v if isinstance(v, str) else float(v)
