@@ -28,7 +28,7 @@ import numpy as np
 from verification.checks.verdict import Band, Check, RowVerdict, combine, fit_order, local_orders
 
 __all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Problem", "REGISTRY", "register", "unregister", "parameter",
-           "given_vector",
+           "given_vector", "finest_with",
            "MOMENTUM_TOL", "INDIVIDUAL_MOMENTUM_TOL", "REST_TOL"]
 
 VERSION = 12  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list)
@@ -361,3 +361,13 @@ def given_vector(given, name, dim):
     if len(v) != dim:
         raise ValueError(f"--{name}: {len(v)} value(s) given for a {dim}-D snapshot (give {dim})")
     return tuple(float(x) for x in v)
+
+
+def finest_with(by_label, key) -> dict:
+    """``{label: the finest run holding key}`` over the configurations that have one."""
+    out = {}
+    for label, runs in by_label.items():
+        held = [r for r in runs if key in r]
+        if held:
+            out[label] = max(held, key=lambda r: r["resolution"])
+    return out

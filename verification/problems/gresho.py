@@ -25,7 +25,7 @@ import numpy as np
 
 from verification.checks.check import box_centre, radial, radial_comparison
 from verification.checks.verdict import Band
-from verification.problems.base import Monitor, Problem, given_vector, parameter, register
+from verification.problems.base import Monitor, Problem, finest_with, given_vector, parameter, register
 from verification.problems.measures import at_times, e0_of_simulation
 from verification.problems.shared import CONFIGS, GLASS
 
@@ -97,9 +97,7 @@ class Gresho(Problem):
         return E0History(end_time(scene))
 
     def report_section(self, by_label, plots):
-        finest = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by_label.items()
-                  if any("e0_history" in r for r in runs)}
-        finest = {k: r for k, r in finest.items() if "e0_history" in r}
+        finest = finest_with(by_label, "e0_history")
         if not finest:
             return []
         plot_e0_history(finest, plots / "gresho_e0.png")

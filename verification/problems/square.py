@@ -20,7 +20,7 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
-from verification.problems.base import Monitor, Problem, parameter, register
+from verification.problems.base import Monitor, Problem, finest_with, parameter, register
 from verification.problems.measures import at_times
 from verification.problems.shared import CONFIGS
 
@@ -124,9 +124,7 @@ class Square(Problem):
         return galilean_checks(runs, by_label.get("viscous", [])) if label == "moving" else []
 
     def report_section(self, by_label, plots):
-        squares = {label: max(runs, key=lambda r: r["resolution"]) for label, runs in by_label.items()
-                   if any("square_history" in r for r in runs)}
-        squares = {k: r for k, r in squares.items() if "square_history" in r}
+        squares = finest_with(by_label, "square_history")
         if not squares:
             return []
         plot_square_history(squares, plots / "square.png")
