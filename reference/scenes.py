@@ -60,6 +60,7 @@ class InitialConditions:
     h: np.ndarray
     A: np.ndarray
     gamma: float
+    rho: np.ndarray | None = None  # the density the set-up intends (the entropy A is of it)
 
 
 @dataclass
@@ -256,7 +257,7 @@ class Sod(Scene):
         v = np.zeros_like(x)
         v[:, 0] = np.where(left, self.left[1], self.right[1])
         P = np.where(left, self.left[2], self.right[2])
-        return InitialConditions(dom, x, v, mm, _h_guess(mm, rho, self.dim), P / rho**self.gamma, self.gamma)
+        return InitialConditions(dom, x, v, mm, _h_guess(mm, rho, self.dim), P / rho**self.gamma, self.gamma, rho=rho)
 
     def exact_at(self, s, t):
         rho, u, p, _ = self.exact().sample(s, t, x0=self.x0)
@@ -329,7 +330,7 @@ class Sedov(_Radial):
         u += self.p0 / ((self.gamma - 1) * self.rho0)
         rho = np.full(N, self.rho0)
         A = (self.gamma - 1) * u / rho ** (self.gamma - 1)
-        return InitialConditions(dom, x, np.zeros_like(x), m, _h_guess(m, rho, self.dim), A, self.gamma)
+        return InitialConditions(dom, x, np.zeros_like(x), m, _h_guess(m, rho, self.dim), A, self.gamma, rho=rho)
 
     def compare(self, x, v, t):
         return self.compare_radial(x, v, t, [0.5] * self.dim, 0.45)
@@ -363,7 +364,7 @@ class Noh(_Radial):
         v = -x / r[:, None]
         rho = np.ones(N)
         A = (self.gamma - 1) * self.u_thermal * np.ones(N)
-        return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma)
+        return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma, rho=rho)
 
     def compare(self, x, v, t):
         return self.compare_radial(x, v, t, [0.0] * self.dim, 0.3)
@@ -402,7 +403,7 @@ class Gresho(Scene):
         v = np.stack([vphi * ex, vphi * ey], axis=-1)
         rho = np.ones(N)
         A = sol.pressure(r) / rho**self.gamma
-        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), A, self.gamma)
+        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), A, self.gamma, rho=rho)
 
     def compare(self, x, v, t):
         d = x - 0.5
@@ -481,7 +482,7 @@ class SoundWave(Scene):
         rho, u, p = sol.profile(np.mod(x @ e, self.wavelength), 0.0)
         v = np.outer(u, e)
         A = self.p0 / self.rho0**self.gamma * np.ones(N)  # isentropic
-        return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma)
+        return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma, rho=rho)
 
     def compare(self, x, v, t):
         e = self.unit
@@ -516,7 +517,7 @@ class Uniform(Scene):
         N = x.shape[0]
         m = np.full(N, 1.0 / N)
         rho = np.ones(N)
-        return InitialConditions(dom, x, np.zeros_like(x), m, _h_guess(m, rho, self.dim), np.ones(N), self.gamma)
+        return InitialConditions(dom, x, np.zeros_like(x), m, _h_guess(m, rho, self.dim), np.ones(N), self.gamma, rho=rho)
 
     def exact_at(self, s, t):
         s = np.asarray(s, dtype=float)
@@ -578,7 +579,7 @@ class Square(Scene):
         m = np.full(N, 1.0 / self.n**2)
         rho = np.where(self.inside(x, 0.0), self.rho_in, 1.0)
         v = np.full_like(x, self.velocity)
-        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), self.p0 / rho**self.gamma, self.gamma)
+        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), self.p0 / rho**self.gamma, self.gamma, rho=rho)
 
     def exact_at(self, s, t):
         s = np.asarray(s, dtype=float)
@@ -635,7 +636,7 @@ class KelvinHelmholtz(Scene):
         rho = sol.density(x[:, 1])
         m = rho / x.shape[0]
         v = np.stack([sol.velocity(x[:, 1]), self.amplitude * np.sin(sol.k * x[:, 0])], axis=-1)
-        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), sol.p0 / rho**self.gamma, self.gamma)
+        return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), sol.p0 / rho**self.gamma, self.gamma, rho=rho)
 
     def exact_at(self, s, t):
         sol = self.exact()
@@ -649,3 +650,55 @@ class KelvinHelmholtz(Scene):
 
 def end_time(scene) -> float:
     return float(getattr(scene, "end_time", None) or scene.t_end)
+
+
+@register("ic")
+@dataclass(frozen=True)
+class FromFile(Scene):
+    """Initial conditions read from an HDF5 file in SWIFT's (or GADGET's) layout, as
+    ``sphverify ic`` writes them and ``sphverify run --ic`` runs them: ``PartType0``
+    ``Coordinates``, ``Velocities``, ``Masses``, ``InternalEnergy``, ``SmoothingLength``
+    (SWIFT's h: the support radius is ``h_factor`` times it, by default the cubic spline's
+    ``Kernel gamma``) and, when present, ``Density`` (the set-up's density, which the
+    entropy is taken of); the box from
+    ``Header/BoxSize``, periodic or open (``periodic``). No exact solution: the problem
+    that wrote the file judges the run."""
+
+    path: str = ""
+    dim: int = 1
+    n: int = 4  # unused: the particles come from the file
+    gamma: float = 5.0 / 3.0
+    t_end: float = 1.0
+    periodic: bool = True
+    h_factor: float | None = None
+    viscous: bool = True  # whether the problem has shocks (the solver's viscosity is on)
+
+    @property
+    def shocks(self):
+        return self.viscous
+
+    def initial_conditions(self):
+        import h5py
+
+        from .kernels import get_kernel
+
+        try:
+            with h5py.File(self.path, "r") as f:
+                g = f["PartType0"]
+                x = np.asarray(g["Coordinates"][...], float)[:, : self.dim]
+                v = np.asarray(g["Velocities"][...], float)[:, : self.dim]
+                m = np.asarray(g["Masses"][...], float)
+                u = np.asarray(g["InternalEnergy"][...], float)
+                h = np.asarray(g["SmoothingLength"][...], float)
+                rho = np.asarray(g["Density"][...], float) if "Density" in g else None
+                box = np.broadcast_to(np.asarray(f["Header"].attrs["BoxSize"], float).ravel(), (3,))[: self.dim]
+        except (OSError, KeyError) as exc:
+            raise ValueError(f"{self.path}: not an initial-conditions file in SWIFT's layout ({exc})") from None
+        factor = self.h_factor if self.h_factor is not None else float(get_kernel("cubic", self.dim).swift_gamma)
+        kind = ("periodic" if self.periodic else "open",) * self.dim
+        dom = Domain((0.0,) * self.dim, tuple(float(b) for b in box), kind)
+        if rho is None:
+            raise ValueError(f"{self.path}: has no PartType0/Density (the set-up's density, which sphverify ic "
+                             "writes): the entropy of the internal energies cannot be formed")
+        A = (self.gamma - 1.0) * u / rho ** (self.gamma - 1.0)
+        return InitialConditions(dom, x, v, m, h * factor, A, self.gamma, rho=rho)

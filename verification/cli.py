@@ -9,7 +9,7 @@ import math
 import re
 import sys
 
-COMMANDS = ("exact", "run", "check", "converge", "conserve", "suite", "properties", "stress")
+COMMANDS = ("exact", "run", "ic", "check", "converge", "conserve", "suite", "properties", "stress")
 
 
 class UsageError(ValueError):

@@ -10,7 +10,11 @@ from verification.cli import UsageError, parse_integer, parse_number
 
 def add_parser(sub):
     p = sub.add_parser("run", help="run a scene with the reference solver")
-    p.add_argument("scene", help="sod, sedov, noh, gresho, square, kh (Kelvin-Helmholtz), soundwave or uniform")
+    p.add_argument("scene", nargs="?", default=None,
+                   help="sod, sedov, noh, gresho, square, kh (Kelvin-Helmholtz), soundwave or uniform")
+    p.add_argument("--ic", default=None, help="run the initial conditions of this file (SWIFT's HDF5 layout, as "
+                                              "sphverify ic writes it; gamma, end time and periodicity from its "
+                                              ".json beside it unless given) instead of a scene")
     p.add_argument("--n", default=None,
                    help="particles per unit length along one dimension (sod: in the dense state; SWIFT's current "
                         "SodShock_1D makeIC.py makes 800 + 100 particles: --n 800)")
@@ -55,6 +59,12 @@ def run(args):
     from verification.output.jsonio import dumps
     from verification.output.progress import TimeBar
 
+    if args.ic is not None:
+        if args.scene is not None:
+            raise UsageError("give a scene or --ic FILE, not both")
+        args.scene = "ic"
+    elif args.scene is None or args.scene == "ic":
+        raise UsageError("give a scene (sod, sedov, ...) or --ic FILE")
     if args.scene not in scenes.SCENES:
         raise UsageError(f"unknown scene {args.scene!r}; choose one of {', '.join(sorted(scenes.SCENES))}")
     n = parse_integer(args.n, "--n", 4, 10**7)
@@ -76,6 +86,8 @@ def run(args):
     if eta is not None and not 0.5 <= eta <= 20:
         raise UsageError(f"--eta must be between 0.5 and 20 (support radius over spacing), got {args.eta!r}")
     params = {"n": n, "dim": dim, "gamma": gamma, "t_end": t_end, "layout": args.layout, "lattice": args.lattice}
+    if args.ic is not None:
+        params.update(_ic_params(args.ic, gamma, t_end, n))
     known = {f.name for f in fields(scenes.SCENES[args.scene])}
     for k in ("layout", "lattice"):
         if params[k] is not None and k not in known:
@@ -124,6 +136,40 @@ def run(args):
               f"particles (ids {', '.join(map(str, result.unconverged_ids[:10]))}"
               f"{', ...' if result.unconverged_ids.size > 10 else ''})", file=sys.stderr)
     return 0
+
+
+def _ic_params(path, gamma, t_end, n):
+    """The ``ic`` scene's parameters: dimension from the file, gamma, end time and
+    periodicity from the JSON beside it (``sphverify ic`` writes one), the flags first."""
+    import json
+    from pathlib import Path
+
+    import h5py
+    import numpy as np
+
+    if n is not None:
+        raise UsageError("--n does not apply to --ic (the particles come from the file)")
+    p = Path(path)
+    if not p.is_file():
+        raise UsageError(f"--ic {path}: no such file")
+    try:
+        with h5py.File(p, "r") as f:
+            dim = int(np.ravel(f["Header"].attrs["Dimension"])[0]) if "Dimension" in f["Header"].attrs else 3
+    except (OSError, KeyError) as exc:
+        raise UsageError(f"--ic {path}: not an HDF5 initial-conditions file ({exc})") from None
+    meta = {}
+    side = Path(str(p) + ".json")
+    if side.is_file():
+        try:
+            meta = json.loads(side.read_text())
+        except (OSError, ValueError) as exc:
+            raise UsageError(f"--ic: {side} cannot be read ({exc})") from None
+    gamma = gamma if gamma is not None else meta.get("gamma")
+    t_end = t_end if t_end is not None else meta.get("t_end")
+    if gamma is None or t_end is None:
+        raise UsageError(f"--ic {path}: give --gamma and --t-end (no {side.name} beside it says them)")
+    return {"path": str(p), "dim": dim, "gamma": float(gamma), "t_end": float(t_end),
+            "periodic": bool(meta.get("periodic", True)), "viscous": bool(meta.get("shocks", True))}
 
 
 # bytes per particle of a run, measured (peak RSS over N) at 1e5-1e6 particles in 3-D

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import sys
 import time
 
 from verification.cli import UsageError, parse_integer, parse_number
@@ -25,6 +26,9 @@ def add_parser(sub):
     p.add_argument("--adapter", default=None,
                    help="module:object of another code's adapter: run the problems with its derivatives "
                         "(or its own step) instead of the reference solver")
+    p.add_argument("--code", action="append", default=None, metavar="FILE.toml",
+                   help="also run a compiled code described by this file (verification/codes/*.toml; repeatable): "
+                        "its rows stand beside the reference's in one report")
     p.add_argument("--baseline", default=None, help="a results.json to compare every run with (regressions fail)")
     p.add_argument("--regression-tolerance", default="0.02",
                    help="relative growth of an L1 over the baseline that fails (default 0.02: the reference is "
@@ -90,6 +94,18 @@ def run(args):
         from verification.adapters.protocol import load_adapter
 
         load_adapter(args.adapter)  # fails now, with one line, if it cannot be loaded
+    codes = []
+    if args.code:
+        from verification.codes.external import code_tag, load_code
+
+        if len(set(args.code)) < len(args.code):
+            raise UsageError("--code: the same code file is given twice")
+        try:
+            codes = [load_code(path) for path in args.code]
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        if len({c.name for c in codes}) < len(codes):
+            raise UsageError("--code: two code files have the same name")
     out = args.out or DEFAULT_OUT.format(tier=tier)
     specs = adapter_study(tier, problems) if args.adapter else study(tier, problems)
     if not specs:
@@ -97,6 +113,19 @@ def run(args):
     t0 = time.perf_counter()
     results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
                         progress=not args.no_progress, adapter=args.adapter)
+    from pathlib import Path
+
+    from verification.studies.suite import ExternalCode, code_study
+
+    for c in codes:
+        ext = ExternalCode(c, str(Path(out).resolve() / "work" / c.name.replace(" ", "_")), code_tag(c))
+        runs = run_suite(code_study(tier, problems), out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
+                         progress=not args.no_progress, code=ext, tier=tier)
+        for r in runs:
+            if "failed" in r:
+                print(f"sphverify suite: {r['problem']}/{r['label']} n={r['resolution']:g} failed: {r['failed']}",
+                      file=sys.stderr)
+        results += runs
     comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
     doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
                        adapter=args.adapter, baseline=comparisons)

@@ -103,6 +103,7 @@ class Problem:
     has_profile = True        # runs carry a profile and L1s against the exact one
     series = False            # a foreign code is judged from a series of snapshots
     time_positive = True      # a foreign snapshot must be at t > 0 (an evolving exact solution)
+    external_outputs = 1      # snapshots an external code writes after t = 0 (its monitors read them)
     default_gamma = 5.0 / 3.0
     options: dict = {}        # the problem's parameters ``check``/``converge`` take: name -> help
     coordinate_help = ""      # what ``--region`` means for it
@@ -205,7 +206,9 @@ class Problem:
         c, n, out = r.get("conservation", {}), f"n={r['resolution']:g}", []
         if self.momentum and c.get("momentum") is not None:
             v = c["momentum"]
-            individual = dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual"
+            # individual time steps, the reference's or an external code's (SWIFT, Phantom, GADGET use them)
+            individual = (dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual"
+                          or "code_file" in r)
             tol, kind = ((INDIVIDUAL_MOMENTUM_TOL, "individual steps, integrator error") if individual
                          else (MOMENTUM_TOL, "round-off"))
             out.append(Check(f"momentum {n}", "pass" if v <= tol else "fail",

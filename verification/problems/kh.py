@@ -121,6 +121,7 @@ class KelvinHelmholtz(Problem):
     ranked = "growth_error"
     cost_exponent = 2.3
     series = True
+    external_outputs = KH_SAMPLES
     time_positive = False
     findings = {"cullen_dehnen": "the switch keeps alpha at alpha_min = 0.1 in the layer (measured: mean 0.100 over "
                                  "t = 0-0.8, n = 128), so what is left is not the viscosity for shocks: the mode's "

@@ -100,6 +100,7 @@ class Square(Problem):
     unjudged = ("measured, not judged: the pressure blip and the deformation are the method's known errors "
                 "(Saitoh & Makino 2013), reported over time")
     series = True
+    external_outputs = SAMPLES
     time_positive = False
     options = {"p0": "the square test's pressure (default: the file's median)",
                "rho_in": "the square's density (default: from the file)",
@@ -121,7 +122,8 @@ class Square(Problem):
         return SquareHistory(scene, ids)
 
     def extra_checks(self, label, runs, by_label):
-        return galilean_checks(runs, by_label.get("viscous", [])) if label == "moving" else []
+        base, at, code = label.partition("@")  # an external code's rows: "moving@CODE" against "viscous@CODE"
+        return galilean_checks(runs, by_label.get("viscous" + at + code, [])) if base == "moving" else []
 
     def report_section(self, by_label, plots):
         squares = finest_with(by_label, "square_history")

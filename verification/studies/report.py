@@ -222,6 +222,24 @@ def _other_code_lines(by):
                     "run here in the same setups and measured with the same L1."]
 
 
+def _codes_lines(verdicts):
+    """Codes against problems: the verdict of each problem's default row per code (the
+    reference and every external code, whose rows are labelled ``default@CODE``)."""
+    codes = sorted({v.label.partition("@")[2] for v in verdicts if "@" in v.label})
+    if not codes:
+        return []
+    cell = {(v.problem, v.label): v.verdict for v in verdicts}
+    mark = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic", None: "-"}
+    lines = ["", "## Codes against problems", "",
+             "The verdict of each problem's default row, for the reference and for every code run from files "
+             "(`--code`; their rows, `default@CODE`, are judged by the same bands and checks).", "",
+             "| problem | reference | " + " | ".join(codes) + " |", "|---|---|" + "---|" * len(codes)]
+    for name in dict.fromkeys(v.problem for v in verdicts):
+        row = [mark[cell.get((name, "default"))]] + [mark[cell.get((name, f"default@{c}"))] for c in codes]
+        lines.append(f"| {name} | " + " | ".join(row) + " |")
+    return lines
+
+
 def _asymptotic_lines(by):
     ranges = asymptotic_ranges(by)
     if not ranges:
@@ -319,7 +337,7 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     command = f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
     summary_lines, summary = _summary(verdicts, by)
     lines = _header(results, tier, wall_s, jobs, executor, adapter, command) + DEFINITIONS + summary_lines
-    lines += _verdict_lines(verdicts) + _baseline_lines(baseline) + _other_code_lines(by)
+    lines += _verdict_lines(verdicts) + _codes_lines(verdicts) + _baseline_lines(baseline) + _other_code_lines(by)
     lines += _asymptotic_lines(by) + _best_lines(by)
     profiled = {p: v for p, v in by.items() if _problem(p) is None or _problem(p).has_profile}
     plot_conservation(profiled, plots / "conservation.png")

@@ -16,7 +16,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
@@ -26,7 +26,21 @@ from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.problems.base import RunSpec, spec
 from verification.problems.shared import ADAPTER_LABELS
 
-__all__ = ["RunSpec", "spec", "study", "adapter_study", "execute", "run_suite"]
+__all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "execute", "run_suite", "ExternalCode"]
+
+
+@dataclass(frozen=True)
+class ExternalCode:
+    """An external code the suite runs: its description, the folder its work directories
+    go in, and the tag that keys its runs in the cache (description text and executables)."""
+
+    description: object
+    work_root: str
+    tag: str
+    run_key: str = ""
+
+    def at(self, run) -> "ExternalCode":
+        return ExternalCode(self.description, self.work_root, self.tag, run.key(self.tag))
 
 
 def study(tier="quick", problem_names=None) -> list[RunSpec]:
@@ -78,9 +92,51 @@ def _run_adapter(problem, scene, cfg, adapter):
     return res.state, res.record, res.steps, res.wall_s, extra, lattice, float(eta)
 
 
-def execute(run: RunSpec, adapter: str | None = None) -> dict:
-    """Run one spec with the reference solver, or with the adapter ``module:object``
-    under the harness's driver (or its own ``step``), and measure it (no files written)."""
+def code_study(tier="quick", problem_names=None) -> list[RunSpec]:
+    """The runs an external code can do: an adapter's (the default configuration and the
+    square's pair), less the problems measured without a profile (the lattice's E0 needs
+    the code's accelerations)."""
+    return [s for s in adapter_study(tier, problem_names) if problems.get(s.problem).has_profile]
+
+
+def _snapshot_state(snap, gamma):
+    """A snapshot as the particle state the measures read (the driver's state)."""
+    from verification.adapters.driver import DriverState
+
+    snap.with_gamma(gamma)
+    state = DriverState(float(snap.time), snap.x, snap.v, snap.m, snap.P / snap.rho**gamma,
+                        np.zeros(snap.n) if snap.h is None else snap.h, snap.rho, gamma)
+    state.ids = snap.ids
+    return state
+
+
+def _run_external(problem, scene, cfg, code, tier):
+    from reference.kernels import get_kernel
+    from reference.simulation import conserved
+
+    from verification.codes.external import run_code
+
+    ic = scene.initial_conditions()
+    snaps, wall, cpu, _ = run_code(code.description, scene, Path(code.work_root) / code.run_key,
+                                   outputs=problem.external_outputs, cfl=cfg.cfl, tier=tier)
+    states = [_snapshot_state(sn, ic.gamma) for sn in snaps]
+    mon = problem.monitor(scene)
+    for st in states if mon is not None else ():
+        mon.observe(st)
+    totals = [conserved(st, ic.domain) for st in states]
+    rec = {key: np.array([t[key] for t in totals]) for key in totals[0]}
+    rec["t"] = np.array([st.t for st in states])
+    extra = {"code": code.description.name, "code_file": code.description.path, "cpu_s": cpu,
+             "workdir": str(Path(code.work_root) / code.run_key), "snapshots": len(snaps),
+             **({} if mon is None else mon.result())}
+    return states[-1], rec, None, wall, extra, None, float(get_kernel("cubic", scene.dim).eta)
+
+
+def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "quick") -> dict:
+    """Run one spec with the reference solver, with the adapter ``module:object`` under
+    the harness's driver (or its own ``step``), or with an external ``code``
+    (:class:`ExternalCode`) from files, and measure it (the reference and adapters write
+    no files; an external code runs in its work directory)."""
     from reference import runner, scenes
     from reference.simulation import SimulationError
 
@@ -88,19 +144,29 @@ def execute(run: RunSpec, adapter: str | None = None) -> dict:
     from verification.adapters.protocol import AdapterError
     from verification.checks.errors import binned_l1, scene_errors
 
+    from verification.codes.external import ExternalRunError
+
     problem = problems.get(run.problem)
     params = dict(run.params)
+    if code is not None and code.description.gamma is not None:
+        params["gamma"] = code.description.gamma  # the build fixes it: the problem is run at the code's
     scene = scenes.get_scene(run.scene, **params)
     cfg = runner.make_config(scene, **dict(run.config))
-    out = {"spec": asdict(run), "key": run.key(adapter), "problem": run.problem, "label": run.label,
+    tag = code.tag if code is not None else adapter
+    out = {"spec": asdict(run), "key": run.key(tag), "problem": run.problem,
+           "label": run.label if code is None else f"{run.label}@{code.description.name}",
            "resolution": run.resolution}
     if adapter:
         out["adapter"] = adapter
     t0 = time.perf_counter()
     try:
-        s, rec, steps, wall_s, extra, lattice, eta = (_run_adapter(problem, scene, cfg, adapter) if adapter
-                                                      else _run_reference(problem, scene, cfg))
-    except (SimulationError, AdapterRunError, AdapterError, ValueError) as exc:
+        if code is not None:
+            s, rec, steps, wall_s, extra, lattice, eta = _run_external(problem, scene, cfg, code.at(run), tier)
+        elif adapter:
+            s, rec, steps, wall_s, extra, lattice, eta = _run_adapter(problem, scene, cfg, adapter)
+        else:
+            s, rec, steps, wall_s, extra, lattice, eta = _run_reference(problem, scene, cfg)
+    except (SimulationError, AdapterRunError, AdapterError, ExternalRunError, ValueError) as exc:
         out.update(failed=str(exc), wall_s=time.perf_counter() - t0)
         return out
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
@@ -210,23 +276,25 @@ class _FolderLock:
 
 
 def run_suite(specs, out_dir, *, jobs=None, executor="local", scheduler=None, progress=True, log=None,
-              adapter=None):
+              adapter=None, code=None, tier="quick"):
     """Execute ``specs`` (skipping cached ones) and return their results in order.
     Each run is cached as it finishes, so an interrupted suite loses nothing."""
     out_dir = Path(out_dir)
     cache_dir = ensure_folder(out_dir / "cache")
     with _FolderLock(cache_dir):
-        return _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter)
+        return _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, code, tier)
 
 
-def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter):
+def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, code, tier):
     results: dict[str, dict] = {}
+    tag = code.tag if code is not None else adapter  # what keys the runs in the cache
+    how = (adapter,) if code is None else (adapter, code, tier)
     todo = []
     for spec in specs:
-        hit = _cached(cache_dir, spec, adapter)
+        hit = _cached(cache_dir, spec, tag)
         if hit is not None:
             hit["from_cache"] = True  # not stored: marks runs this invocation reused
-            results[spec.key(adapter)] = hit
+            results[spec.key(tag)] = hit
         else:
             todo.append(spec)
     bar = None
@@ -237,8 +305,10 @@ def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter):
                    unit="run", dynamic_ncols=True)
 
     def finish(spec, res):
-        atomic_write_text(cache_dir / f"{spec.key(adapter)}.json", dumps(res, indent=None))
-        results[spec.key(adapter)] = res
+        # an external code's failed run is not cached: a crash or a timeout may not recur
+        if code is None or "failed" not in res:
+            atomic_write_text(cache_dir / f"{spec.key(tag)}.json", dumps(res, indent=None))
+        results[spec.key(tag)] = res
         if bar is not None:
             bar.set_postfix_str(spec.describe(), refresh=False)
             bar.update(1)
@@ -249,28 +319,28 @@ def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter):
         if not todo:
             pass
         elif executor == "dask":
-            _run_dask(todo, finish, jobs, scheduler, adapter)
+            _run_dask(todo, finish, jobs, scheduler, how)
         elif (jobs or 1) > 1 and len(todo) > 1:
-            _run_processes(todo, finish, jobs, adapter)
+            _run_processes(todo, finish, jobs, how)
         else:
             for spec in todo:
-                finish(spec, execute(spec, adapter))
+                finish(spec, execute(spec, *how))
     finally:
         if bar is not None:
             bar.close()
-    return [results[s.key(adapter)] for s in specs]
+    return [results[s.key(tag)] for s in specs]
 
 
 def _cost_exponent(name):
     return problems.REGISTRY[name].cost_exponent if name in problems.REGISTRY else 1.0
 
 
-def _run_processes(todo, finish, jobs, adapter):
+def _run_processes(todo, finish, jobs, how):
     from concurrent.futures import ProcessPoolExecutor, as_completed
 
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent)
     try:
-        futures = {pool.submit(execute, spec, adapter): spec for spec in todo}
+        futures = {pool.submit(execute, spec, *how): spec for spec in todo}
         for fut in as_completed(futures):
             finish(futures[fut], fut.result())
     except BaseException:
@@ -282,7 +352,7 @@ def _run_processes(todo, finish, jobs, adapter):
     pool.shutdown(wait=True)
 
 
-def _run_dask(todo, finish, jobs, scheduler, adapter):
+def _run_dask(todo, finish, jobs, scheduler, how):
     from distributed import Client, LocalCluster, as_completed
 
     cluster = None
@@ -296,7 +366,7 @@ def _run_dask(todo, finish, jobs, scheduler, adapter):
                                processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = {client.submit(execute, spec, adapter, pure=False, key=f"sphverify-{spec.key(adapter)}"): spec
+        futures = {client.submit(execute, spec, *how, pure=False, key=f"sphverify-{spec.key(how[1].tag if len(how) > 1 else how[0])}"): spec
                    for spec in todo}
         for fut in as_completed(futures):
             finish(futures[fut], fut.result())

@@ -1,0 +1,119 @@
+"""Compiled codes in the suite (issue 21): initial conditions in SWIFT's and GADGET-4's
+layouts read back by the readers, the reference driven from files reproducing its own
+numbers, and fake codes that crash, hang, write garbage or nothing, each failing its run
+with one line while the others finish."""
+import json
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from reference import scenes
+from reference.kernels import get_kernel
+from verification import problems
+from verification.cli import main
+from verification.codes.external import code_tag, load_code
+from verification.codes.ic import write_ic
+from verification.readers.snapshots import read_snapshot
+from verification.studies.suite import ExternalCode, execute
+
+REFERENCE_CODE = Path(__file__).resolve().parent.parent / "verification" / "codes" / "sphverify.toml"
+
+
+@pytest.mark.parametrize("fmt", ["swift", "gadget"])
+@pytest.mark.parametrize("name,params", [("sod", dict(n=50)), ("sedov", dict(dim=2, n=12)),
+                                         ("noh", dict(dim=2, n=10))])
+def test_ic_round_trip_through_the_reader(tmp_path, fmt, name, params):
+    sc = scenes.get_scene(name, **params)
+    ic = sc.initial_conditions()
+    meta = write_ic(tmp_path / "ics.hdf5", sc, fmt=fmt)
+    snap = read_snapshot(tmp_path / "ics.hdf5")
+    box, shift = np.asarray(meta["box"]), np.asarray(meta["shift"])
+    assert snap.n == ic.x.shape[0] and snap.dim == sc.dim and snap.time == 0.0
+    np.testing.assert_allclose(snap.x - shift, ic.x, rtol=0, atol=1e-12 * box.max())
+    assert np.all(snap.x >= 0) and np.all(snap.x < box)
+    np.testing.assert_array_equal(snap.m, ic.m)
+    np.testing.assert_array_equal(snap.ids, np.arange(1, snap.n + 1))
+    h_support = snap.h * (get_kernel("cubic", sc.dim).swift_gamma if fmt == "swift" else 1.0)
+    np.testing.assert_allclose(h_support, ic.h, rtol=1e-14)
+    # the entropy of the set-up's density and the internal energy written are the same state
+    np.testing.assert_allclose((ic.gamma - 1) * snap.u / snap.rho ** (ic.gamma - 1), ic.A, rtol=1e-13)
+    side = json.loads((tmp_path / "ics.hdf5.json").read_text())
+    assert side["gamma"] == ic.gamma and side["periodic"] == (name != "noh") and side["particles"] == snap.n
+
+
+def test_ic_command_and_bad_input(tmp_path, capsys):
+    out = tmp_path / "sod.hdf5"
+    assert main(["ic", "sod_vs_swift", "--n", "100", "--out", str(out)]) == 0
+    assert json.loads(Path(str(out) + ".json").read_text())["gamma"] == pytest.approx(5 / 3)
+    assert main(["ic", "nonsense", "--out", str(out)]) == 2
+    assert main(["ic", "sod", "--label", "nope", "--out", str(out)]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+
+
+def _code(tmp_path, **over):
+    """A code description of the reference itself (or with some keys replaced)."""
+    text = REFERENCE_CODE.read_text()
+    for key, val in over.items():
+        lines = [ln for ln in text.splitlines() if not ln.startswith(f"{key} =")]
+        text = "\n".join(lines + [f"{key} = {json.dumps(val)}"])
+    f = tmp_path / "code.toml"
+    f.write_text(text)
+    c = load_code(f)
+    return ExternalCode(c, str(tmp_path / "work"), code_tag(c))
+
+
+@pytest.mark.parametrize("name,params", [("sod", dict(n=100)), ("soundwave1d", dict(dim=1, n=16, amplitude=1e-6))])
+def test_the_reference_as_an_external_code_reproduces_its_own_numbers(tmp_path, name, params):
+    spec = problems.get(name).spec("default", {}, **params)
+    ref = execute(spec)
+    ext = execute(spec, None, _code(tmp_path))
+    assert "errors" in ext, ext.get("failed")
+    assert ext["label"] == "default@sphverify-files" and ext["cpu_s"] > 0
+    for k in ("l1_rho", "l1_u", "l1_p"):
+        assert ext["errors"][k] == pytest.approx(ref["errors"][k], rel=1e-9)
+
+
+FAKES = {
+    "crash": ("import sys; sys.stderr.write('segfault in the tree walk\\n'); sys.exit(3)", "exited with status 3"),
+    "hang": ("import time; time.sleep(60)", "timed out"),
+    "garbage": ("open('out/snapshot_0001.hdf5', 'w').write('not hdf5')", "not"),
+    "nothing": ("print('done')", "wrote no snapshot"),
+}
+
+
+@pytest.mark.parametrize("fault", sorted(FAKES))
+def test_a_faulty_code_fails_its_run_with_one_line(tmp_path, fault):
+    script, expect = FAKES[fault]
+    code = _code(tmp_path, command=f"$python -c \"import os; os.makedirs('out', exist_ok=True); {script}\"",
+                 timeout=3)
+    out = execute(problems.get("sod").spec("default", {}, n=50), None, code)
+    assert "errors" not in out and expect in out["failed"] and "work directory" in out["failed"]
+    if fault == "crash":
+        assert "segfault in the tree walk" in out["failed"]
+
+
+def test_bad_code_files_are_bad_input(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    for text in ("name = 'x'", "name = 'x'\ncommand = 'run $nonsense'\nexecutable = 'x'", "not toml [",
+                 "name = 'x'\ncommand = 'y'\nexecutable = 'x'\ncolour = 'blue'"):
+        bad.write_text(text)
+        assert main(["suite", "--problems", "sod", "--code", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert main(["suite", "--problems", "sod", "--code", str(tmp_path / "missing.toml")]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "missing 'command'" in err and "unknown key" in err
+
+
+def test_suite_with_a_code_reports_both_side_by_side(tmp_path):
+    code = main(["suite", "--problems", "sod_masses", "--code", str(REFERENCE_CODE), "--out", str(tmp_path),
+                 "--no-progress", "--jobs", "2"])
+    doc = json.loads((tmp_path / "results.json").read_text())
+    rows = {(v["problem"], v["label"]): v for v in doc["verdicts"]}
+    ours, theirs = rows["sod_masses", "default"], rows["sod_masses", "default@sphverify-files"]
+    assert code == 0 and ours["verdict"] == theirs["verdict"] == "pass"
+    assert ours["orders"]["rho"]["order"] == pytest.approx(theirs["orders"]["rho"]["order"], abs=1e-9)
+    md = (tmp_path / "index.md").read_text()
+    assert "## Codes against problems" in md and "sphverify-files" in md
+    assert list((tmp_path / "work").glob("*/*/run.stdout"))  # each run kept its work directory
+    assert sys.executable

@@ -1,0 +1,240 @@
+"""Run a compiled SPH code (SWIFT, Phantom, GADGET-4, ...) on a problem: write the
+reference's initial conditions in the code's format, fill its parameter file and command
+from the code's description, run it in a work directory with a timeout, and read its
+snapshots back as the particle states the suite measures.
+
+A code description is a small TOML file (read with :mod:`tomllib`; templates filled with
+:class:`string.Template`)::
+
+    name = "SWIFT SPHENIX"
+    command = "$executable --hydro --threads=$threads params.yml"   # run in the work directory
+    prepare = ""                      # optional, run first (Phantom's phantomsetup)
+    ic_format = "swift"               # swift, gadget or plain (verification/codes/ic.py)
+    ic_file = "ics.hdf5"
+    snapshots = "output_*.hdf5"       # a glob in the work directory, in time order by name
+    gamma = 1.6666667                 # optional: the adiabatic index the build fixes
+    threads = 1
+    timeout = 600                     # seconds per run (each tier may set its own: timeout_full)
+    params_file = "params.yml"        # optional: written from params_template
+    params_template = '''...$ic_file ... $t_end ... $delta_time ...'''
+
+    [executable]                      # per dimension (SWIFT fixes it at build time);
+    1 = "$SWIFT_DIR/swift-1d/swift"   # environment variables are expanded
+    [env]                             # optional: added to the environment
+    OMP_NUM_THREADS = "1"
+
+Placeholders: ``executable``, ``ic_file``, ``t_end``, ``delta_time`` (between outputs),
+``output_count``, ``gamma``, ``dim``, ``box`` (lengths, space-separated), ``box_x``,
+``periodic`` (1 or 0), ``cfl``, ``threads``, ``basename`` (``output``), ``workdir``,
+``python`` (this interpreter). A run that crashes, times out, writes no snapshot, an
+unreadable one or one at the wrong time raises :class:`ExternalRunError` with one line
+naming the work directory and the code's last stderr line.
+"""
+from __future__ import annotations
+
+import hashlib
+import os
+import resource
+import shlex
+import string
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["CodeDescription", "ExternalRunError", "load_code", "run_code", "code_tag"]
+
+
+class ExternalRunError(RuntimeError):
+    """A run of an external code failed (the message names its work directory)."""
+
+
+@dataclass(frozen=True)
+class CodeDescription:
+    path: str
+    name: str
+    executables: dict
+    command: str
+    ic_format: str = "swift"
+    ic_file: str = "ics.hdf5"
+    snapshots: str = "output_*.hdf5"
+    prepare: str = ""
+    params_file: str = ""
+    params_template: str = ""
+    gamma: float | None = None
+    threads: int = 1
+    timeout: float = 600.0
+    timeout_full: float | None = None
+    env: dict = field(default_factory=dict)
+    text: str = ""
+
+    def executable(self, dim) -> str:
+        exe = self.executables.get(dim) or self.executables.get(str(dim)) or self.executables.get("all")
+        if not exe:
+            raise ExternalRunError(f"{self.name}: no executable for {dim}-D in {self.path}")
+        return os.path.expandvars(os.path.expanduser(str(exe)))
+
+
+_KEYS = {"name": str, "command": str, "ic_format": str, "ic_file": str, "snapshots": str, "prepare": str,
+         "params_file": str, "params_template": str, "gamma": float, "threads": int, "timeout": float,
+         "timeout_full": float, "executable": (dict, str), "env": dict}
+
+
+def load_code(path) -> CodeDescription:
+    """Read and check a code description (ValueError, one line, on anything wrong)."""
+    import tomllib
+
+    from verification.codes.ic import FORMATS
+
+    p = Path(path)
+    try:
+        text = p.read_text()
+        doc = tomllib.loads(text)
+    except FileNotFoundError:
+        raise ValueError(f"--code {path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"--code {path}: cannot be read ({exc})") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"--code {path}: not valid TOML ({exc})") from None
+    unknown = sorted(set(doc) - set(_KEYS))
+    if unknown:
+        raise ValueError(f"--code {path}: unknown key(s) {', '.join(unknown)}; known: {', '.join(sorted(_KEYS))}")
+    for key in ("name", "command", "executable"):
+        if key not in doc:
+            raise ValueError(f"--code {path}: missing '{key}'")
+    for key, kind in _KEYS.items():
+        if key in doc and not isinstance(doc[key], kind if isinstance(kind, tuple) else
+                                         ((int, float) if kind is float else kind)):
+            raise ValueError(f"--code {path}: '{key}' has the wrong type ({type(doc[key]).__name__})")
+    exe = doc.pop("executable")
+    exe = {"all": exe} if isinstance(exe, str) else {str(k): v for k, v in exe.items()}
+    if doc.get("ic_format", "swift") not in FORMATS:
+        raise ValueError(f"--code {path}: ic_format must be one of {', '.join(FORMATS)}")
+    if doc.get("params_template") and not doc.get("params_file"):
+        raise ValueError(f"--code {path}: params_template needs params_file (the name to write it to)")
+    for key in ("threads", "timeout"):
+        if key in doc and not doc[key] > 0:
+            raise ValueError(f"--code {path}: '{key}' must be positive")
+    try:
+        for tmpl in (doc["command"], doc.get("prepare", ""), doc.get("params_template", "")):
+            string.Template(tmpl).substitute(_placeholders_probe())
+    except (KeyError, ValueError) as exc:
+        raise ValueError(f"--code {path}: a template uses an unknown or malformed placeholder ({exc})") from None
+    return CodeDescription(path=str(p.resolve()), executables=exe, text=text, **doc)
+
+
+def _placeholders_probe():
+    return {k: "x" for k in ("executable", "ic_file", "t_end", "delta_time", "output_count", "gamma", "dim", "box",
+                             "box_x", "periodic", "cfl", "threads", "basename", "workdir", "python")}
+
+
+def code_tag(code: CodeDescription, dims=(1, 2, 3)) -> str:
+    """What identifies a code's runs in the cache: its description's text and the
+    content of its executables (a rebuilt code is a new code)."""
+    h = hashlib.sha256(code.text.encode())
+    for d in dims:
+        try:
+            exe = code.executable(d)
+        except ExternalRunError:
+            continue
+        target = Path(exe) if os.sep in exe else None
+        if target is None:
+            import shutil
+
+            found = shutil.which(exe)
+            target = Path(found) if found else None
+        if target is not None and target.is_file():
+            with open(target, "rb") as fh:
+                for block in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(block)
+    return f"code:{code.name}:{h.hexdigest()[:16]}"
+
+
+def _last_line(path) -> str:
+    try:
+        lines = [ln.strip() for ln in Path(path).read_text(errors="replace").splitlines() if ln.strip()]
+    except OSError:
+        return ""
+    return lines[-1][:300] if lines else ""
+
+
+def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier="quick"):
+    """Run ``code`` on ``scene`` in ``workdir``: returns ``(snapshots, wall_s, cpu_s, meta)``,
+    the snapshots read (in time order, particles in the scene's order, coordinates in the
+    scene's frame) and the IC's parameters."""
+    from reference.scenes import end_time
+
+    from verification.codes.ic import write_ic
+    from verification.readers.snapshots import read_snapshot
+
+    work = Path(workdir)
+    work.mkdir(parents=True, exist_ok=True)
+    for old in work.glob(code.snapshots):
+        old.unlink()
+    t_end = end_time(scene)
+    times = [t_end * k / outputs for k in range(outputs + 1)]
+    meta = write_ic(work / code.ic_file, scene, fmt=code.ic_format, output_times=times, t_end=t_end)
+    values = {"executable": code.executable(scene.dim), "ic_file": code.ic_file, "t_end": repr(t_end),
+              "delta_time": repr(t_end / outputs), "output_count": str(outputs), "gamma": repr(meta["gamma"]),
+              "dim": str(scene.dim), "box": " ".join(repr(b) for b in meta["box"]), "box_x": repr(meta["box"][0]),
+              "periodic": "1" if meta["periodic"] else "0", "cfl": repr(cfl), "threads": str(code.threads),
+              "basename": "output", "workdir": str(work), "python": sys.executable}
+    if code.params_file:
+        (work / code.params_file).write_text(string.Template(code.params_template).substitute(values))
+    env = {**os.environ, **{k: os.path.expandvars(str(v)) for k, v in code.env.items()}}
+    timeout = code.timeout_full if tier == "full" and code.timeout_full else code.timeout
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    for step, tmpl in (("prepare", code.prepare), ("run", code.command)):
+        if not tmpl:
+            continue
+        cmd = string.Template(tmpl).substitute(values)
+        with open(work / f"{step}.stdout", "wb") as out, open(work / f"{step}.stderr", "wb") as err:
+            try:
+                proc = subprocess.run(shlex.split(cmd), cwd=work, env=env, stdout=out, stderr=err,
+                                      stdin=subprocess.DEVNULL, timeout=timeout, start_new_session=True)
+            except FileNotFoundError as exc:
+                raise ExternalRunError(f"{code.name}: cannot start {exc.filename!r} (work directory {work})") from None
+            except subprocess.TimeoutExpired:
+                raise ExternalRunError(f"{code.name}: timed out after {timeout:g} s (work directory {work}); "
+                                       f"last stderr line: {_last_line(work / f'{step}.stderr')!r}") from None
+        if proc.returncode != 0:
+            raise ExternalRunError(f"{code.name}: {step} exited with status {proc.returncode} (work directory "
+                                   f"{work}); last stderr line: {_last_line(work / f'{step}.stderr')!r}")
+    wall = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    files = sorted(work.glob(code.snapshots))
+    if not files:
+        raise ExternalRunError(f"{code.name}: wrote no snapshot matching {code.snapshots!r} (work directory {work}); "
+                               f"last stderr line: {_last_line(work / 'run.stderr')!r}")
+    snaps = []
+    for f in files:
+        try:
+            snaps.append(_in_scene_frame(read_snapshot(f), meta))
+        except ValueError as exc:
+            raise ExternalRunError(f"{code.name}: {exc} (work directory {work})") from None
+    snaps.sort(key=lambda s: s.time)
+    last = snaps[-1].time
+    if last is None or abs(last - t_end) > 1e-6 * t_end:
+        raise ExternalRunError(f"{code.name}: the last snapshot is at t = {last}, not the end time {t_end:.6g} "
+                               f"(work directory {work})")
+    return snaps, wall, cpu, meta
+
+
+def _in_scene_frame(snap, meta):
+    """The snapshot's particles in the scene's order (by ParticleIDs, 1..N as written) and
+    frame (the IC's shift undone)."""
+    if snap.n != meta["particles"]:
+        raise ValueError(f"{snap.path}: {snap.n} particles, the initial conditions had {meta['particles']}")
+    if snap.ids is not None:
+        order = np.argsort(np.asarray(snap.ids))
+        for key in ("x", "v", "m", "rho", "u", "P", "h", "ids"):
+            val = getattr(snap, key)
+            if val is not None:
+                setattr(snap, key, np.asarray(val)[order])
+    snap.x = snap.x - np.asarray(meta["shift"])[: snap.dim]
+    return snap
