@@ -117,3 +117,11 @@ def test_suite_with_a_code_reports_both_side_by_side(tmp_path):
     assert "## Codes against problems" in md and "sphverify-files" in md
     assert list((tmp_path / "work").glob("*/*/run.stdout"))  # each run kept its work directory
     assert sys.executable
+
+
+def test_converge_runs_a_ladder_with_a_code(tmp_path, capsys):
+    assert main(["converge", "--problem", "sod_masses", "--code", str(REFERENCE_CODE), "--out", str(tmp_path),
+                 "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert len(doc["files"]) == 3 and 0.6 <= doc["order_rho"] <= 1.2 and doc["verdict"] == "pass"
+    assert main(["converge", "x.hdf5", "--problem", "sod", "--code", str(REFERENCE_CODE)]) == 2

@@ -71,6 +71,21 @@ class CodeDescription:
     env: dict = field(default_factory=dict)
     text: str = ""
 
+    def missing(self, dims) -> list:
+        """``(dim, executable)`` of the dimensions whose executable cannot be found."""
+        import shutil
+
+        out = []
+        for d in dims:
+            try:
+                exe = self.executable(d)
+            except ExternalRunError:
+                out.append((d, None))
+                continue
+            if not (os.path.isfile(exe) if os.sep in exe else shutil.which(exe)):
+                out.append((d, exe))
+        return out
+
     def executable(self, dim) -> str:
         exe = self.executables.get(dim) or self.executables.get(str(dim)) or self.executables.get("all")
         if not exe:

@@ -11,7 +11,10 @@ from verification.commands.check import add_problem_options, parse_thresholds, p
 
 def add_parser(sub):
     p = sub.add_parser("converge", help="convergence study of another code's snapshots at several resolutions")
-    p.add_argument("snapshots", nargs="+", help="snapshots of one problem at increasing resolution (at least 2)")
+    p.add_argument("snapshots", nargs="*", help="snapshots of one problem at increasing resolution (at least 2)")
+    p.add_argument("--code", default=None, metavar="FILE.toml",
+                   help="instead of snapshots: run the problem's default ladder with this compiled code "
+                        "(verification/codes/*.toml) and judge its snapshots")
     add_problem_options(p)
     p.add_argument("--expect-order", default=None,
                    help="LO:HI, the band every judged order must lie in (default: the suite's band for the problem)")
@@ -53,6 +56,10 @@ def run(args):
         if not quantities:
             raise UsageError(f"--quantity: name at least one quantity, got {args.quantity!r}")
     thresholds = parse_thresholds(args.max_l1)
+    if args.code:
+        if args.snapshots:
+            raise UsageError("give snapshots or --code, not both")
+        args.snapshots = _code_ladder(args)
     if len(args.snapshots) < 2:
         raise UsageError("give at least two snapshots (three for an order with an uncertainty)")
     if len(set(args.snapshots)) < len(args.snapshots):
@@ -102,3 +109,36 @@ def run(args):
             print(f"  report in {args.out}/index.md")
         print(f"verdict: {'pass' if study.passed else 'FAIL'}")
     return 0 if study.passed else 1
+
+
+def _code_ladder(args) -> list:
+    """Run the problem's default ladder with the code of ``--code`` (cached like the
+    suite's runs) and return its snapshots: the last of each run, or all of them for a
+    problem measured over time."""
+    from pathlib import Path
+
+    from verification import problems
+    from verification.codes.external import code_tag, load_code
+    from verification.studies.suite import ExternalCode, run_suite, runs_for_code
+
+    if args.problem not in problems.REGISTRY:
+        raise UsageError(f"--code needs a suite problem, not a family: one of {', '.join(problems.names())}")
+    try:
+        code = load_code(args.code)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    prob = problems.get(args.problem)
+    specs = [r for r in runs_for_code(code, "quick", [prob.name]) if r.label == "default"]
+    if not specs:
+        raise UsageError(f"{prob.name} has no run an external code can do")
+    out = Path(args.out or f"runs/converge-{prob.name}")
+    ext = ExternalCode(code, str(out.resolve() / "work" / code.name.replace(" ", "_")), code_tag(code))
+    runs = run_suite(specs, out, jobs=1, progress=False, code=ext)
+    failed = [r for r in runs if "failed" in r]
+    if failed:
+        raise UsageError(f"{code.name}: {len(failed)} run(s) failed; the first: {failed[0]['failed']}")
+    files = []
+    for r in runs:
+        found = sorted(Path(r["workdir"]).glob(code.snapshots))
+        files += [str(f) for f in (found if prob.series else found[-1:])]
+    return files

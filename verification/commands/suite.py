@@ -115,11 +115,18 @@ def run(args):
                         progress=not args.no_progress, adapter=args.adapter)
     from pathlib import Path
 
-    from verification.studies.suite import ExternalCode, code_study
+    from verification.studies.suite import ExternalCode, runs_for_code
 
     for c in codes:
+        runs = runs_for_code(c, tier, problems)
+        dims = sorted({registry.get(r.problem).dim for r in runs})
+        missing = c.missing(dims)
+        if missing:
+            what = "; ".join(f"{d}-D: {exe or 'none given'}" for d, exe in missing)
+            print(f"sphverify suite: {c.name}: no executable for {what} ({c.path}); those runs fail",
+                  file=sys.stderr)
         ext = ExternalCode(c, str(Path(out).resolve() / "work" / c.name.replace(" ", "_")), code_tag(c))
-        runs = run_suite(code_study(tier, problems), out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
+        runs = run_suite(runs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
                          progress=not args.no_progress, code=ext, tier=tier)
         for r in runs:
             if "failed" in r:

@@ -104,6 +104,7 @@ class Problem:
     series = False            # a foreign code is judged from a series of snapshots
     time_positive = True      # a foreign snapshot must be at t > 0 (an evolving exact solution)
     external_outputs = 1      # snapshots an external code writes after t = 0 (its monitors read them)
+    ladder_is_cfl = False     # the ladder coordinate is 1/CFL, not the resolution
     default_gamma = 5.0 / 3.0
     options: dict = {}        # the problem's parameters ``check``/``converge`` take: name -> help
     coordinate_help = ""      # what ``--region`` means for it
@@ -214,10 +215,9 @@ class Problem:
             out.append(Check(f"momentum {n}", "pass" if v <= tol else "fail",
                              f"momentum drift {v:.2e} ({kind}: <= {tol:.0e} of sum m(|v| + c))", v))
         if self.angular_momentum and c.get("angular_momentum") is not None:
-            v = c["angular_momentum"]
-            out.append(Check(f"angular momentum {n}", "pass" if v <= MOMENTUM_TOL else "fail",
-                             f"angular momentum drift {v:.2e} (round-off in an open domain: <= {MOMENTUM_TOL:.0e})",
-                             v))
+            v, tol = c["angular_momentum"], round_off(r, MOMENTUM_TOL)
+            out.append(Check(f"angular momentum {n}", "pass" if v <= tol else "fail",
+                             f"angular momentum drift {v:.2e} (round-off in an open domain: <= {tol:.0e})", v))
         return out
 
     # -- the report ------------------------------------------------------------------
@@ -374,3 +374,13 @@ def finest_with(by_label, key) -> dict:
         if held:
             out[label] = max(held, key=lambda r: r["resolution"])
     return out
+
+
+FILE_ROUND_OFF = 32  # a quantity summed from a code's snapshots is known to this many units of their precision
+
+
+def round_off(run, tol) -> float:
+    """A round-off tolerance for ``run``: ``tol``, or the precision of the snapshots an
+    external code wrote when that is coarser (float32 velocities: 3.8e-6), since a
+    file cannot show what it does not store."""
+    return max(tol, FILE_ROUND_OFF * float(run.get("file_precision") or 0.0))

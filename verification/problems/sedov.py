@@ -159,6 +159,7 @@ class SedovDt(SedovFamily):
                   "(measured local orders 0.9, 1.6, 1.8, 1.9 from CFL 0.3 to 0.019), hence the ladder 0.1-0.025")
     band = LEAPFROG
     min_supports = None
+    ladder_is_cfl = True
 
     def runs(self, tier):
         from verification.problems.base import RunSpec

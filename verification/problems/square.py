@@ -20,7 +20,7 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
-from verification.problems.base import Monitor, Problem, finest_with, parameter, register
+from verification.problems.base import Monitor, Problem, finest_with, parameter, register, round_off
 from verification.problems.measures import at_times
 from verification.problems.shared import CONFIGS
 
@@ -77,10 +77,10 @@ def galilean_checks(moving, rest) -> list:
         pairs = [(h, g) for h, g in zip(r["square_history"], b["square_history"]) if h["t"] <= t_half * (1 + 1e-9)]
         d_blip = max(abs(h["pressure_blip"] - g["pressure_blip"]) for h, g in pairs)
         d_def = max(abs(h["deformation"] - g["deformation"]) for h, g in pairs)
-        worst = max(d_blip, d_def)
-        checks.append(Check(f"Galilean invariance n={r['resolution']:g}", "pass" if worst <= GALILEAN_TOL else "fail",
+        worst, tol = max(d_blip, d_def), round_off(r, GALILEAN_TOL)
+        checks.append(Check(f"Galilean invariance n={r['resolution']:g}", "pass" if worst <= tol else "fail",
                             f"moving square against the square at rest up to t = {t_half:.3g}: blip differs by "
-                            f"{d_blip:.1e}, deformation by {d_def:.1e} (round-off: <= {GALILEAN_TOL:.0e})", worst))
+                            f"{d_blip:.1e}, deformation by {d_def:.1e} (round-off: <= {tol:.0e})", worst))
     if not checks:
         checks.append(Check("Galilean invariance", "fail", "no resolution with both a moving and a resting square"))
     return checks

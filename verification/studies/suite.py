@@ -26,7 +26,7 @@ from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.problems.base import RunSpec, spec
 from verification.problems.shared import ADAPTER_LABELS
 
-__all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "execute", "run_suite", "ExternalCode"]
+__all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "execute", "run_suite", "ExternalCode"]
 
 
 @dataclass(frozen=True)
@@ -99,6 +99,13 @@ def code_study(tier="quick", problem_names=None) -> list[RunSpec]:
     return [s for s in adapter_study(tier, problem_names) if problems.get(s.problem).has_profile]
 
 
+def runs_for_code(description, tier="quick", problem_names=None) -> list[RunSpec]:
+    """The runs a described code can do: :func:`code_study`, less a time-step ladder
+    when the code's templates do not take the CFL factor (its runs would all be one)."""
+    takes_cfl = "$cfl" in description.command + description.params_template + description.prepare
+    return [s for s in code_study(tier, problem_names) if takes_cfl or not problems.get(s.problem).ladder_is_cfl]
+
+
 def _snapshot_state(snap, gamma):
     """A snapshot as the particle state the measures read (the driver's state)."""
     from verification.adapters.driver import DriverState
@@ -127,6 +134,7 @@ def _run_external(problem, scene, cfg, code, tier):
     rec = {key: np.array([t[key] for t in totals]) for key in totals[0]}
     rec["t"] = np.array([st.t for st in states])
     extra = {"code": code.description.name, "code_file": code.description.path, "cpu_s": cpu,
+             "file_precision": max(sn.precision for sn in snaps),
              "workdir": str(Path(code.work_root) / code.run_key), "snapshots": len(snaps),
              **({} if mon is None else mon.result())}
     return states[-1], rec, None, wall, extra, None, float(get_kernel("cubic", scene.dim).eta)
