@@ -62,12 +62,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(command: str | None = None) -> argparse.ArgumentParser:
+    """The parser; with ``command``, only that command's options are built in full (the
+    others' help lines are enough, and ``check``'s and ``converge``'s problem options
+    import the problem registry, with NumPy: not for ``sphverify --help``)."""
     parser = _Parser(prog="sphverify", description="Verification harness and reference SPH solver.")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for name in COMMANDS:
-        importlib.import_module(f"verification.commands.{name}").add_parser(sub)
+        module = importlib.import_module(f"verification.commands.{name}")
+        if command == name or not hasattr(module, "HELP"):
+            module.add_parser(sub)
+        else:
+            sub.add_parser(name, help=module.HELP)
     return parser
 
 
@@ -86,8 +93,8 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 
 def main(argv=None) -> int:
-    parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser(next((a for a in argv if a in COMMANDS), None))
     args = parser.parse_args(_join_negative_values(argv))
     try:
         return int(args.handler(args) or 0)

@@ -5,8 +5,11 @@ from __future__ import annotations
 from verification.cli import UsageError, parse_floats, parse_integer, parse_number
 
 
+HELP = "compare a snapshot (SWIFT, GADGET, GIZMO, PySPH, Phantom, ...) with an exact solution"
+
+
 def add_parser(sub):
-    p = sub.add_parser("check", help="compare a snapshot (SWIFT, GADGET, GIZMO, PySPH, Phantom, ...) with an exact solution")
+    p = sub.add_parser("check", help=HELP)
     p.add_argument("snapshot", nargs="+", help="a snapshot; for a problem measured over time (kh, square), the "
                                                "snapshots of one run")
     add_problem_options(p)

@@ -9,8 +9,11 @@ from verification.cli import UsageError
 from verification.commands.check import add_problem_options, parse_thresholds, problem_kwargs, reader_kwargs
 
 
+HELP = "convergence study of another code's snapshots at several resolutions"
+
+
 def add_parser(sub):
-    p = sub.add_parser("converge", help="convergence study of another code's snapshots at several resolutions")
+    p = sub.add_parser("converge", help=HELP)
     p.add_argument("snapshots", nargs="*", help="snapshots of one problem at increasing resolution (at least 2)")
     p.add_argument("--code", default=None, metavar="FILE.toml",
                    help="instead of snapshots: run the problem's default ladder with this compiled code "
