@@ -14,7 +14,8 @@ from, in the code's own layout, with smoothing lengths in that code's convention
   into a box that holds it.
 * ``gadget``: GADGET-4's HDF5 initial conditions (``ICFormat 3``; its
   ``src/io/snap_io.cc``): the same ``Header`` (``BoxSize`` one value, six types, plus
-  ``Redshift``), ``PartType0`` ``Coordinates``, ``Velocities``, ``ParticleIDs``,
+  ``Redshift``, a cosmology of zeros with ``HubbleParam`` 1 and the ``Flag_*`` attributes,
+  ``Flag_DoublePrecision`` 1, as GADGET-family IC writers set them), ``PartType0`` ``Coordinates``, ``Velocities``, ``ParticleIDs``,
   ``Masses``, ``InternalEnergy`` and ``SmoothingLength`` (GADGET's ``h`` is the support
   radius).
 * ``plain``: a NumPy ``.npz`` with ``x``, ``v``, ``m``, ``u``, ``h`` (support radius),
@@ -129,8 +130,12 @@ def _write_hdf5(path, fmt, x3, v3, m, u, h, rho, ids, box3, dim):
         hd.attrs["NumFilesPerSnapshot"] = 1
         hd.attrs["Flag_Entropy_ICs"] = 0
         hd.attrs["Dimension"] = int(dim)
-        if fmt == "gadget":
-            hd.attrs["Redshift"] = 0.0
+        if fmt == "gadget":  # the cosmology and flags GADGET-family IC writers set (AREPO's examples too)
+            for key, val in (("Redshift", 0.0), ("Omega0", 0.0), ("OmegaLambda", 0.0), ("HubbleParam", 1.0)):
+                hd.attrs[key] = val
+            for flag in ("Flag_Sfr", "Flag_Cooling", "Flag_StellarAge", "Flag_Metals", "Flag_Feedback"):
+                hd.attrs[flag] = 0
+            hd.attrs["Flag_DoublePrecision"] = 1
         units = f.create_group("Units")
         for name in ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
                      "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)"):
