@@ -349,3 +349,17 @@ def test_gadget_periodic_box_assumed_and_open_override(tmp_path, capsys):
     assert main(["check", str(f), "--problem", "sod", "--gamma", "1.4", "--open", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["layout"].startswith("walls") and abs(d["x0"] - 1.0) < 1e-2
+
+
+def test_a_real_phantom_dump_is_read_gas_only_between_its_walls():
+    """Phantom 2026.0.1's shock tube (SETUP=shock, built here: nx = 16, gamma 1.4, t = 0.15): its
+    boundary particles (itype 3) are the walls, not gas; the tube's ends come from them, so the
+    interface is the tube's middle and the region its inner 80%, as for PySPH's walls."""
+    pytest.importorskip("sarracen")
+    from verification.studies.check import check_snapshot
+
+    snap = read_snapshot(DATA / "phantom" / "shock_00001")
+    assert snap.code == "Phantom" and snap.n == 6048 and np.all(np.isfinite(snap.m)) and snap.gamma == 1.4
+    sm = check_snapshot(snap, "sod").summary
+    assert sm["x0"] == 0.0 and sm["region"] == [-0.4, 0.4] and sm["time"] == pytest.approx(0.15)
+    assert sm["l1_rho"] == pytest.approx(2.745e-2, rel=1e-3)  # measured: Phantom at nx = 16

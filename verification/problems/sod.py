@@ -52,6 +52,9 @@ def _tube(snap):
     if bool(snap.periodic) and snap.box is not None:
         lo = float(snap.box_lower[0]) if snap.box_lower is not None else 0.0
         return True, lo, lo + float(snap.box[0])
+    if "tube_ends" in snap.extra:  # a reader that saw the walls' particles (Phantom's boundary particles)
+        a, b, da, db = snap.extra["tube_ends"]
+        return False, (round(a, 2) if abs(a - round(a, 2)) < da else a), (round(b, 2) if abs(b - round(b, 2)) < db else b)
     xs = np.sort(snap.x[:, 0])
     da = float(xs[1] - xs[0]) if xs.size > 1 else 0.0
     db = float(xs[-1] - xs[-2]) if xs.size > 1 else 0.0
