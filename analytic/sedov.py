@@ -327,6 +327,14 @@ def solve(gamma=1.4, nu=3, energy=1.0, rho0=1.0, omega=0.0) -> SedovSolution:
     omega = float(omega)
     if not (np.isfinite(omega) and 0.0 <= omega < nu):
         raise ValueError(f"omega must be in [0, nu) = [0, {nu}) (finite swept mass), got {omega}")
+    try:
+        return _solve(gamma, nu, energy, rho0, omega)
+    except (OverflowError, ZeroDivisionError) as exc:
+        raise ValueError(f"gamma = {gamma}, nu = {nu}, omega = {omega}: the closed form cannot be evaluated in "
+                         f"double precision ({exc}); use a gamma nearer the physical range") from None
+
+
+def _solve(gamma, nu, energy, rho0, omega) -> SedovSolution:
     family = _family(gamma, nu, omega)
     near = _special_offsets(gamma, nu, omega) if family != "singular" else None
     if near is not None:

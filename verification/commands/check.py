@@ -126,6 +126,8 @@ def run(args):
     thresholds = parse_thresholds(args.max_l1)
     if args.plot:
         check_output_path(args.plot)
+        if not str(args.plot).lower().endswith(".png"):
+            raise UsageError(f"--plot writes a PNG: give a file name ending in .png, got {args.plot!r}")
     if len(set(args.snapshot)) < len(args.snapshot):
         raise UsageError("the same snapshot is given twice")
     snaps = [read_snapshot(p, **reader_kwargs(args)) for p in args.snapshot]

@@ -98,12 +98,12 @@ def _riemann(args):
         t = _one(args.t, "--t")
         if not t > 0:
             raise UsageError(f"--t must be positive, got {args.t!r}")
-        x = np.array(parse_floats(args.x, "--x")) if args.x else np.linspace(x0 - 0.5, x0 + 0.5, 11)
+        x = np.array(parse_floats(args.x, "--x")) if args.x is not None else np.linspace(x0 - 0.5, x0 + 0.5, 11)
         rho, u, p, _ = sol.sample(x, t, x0=x0)
         out["t"] = t
         out["samples"] = [{"x": float(a), "rho": _value(b), "u": _value(c), "p": _value(d)}
                           for a, b, c, d in zip(x, rho, u, p)]
-    elif args.x:
+    elif args.x is not None:
         raise UsageError("--x needs --t (the time at which to sample)")
     if args.json:
         print(dumps(out))
@@ -123,7 +123,7 @@ def _radial(args, sol, default_max, label):
     if not t > 0:
         raise UsageError(f"--t must be positive, got {args.t!r}")
     R = float(sol.shock_radius(t))
-    r = np.array(parse_floats(args.r, "--r")) if args.r else np.linspace(0.0, default_max * R, 11)
+    r = np.array(parse_floats(args.r, "--r")) if args.r is not None else np.linspace(0.0, default_max * R, 11)
     if np.any(r < 0):
         raise UsageError("--r: radii must not be negative")
     rho, u, p = sol.profile(r, t)

@@ -224,6 +224,8 @@ def read_snapshot(path, *, mass=None, dim=None, h_factor=None) -> Snapshot:
         _fail(path, "no such file")
     if p.is_dir():
         _fail(path, "is a folder, not a snapshot file")
+    if not p.is_file():  # a FIFO, device or socket: reading it could block forever
+        _fail(path, "is not a regular file (a FIFO, device or socket); give a snapshot file")
     try:
         with open(p, "rb") as fh:
             head = fh.read(8)
@@ -612,6 +614,8 @@ def _validate(s: Snapshot):
         _fail(s.path, "has zero or negative masses")
     if np.any(s.rho <= 0):
         _fail(s.path, "has zero or negative densities")
+    if s.h is not None and np.any(s.h <= 0):
+        _fail(s.path, "has zero or negative smoothing lengths")
     if s.u is not None and np.any(s.u < 0):
         _fail(s.path, "has negative internal energies")
     if s.P is not None and np.any(s.P < 0):
