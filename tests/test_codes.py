@@ -116,7 +116,6 @@ def test_suite_with_a_code_reports_both_side_by_side(tmp_path):
     md = (tmp_path / "index.md").read_text()
     assert "## Codes against problems" in md and "sphverify-files" in md
     assert list((tmp_path / "work").glob("*/*/run.stdout"))  # each run kept its work directory
-    assert sys.executable
 
 
 def test_converge_runs_a_ladder_with_a_code(tmp_path, capsys):

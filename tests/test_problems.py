@@ -138,7 +138,6 @@ def test_sound_wave_amplitude_wavelength_and_direction_are_read_from_the_file():
     lam, A, t = 0.5, 3e-3, 0.1
     sol = soundwave.solve(gamma=1.4, rho0=2.0, p0=0.9, amplitude=A, wavelength=lam)
     x = _lattice(64, 2)
-    e = np.array([1.0, 1.0]) / np.sqrt(2.0)
     s = x[:, 0]
     rho, u, p = sol.profile(s, t)
     snap = _snapshot(x, np.outer(u, [1.0, 0.0]), rho / rho.sum() * 2.0, rho, p, dim=2, box=[1.0, 1.0], t=t,
@@ -149,7 +148,6 @@ def test_sound_wave_amplitude_wavelength_and_direction_are_read_from_the_file():
     assert par["amplitude"] == pytest.approx(A) and par["rho0"] == pytest.approx(2.0, rel=1e-12)
     assert res.summary["l1_u"] < 1e-8 * sol.sound_speed and abs(res.summary["phase_error"]) < 1e-6
     assert res.summary["problem"] == "soundwave2d"
-    assert e is not None
 
 
 def test_sod_states_are_read_where_the_waves_have_not_arrived():

@@ -176,7 +176,7 @@ def _last_line(path) -> str:
     return lines[-1][:300] if lines else ""
 
 
-def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier="quick"):
+def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier="quick", ic=None):
     """Run ``code`` on ``scene`` in ``workdir``: returns ``(snapshots, wall_s, cpu_s, meta)``,
     the snapshots read (in time order, particles in the scene's order, coordinates in the
     scene's frame) and the IC's parameters."""
@@ -191,7 +191,7 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
         old.unlink()
     t_end = end_time(scene)
     times = [t_end * k / outputs for k in range(outputs + 1)]
-    meta = write_ic(work / code.ic_file, scene, fmt=code.ic_format, output_times=times, t_end=t_end)
+    meta = write_ic(work / code.ic_file, scene, fmt=code.ic_format, output_times=times, t_end=t_end, ic=ic)
     values = {"executable": code.executable(scene.dim), "ic_file": code.ic_file, "t_end": repr(t_end),
               "delta_time": repr(t_end / outputs), "output_count": str(outputs), "gamma": repr(meta["gamma"]),
               "dim": str(scene.dim), "box": " ".join(repr(b) for b in meta["box"]), "box_x": repr(meta["box"][0]),

@@ -54,15 +54,15 @@ def _h_code(fmt, scene, ic):
     return support
 
 
-def write_ic(path, scene, *, fmt="swift", output_times=(), t_end=None) -> dict:
-    """Write ``scene``'s initial conditions to ``path`` in ``fmt`` and its parameters to
-    ``path.json``; returns those parameters."""
+def write_ic(path, scene, *, fmt="swift", output_times=(), t_end=None, ic=None) -> dict:
+    """Write ``scene``'s initial conditions (``ic`` when the caller has built them) to
+    ``path`` in ``fmt`` and its parameters to ``path.json``; returns those parameters."""
     from reference.scenes import end_time
 
     if fmt not in FORMATS:
         raise ValueError(f"unknown format {fmt!r}; choose one of {', '.join(FORMATS)}")
     path = Path(path)
-    ic = scene.initial_conditions()
+    ic = scene.initial_conditions() if ic is None else ic
     box, shift, periodic = layout(scene, ic)
     N, dim = ic.x.shape
     x = np.mod(ic.x + shift, box) if periodic else ic.x + shift

@@ -118,14 +118,14 @@ class Gresho(Problem):
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         if snap.dim != 2:
             raise ValueError(f"{snap.path}: the Gresho vortex is 2-D, the file is {snap.dim}-D")
-        c0 = box_centre(snap)
-        centre = parameter("centre", given_vector(given, "centre", 2), None, tuple(c0), 0.0, notes)
+        given_centre = given_vector(given, "centre", 2)
+        centre = (given_centre, "flag") if given_centre is not None else (tuple(box_centre(snap)), "the box centre")
         r = radial(snap, centre[0])[0]
         periodic = bool(snap.periodic) and snap.box is not None
         rho0 = float(np.sum(snap.m) / np.prod(snap.box)) if periodic else None
         out = {"rho0": parameter("rho0", given.get("rho0"), rho0, 1.0, 8 * snap.precision * (rho0 or 1.0), notes,
                                  "the density"),
-               "centre": (centre[0], "flag" if centre[1] == "flag" else "the box centre")}
+               "centre": centre}
         outside = r > 0.42
         p0 = None
         if np.count_nonzero(outside) >= 5:

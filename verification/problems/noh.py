@@ -38,7 +38,7 @@ class NohFamily(Problem):
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         c0 = box_centre(snap)
         r, ur, _ = radial(snap, c0)
-        cold = (snap.P < COLD * float(np.max(snap.P))) & (ur < 0)
+        cold = _cold(snap, ur)
         centre = _convergence_point(snap, c0, cold) if snap.dim > 1 and np.count_nonzero(cold) > snap.dim else None
         if centre is not None:
             r, ur, _ = radial(snap, centre)
@@ -65,13 +65,18 @@ class NohFamily(Problem):
 
         sol = noh.solve(gamma=gamma, nu=snap.dim, rho0=float(params["rho0"]), u0=float(params["u0"]))
         r, ur, _ = radial(snap, params["centre"])
-        cold = (snap.P < COLD * float(np.max(snap.P))) & (ur < 0)
+        cold = _cold(snap, ur)
         edge = float(np.quantile(r[cold], 0.99)) if np.count_nonzero(cold) >= 5 else float(np.max(r))
         rmax = 0.75 * edge
         if snap.box is not None and bool(snap.periodic):
             rmax = min(rmax, 0.45 * float(np.min(snap.box)))
         return radial_comparison(snap, params["centre"], lambda s: sol.profile(s, t), rmax, region, "v_r",
                                  {"shock_radius": float(sol.shock_radius(t))})
+
+
+def _cold(snap, ur):
+    """The unshocked inflow: pressure below :data:`COLD` of the largest, moving inwards."""
+    return (snap.P < COLD * float(np.max(snap.P))) & (ur < 0)
 
 
 def _convergence_point(snap, c0, cold):

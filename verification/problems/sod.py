@@ -149,9 +149,8 @@ class SodFamily(Problem):
             out[side] = parameter(side, None if given.get(side) is None else tuple(given[side]), inferred, default,
                                   prec * (scale or 1.0) + _spread_floor(snap, window), notes,
                                   f"the undisturbed {side} state (rho, u, P)")
-        out["x0"] = parameter("x0", given.get("x0"), None, xc, 0.0, notes)
-        out["x0"] = (out["x0"][0], "flag" if given.get("x0") is not None else
-                     ("the box centre" if periodic else "the tube's middle"))
+        out["x0"] = ((given["x0"], "flag") if given.get("x0") is not None else
+                     (xc, "the box centre" if periodic else "the tube's middle"))
         return out
 
     def compare_snapshot(self, snap, t, gamma, params, region):

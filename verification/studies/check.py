@@ -111,8 +111,7 @@ def check_series(snaps, problem, **kw) -> tuple:
     options = {k: (tuple(v) if isinstance(v, list) else v) for k, v in fixed.items()}
     rest = {k: v for k, v in kw.items() if k not in options}
     results = [first] + [check_snapshot(s, prob, **rest, **options) for s in snaps[1:]]
-    params = {k: v for k, v in options.items()}
-    return results, prob.series_measures(snaps, results, params)
+    return results, prob.series_measures(snaps, results, options)
 
 
 def _plain(v):

@@ -125,7 +125,7 @@ def _run_external(problem, scene, cfg, code, tier):
 
     ic = scene.initial_conditions()
     snaps, wall, cpu, _ = run_code(code.description, scene, Path(code.work_root) / code.run_key,
-                                   outputs=problem.external_outputs, cfl=cfg.cfl, tier=tier)
+                                   outputs=problem.external_outputs, cfl=cfg.cfl, tier=tier, ic=ic)
     states = [_snapshot_state(sn, ic.gamma) for sn in snaps]
     mon = problem.monitor(scene)
     for st in states if mon is not None else ():
