@@ -36,7 +36,7 @@ import numpy as np
 
 from .simulation import State
 
-__all__ = ["SnapshotWriter", "write_snapshot", "write_conserved"]
+__all__ = ["SnapshotWriter", "write_snapshot", "write_conserved", "publish"]
 
 
 def _pad3(a):
@@ -101,14 +101,14 @@ def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | 
     refused); ``restart`` (:meth:`Simulation.restart_arrays` and the conservation
     record) is kept in the group ``RestartState`` for a bit-for-bit ``--resume``."""
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
     n = state.n
     box = np.ones(3)
     box[: state.dim] = domain.length
     lower = np.zeros(3)
     lower[: state.dim] = domain.lower
-    with h5py.File(tmp, "w") as f:
+    # built in memory and written with one plain write: a full disk or a file-size limit
+    # is then an OSError naming the file, never an HDF5 error midway through a file
+    with h5py.File(f"{path.name}.{id(state)}", "w", driver="core", backing_store=False) as f:
         hd = f.create_group("Header")
         hd.attrs["BoxSize"] = box
         hd.attrs["BoxLower"] = lower
@@ -176,8 +176,30 @@ def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | 
             rg = f.create_group("RestartState")
             for k, v in restart.items():
                 rg.create_dataset(k, data=v)
-    os.replace(tmp, path)
+        f.flush()
+        image = f.id.get_file_image()
+    publish(path, image)
     return path
+
+
+def publish(path, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary sibling and a rename, so a reader
+    never sees a partial file. A write that fails (a full disk, a file-size limit, a
+    read-only folder) leaves no temporary file behind and raises an :class:`OSError`
+    whose ``filename`` is ``path``."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        with open(tmp, "wb") as fh:
+            fh.write(data)
+        os.replace(tmp, path)
+    except OSError as exc:
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+        raise OSError(exc.errno, f"cannot write ({exc.strerror or exc})", str(path)) from None
 
 
 def _version() -> str:
@@ -307,8 +329,5 @@ def write_conserved(path, record: dict):
     cols = [np.asarray(record[k]) for k in keys]
     for row in zip(*cols):
         w.writerow([repr(int(v)) if k == "step" else repr(float(v)) for k, v in zip(keys, row)])
-    tmp = path.with_name(f".{path.name}.tmp")
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
+    publish(path, buf.getvalue().encode())
     return path

@@ -33,7 +33,7 @@ def test_cache_and_resume_after_interruption(tmp_path, monkeypatch):
     calls = []
     real = suite.execute
 
-    def flaky(spec, adapter=None):
+    def flaky(spec, *how):
         if len(calls) == 2:
             raise KeyboardInterrupt  # the user presses ^C during the third run
         calls.append(spec.key())

@@ -45,7 +45,8 @@ def add_parser(sub):
                    help="continue from the last snapshot in --out (same scene and options) instead of starting again")
     p.add_argument("--overwrite", action="store_true",
                    help="start a new run in an --out folder that holds another run's snapshots (they are removed)")
-    p.add_argument("--force", action="store_true", help="run even when the memory estimate exceeds the available memory")
+    p.add_argument("--force", action="store_true", help="run even when the memory estimate exceeds the available "
+                                                        "memory or the time estimate exceeds an hour")
     p.add_argument("--json", action="store_true", help="print a JSON summary (errors, steps, time)")
     p.add_argument("--progress", action="store_true", help="force the progress bar on")
     p.set_defaults(handler=run)
@@ -98,6 +99,7 @@ def run(args):
                                 timesteps=args.timesteps, conduction=conduction)
     out = args.out or f"runs/{args.scene}"
     _check_memory(scene, force=args.force)
+    _check_time(scene, config, force=args.force)
     _check_out(out, resume=args.resume, overwrite=args.overwrite)
     t_end = scenes.end_time(scene)
     bar = TimeBar(t_end, desc=f"{args.scene}", enabled=True if args.progress else None)
@@ -107,6 +109,14 @@ def run(args):
     except SimulationError as exc:
         bar.close()
         print(f"sphverify run: {exc}; snapshots and conserved.csv are in {out}", file=sys.stderr)
+        return 1
+    except OSError as exc:  # a full disk or a file-size limit while writing: what was written stays good
+        bar.close()
+        print(f"sphverify run: {exc.filename or out}: {exc.strerror or exc}; {_last_good(out)}", file=sys.stderr)
+        return 1
+    except MemoryError:
+        bar.close()
+        print(f"sphverify run: out of memory{_limit_note()}; {_last_good(out)}", file=sys.stderr)
         return 1
     bar.close()
     summary = {"scene": scene.name, "params": scene.params(), "kernel": config.kernel,
@@ -175,6 +185,11 @@ def _ic_params(path, gamma, t_end, n):
 # bytes per particle of a run, measured (peak RSS over N) at 1e5-1e6 particles in 3-D
 # with ~60 neighbours: the pair list (indices, separations) dominates
 BYTES_PER_PARTICLE = {1: 2.0e3, 2: 2.5e3, 3: 3.0e3}
+# address space a run maps beyond what the process holds when it starts (VmPeak less
+# VmSize before the run, Sedov at 16^3-64^3, 200^2 and Sod at 2e4, numba backend):
+# 0.15 GiB fixed plus 5.0, 2.0 and 1.2 kB per particle in 3-D, 2-D and 1-D; with margin
+ADDRESS_SPACE_FIXED = 0.2 * 2**30
+ADDRESS_SPACE_PER_PARTICLE = {1: 2.5e3, 2: 3.5e3, 3: 6.0e3}
 
 
 def _particles(scene) -> int:
@@ -193,10 +208,87 @@ def _check_memory(scene, force=False):
     try:
         avail = os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
     except (ValueError, OSError, AttributeError):
-        return
-    if need > avail and not force:
+        avail = None
+    left = _address_space_left()
+    mapped = ADDRESS_SPACE_FIXED + N * ADDRESS_SPACE_PER_PARTICLE[scene.dim]
+    if left is not None and mapped > left and not force:
+        raise UsageError(f"about {N:.3g} particles need about {mapped / 2**30:.2f} GiB of address space, more than the "
+                         f"{left / 2**30:.2f} GiB the address-space limit in force (ulimit -v) leaves this "
+                         "process: lower --n, raise the limit, or --force to try anyway")
+    if avail is not None and need > avail and not force:
         raise UsageError(f"about {N:.3g} particles need about {need / 2**30:.1f} GiB, more than the "
                          f"{avail / 2**30:.1f} GiB available: lower --n, or --force to try anyway")
+
+
+# particle updates per second of one core, measured with `run` (Sod 1-D at 2e3-1e4
+# particles, Sedov 2-D/3-D): the numba backend and the NumPy reference
+UPDATES_PER_SECOND = {"numba": {1: 1.5e6, 2: 6e5, 3: 3e5}, "numpy": {1: 3e5, 2: 1.5e5, 3: 8e4}}
+TIME_LIMIT_S = 3600.0  # a run estimated to take longer needs --force
+
+
+def estimated_seconds(scene, config):
+    """A run's time before it starts: the particle updates its steps need, from each
+    particle's initial step ``cfl h / v_sig`` (``v_sig ~ 2 c + |v|``, the density from the
+    masses and smoothing lengths), at the measured throughput. Global steps update every
+    particle at the smallest step; individual steps each particle at its own. Shocks
+    shorten the steps later, so it is a lower estimate."""
+    import numpy as np
+
+    from reference import fast
+    from reference.kernels import get_kernel
+    from reference.scenes import end_time
+
+    ic = scene.initial_conditions()
+    dim = ic.x.shape[1]
+    eta = config.eta or get_kernel(config.kernel, dim).eta
+    rho = ic.rho if ic.rho is not None else ic.m * (eta / ic.h) ** dim
+    c = np.sqrt(ic.gamma * ic.A * rho ** (ic.gamma - 1.0))
+    dt = config.cfl * ic.h / np.maximum(2.0 * c + np.sqrt(np.einsum("nd,nd->n", ic.v, ic.v)), 1e-300)
+    t_end = end_time(scene)
+    updates = (t_end * np.sum(1.0 / dt) if config.timesteps == "individual" else t_end / dt.min() * dt.size)
+    return float(updates) / UPDATES_PER_SECOND[fast.resolve(config.backend)][dim], float(updates)
+
+
+def _check_time(scene, config, force=False):
+    """Refuse a run estimated to take over :data:`TIME_LIMIT_S`, saying how long."""
+    if force:
+        return
+    seconds, updates = estimated_seconds(scene, config)
+    if seconds > TIME_LIMIT_S:
+        raise UsageError(f"this run would take about {seconds / 3600:.3g} h ({updates:.2g} particle updates at "
+                         "the measured throughput of one core): lower --n, or --force to run it anyway")
+
+
+def _last_good(out) -> str:
+    """Where a stopped run's written output stands, and how to continue it."""
+    from pathlib import Path
+
+    done = sorted(Path(out).glob("snapshot_[0-9][0-9][0-9][0-9].hdf5"))
+    if not done:
+        return f"no snapshot was written to {out}"
+    return f"the last good snapshot is {done[-1]}: free space (or memory) and continue with --resume"
+
+
+def _limit_note() -> str:
+    limit = _address_space_left()
+    return "" if limit is None else " (the address-space limit in force, ulimit -v, allows this process " \
+                                    f"{limit / 2**30:.2f} GiB more)"
+
+
+def _address_space_left():
+    """Bytes this process may still map under its address-space limit (``RLIMIT_AS``,
+    ``ulimit -v``), or None when there is no limit."""
+    try:
+        import resource
+
+        soft, _ = resource.getrlimit(resource.RLIMIT_AS)
+        if soft == resource.RLIM_INFINITY:
+            return None
+        with open("/proc/self/statm") as fh:
+            used = int(fh.read().split()[0]) * os.sysconf("SC_PAGE_SIZE")
+        return max(soft - used, 0)
+    except (ImportError, OSError, ValueError, IndexError):
+        return None
 
 
 def _check_out(out, resume, overwrite):

@@ -38,6 +38,9 @@ def add_parser(sub):
     p.add_argument("--jobs", default=None, help="parallel runs (default: the number of cores)")
     p.add_argument("--executor", default="local", choices=["local", "dask"])
     p.add_argument("--scheduler", default=None, help="Dask scheduler address (with --executor dask)")
+    p.add_argument("--timeout", default=None,
+                   help="seconds an adapter's run may take before it fails and the others go on (default 600 in "
+                        "the quick tier, 3600 in the full; a code file gives its own code's timeout)")
     p.add_argument("--json", action="store_true", help="print results.json to stdout")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=run)
@@ -84,6 +87,9 @@ def run(args):
             import distributed  # noqa: F401
         except ImportError:
             raise UsageError("--executor dask needs dask.distributed: pip install 'sphverify[dask]'") from None
+    timeout = parse_number(args.timeout, "--timeout")
+    if timeout is not None and not 0 < timeout <= 7 * 86400:
+        raise UsageError(f"--timeout must be a number of seconds in (0, 604800], got {args.timeout!r}")
     tol = parse_number(args.regression_tolerance, "--regression-tolerance")
     if not 0 <= tol < 10:
         raise UsageError(f"--regression-tolerance must be a fraction in [0, 10), got {args.regression_tolerance!r}")
@@ -112,7 +118,7 @@ def run(args):
         raise UsageError("no run of the problems asked for can be done through an adapter (walled tubes need the reference)")
     t0 = time.perf_counter()
     results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
-                        progress=not args.no_progress, adapter=args.adapter)
+                        progress=not args.no_progress, adapter=args.adapter, timeout=timeout)
     from pathlib import Path
 
     from verification.studies.suite import ExternalCode, runs_for_code

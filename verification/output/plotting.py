@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import os
 
-from verification.output.jsonio import atomic_path
+from verification.output.jsonio import OutputError, atomic_path
 
 
 def pyplot():
@@ -22,6 +22,8 @@ def save_png(fig, path, dpi=100):
     try:
         fig.savefig(tmp, dpi=dpi, format="png")
         os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a file-size limit: name the file, leave no partial one
+        raise OutputError(f"{path}: cannot write ({exc.strerror or exc})") from None
     finally:
         pyplot().close(fig)
         if os.path.exists(tmp):

@@ -107,12 +107,16 @@ def _problem(name):
 def _header(results, tier, wall_s, jobs, executor, adapter, command):
     who = f"the adapter `{adapter}`" if adapter else "the reference solver"
     n_cached = sum(bool(r.get("from_cache")) for r in results)
+    redone = [r for r in results if r.get("recomputed")]
+    why = sorted({r["recomputed"] for r in redone})
     return [f"# sphverify suite: {tier} tier" + (f" on {adapter}" if adapter else ""), "",
             f"Generated {datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M UTC} on "
             f"{platform.machine()} ({os.cpu_count()} cores) by `{command}` with {who}: "
             f"{len(results)} runs taking {sum(r.get('wall_s', 0.0) for r in results):.0f} s of solver time in all; "
             f"this invocation took {wall_s:.0f} s with {jobs} job(s) ({executor} executor)"
-            + (f" and reused {n_cached} cached runs" if n_cached else "") + ".", ""]
+            + (f" and reused {n_cached} cached runs" if n_cached else "") + "."
+            + (f" {len(redone)} runs were recomputed because their cache entries could not be trusted "
+               f"({'; '.join(why)})." if redone else ""), ""]
 
 
 DEFINITIONS = [
@@ -349,9 +353,11 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
               "(finished runs are cached in `cache/` and reused; delete it to recompute)."]
     atomic_write_text(out_dir / "index.md", "\n".join(lines) + "\n")
     failing = [v for v in verdicts if v.verdict == "fail"]
-    slim = [{k: v for k, v in r.items() if k not in ("profile", "exact_profile", "from_cache")} for r in results]
+    slim = [{k: v for k, v in r.items() if k not in ("profile", "exact_profile", "from_cache", "recomputed")} for r in results]
     doc = {"tier": tier, "wall_s": wall_s, "solver_s": sum(r.get("wall_s", 0.0) for r in results),
-           "cached_runs": sum(bool(r.get("from_cache")) for r in results), "jobs": jobs, "executor": executor,
+           "cached_runs": sum(bool(r.get("from_cache")) for r in results),
+           "recomputed_runs": [{"run": f"{r['problem']}/{r['label']} n={r['resolution']:g}", "why": r["recomputed"]}
+                               for r in results if r.get("recomputed")], "jobs": jobs, "executor": executor,
            "adapter": adapter, "orders": summary, "runs": slim,
            "verdicts": [v.as_dict() for v in verdicts], "baseline": baseline,
            "passed": not failing and not any(c["status"] == "fail" for c in (baseline or [])),

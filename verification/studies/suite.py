@@ -12,6 +12,8 @@ measures during and after it, its cost and its runs come from its problem.
 """
 from __future__ import annotations
 
+import contextlib
+import functools
 import json
 import os
 import sys
@@ -140,11 +142,46 @@ def _run_external(problem, scene, cfg, code, tier):
     return states[-1], rec, None, wall, extra, None, float(get_kernel("cubic", scene.dim).eta)
 
 
-def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "quick") -> dict:
+# seconds an adapter's run may take before it fails (``suite --timeout`` sets another)
+ADAPTER_TIMEOUT = {"quick": 600.0, "full": 3600.0}
+
+
+class RunTimeout(Exception):
+    """A run that outlived its deadline."""
+
+
+@contextlib.contextmanager
+def deadline(seconds):
+    """Raise :class:`RunTimeout` in the block after ``seconds`` (``SIGALRM``). A signal
+    reaches Python code only in a process's main thread, as in the serial suite and its
+    local worker processes; a Dask worker runs its tasks in threads and gets no deadline,
+    and code stuck inside one compiled call is interrupted only when it returns."""
+    import signal
+    import threading
+
+    if not seconds or threading.current_thread() is not threading.main_thread() or not hasattr(signal, "setitimer"):
+        yield
+        return
+
+    def expire(signum, frame):
+        raise RunTimeout(f"timed out after {seconds:g} s (suite --timeout sets the limit)")
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, float(seconds))
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0.0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "quick", timeout=None) -> dict:
     """Run one spec with the reference solver, with the adapter ``module:object`` under
     the harness's driver (or its own ``step``), or with an external ``code``
     (:class:`ExternalCode`) from files, and measure it (the reference and adapters write
-    no files; an external code runs in its work directory)."""
+    no files; an external code runs in its work directory). An adapter's run that takes
+    longer than ``timeout`` seconds (default :data:`ADAPTER_TIMEOUT` of the tier) fails;
+    an external code's timeout is its description's."""
     from reference import runner, scenes
     from reference.simulation import SimulationError
 
@@ -171,10 +208,11 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
         if code is not None:
             s, rec, steps, wall_s, extra, lattice, eta = _run_external(problem, scene, cfg, code.at(run), tier)
         elif adapter:
-            s, rec, steps, wall_s, extra, lattice, eta = _run_adapter(problem, scene, cfg, adapter)
+            with deadline(ADAPTER_TIMEOUT.get(tier, ADAPTER_TIMEOUT["quick"]) if timeout is None else timeout):
+                s, rec, steps, wall_s, extra, lattice, eta = _run_adapter(problem, scene, cfg, adapter)
         else:
             s, rec, steps, wall_s, extra, lattice, eta = _run_reference(problem, scene, cfg)
-    except (SimulationError, AdapterRunError, AdapterError, ExternalRunError, ValueError) as exc:
+    except (SimulationError, AdapterRunError, AdapterError, ExternalRunError, RunTimeout, ValueError) as exc:
         out.update(failed=str(exc), wall_s=time.perf_counter() - t0)
         return out
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
@@ -217,27 +255,89 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     return out
 
 
-_REQUIRED = ("spec", "key", "problem", "label", "resolution")
+@functools.lru_cache(maxsize=1)
+def code_version() -> str:
+    """The version of the code that computes a run: the cache format's number and a hash of
+    every source file of ``analytic``, ``reference`` and ``verification``. A cache entry
+    written by any other version of the code is recomputed, never mixed into a report."""
+    import hashlib
+
+    import analytic
+    import reference
+    import verification
+
+    digest = hashlib.sha256()
+    for package in (analytic, reference, verification):
+        root = Path(package.__file__).parent
+        for f in sorted(root.rglob("*.py")):
+            digest.update(f.relative_to(root.parent).as_posix().encode())
+            digest.update(f.read_bytes())
+    return f"{problems.base.VERSION}-{digest.hexdigest()[:16]}"
 
 
-def _cached(cache_dir: Path, spec: RunSpec, adapter=None):
-    """A finished run from the cache, or None; a damaged entry (unreadable, not a run
-    of this spec) is removed and redone."""
-    f = cache_dir / f"{spec.key(adapter)}.json"
+def _number(v, allow_none=False) -> bool:
+    return (v is None and allow_none) or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
+def _entry_problem(hit: dict, spec: RunSpec, key: str) -> str | None:
+    """Why a parsed cache entry cannot be trusted for ``spec`` (None when it can): every
+    field the report reads must have the type and value the current code writes."""
+    want_spec = json.loads(dumps(asdict(spec), indent=None))
+    if not isinstance(hit, dict):
+        return "not a JSON object"
+    if hit.get("code_version") != code_version():
+        return f"written by another code version ({hit.get('code_version') or 'unversioned'})"
+    for field, ok in (("spec", hit.get("spec") == want_spec), ("key", hit.get("key") == key),
+                      ("problem", hit.get("problem") == spec.problem), ("label", isinstance(hit.get("label"), str)),
+                      ("resolution", _number(hit.get("resolution")) and hit.get("resolution") == spec.resolution)):
+        if not ok:
+            return f"its {field} is missing or not this run's"
+    if "failed" in hit:
+        return None if isinstance(hit["failed"], str) else "its failure reason is not text"
+    checks = {
+        "n": isinstance(hit.get("n"), int) and not isinstance(hit.get("n"), bool) and hit.get("n") > 0,
+        "wall_s": _number(hit.get("wall_s")), "t_end": _number(hit.get("t_end")),
+        "steps": _number(hit.get("steps"), allow_none=True),
+        "errors": isinstance(hit.get("errors"), dict) and all(isinstance(k, str) and _number(v, allow_none=True)
+                                                              for k, v in hit["errors"].items()),
+        "conservation": isinstance(hit.get("conservation"), dict) and all(
+            _number(hit["conservation"].get(k), allow_none=True) and k in hit["conservation"]
+            for k in ("mass", "momentum", "angular_momentum", "energy")),
+        "energy_history": isinstance(hit.get("energy_history"), dict) and all(
+            isinstance(hit["energy_history"].get(k), list) and all(_number(v, True) for v in hit["energy_history"][k])
+            for k in ("t", "dE")),
+    }
+    for name in ("profile", "exact_profile"):
+        if name in hit:
+            checks[name] = isinstance(hit[name], dict) and all(
+                isinstance(hit[name].get(k), list) and all(_number(v, True) for v in hit[name][k])
+                for k in ("s", "rho", "u", "p"))
+    bad = [k for k, ok in checks.items() if not ok]
+    return f"its {', '.join(bad)} {'is' if len(bad) == 1 else 'are'} missing or of the wrong type" if bad else None
+
+
+def _cached(cache_dir: Path, spec: RunSpec, adapter=None, notify=None):
+    """A finished run from the cache, or None. An entry that cannot be trusted (unreadable,
+    damaged, of the wrong types, another run's, or written by another code version) is
+    removed, ``notify(reason)`` is told, and the run is redone."""
+    key = spec.key(adapter)
+    f = cache_dir / f"{key}.json"
     if not f.exists():
         return None
     try:
         hit = json.loads(f.read_text())
-        if not (isinstance(hit, dict) and all(k in hit for k in _REQUIRED) and hit["key"] == spec.key(adapter)
-                and ("errors" in hit or "failed" in hit)):
-            raise ValueError("not a run of this spec")
+        why = _entry_problem(hit, spec, key)
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        why = f"unreadable ({type(exc).__name__})"
+    if why is None:
         return hit
-    except (OSError, ValueError, UnicodeDecodeError):
-        try:
-            f.unlink()
-        except OSError:
-            pass
-        return None
+    if notify is not None:
+        notify(why)
+    try:
+        f.unlink()
+    except OSError:
+        pass
+    return None
 
 
 def _die_with_parent():
@@ -284,27 +384,32 @@ class _FolderLock:
 
 
 def run_suite(specs, out_dir, *, jobs=None, executor="local", scheduler=None, progress=True, log=None,
-              adapter=None, code=None, tier="quick"):
+              adapter=None, code=None, tier="quick", timeout=None):
     """Execute ``specs`` (skipping cached ones) and return their results in order.
     Each run is cached as it finishes, so an interrupted suite loses nothing."""
     out_dir = Path(out_dir)
     cache_dir = ensure_folder(out_dir / "cache")
     with _FolderLock(cache_dir):
-        return _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, code, tier)
+        return _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, code, tier, timeout)
 
 
-def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, code, tier):
+def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, code, tier, timeout):
     results: dict[str, dict] = {}
     tag = code.tag if code is not None else adapter  # what keys the runs in the cache
-    how = (adapter,) if code is None else (adapter, code, tier)
-    todo = []
+    how = (adapter, code, tier, timeout)
+    todo, redone = [], {}
     for spec in specs:
-        hit = _cached(cache_dir, spec, tag)
+        hit = _cached(cache_dir, spec, tag, notify=lambda why, s=spec: redone.__setitem__(s.key(tag), why))
         if hit is not None:
             hit["from_cache"] = True  # not stored: marks runs this invocation reused
             results[spec.key(tag)] = hit
         else:
             todo.append(spec)
+    if redone:
+        reasons = sorted(set(redone.values()))
+        print(f"sphverify suite: {len(redone)} cache entr{'y' if len(redone) == 1 else 'ies'} in {cache_dir} "
+              f"not trusted and recomputed ({'; '.join(reasons[:3])}{'; ...' if len(reasons) > 3 else ''})",
+              file=sys.stderr)
     bar = None
     if progress:
         from tqdm import tqdm
@@ -313,9 +418,14 @@ def _run_locked(specs, cache_dir, jobs, executor, scheduler, progress, adapter, 
                    unit="run", dynamic_ncols=True)
 
     def finish(spec, res):
-        # an external code's failed run is not cached: a crash or a timeout may not recur
-        if code is None or "failed" not in res:
+        res["code_version"] = code_version()
+        res["key"] = res.get("key") or spec.key(tag)
+        # not cached: an external code's failed run (a crash or a timeout may not recur) and a
+        # run whose worker died
+        if (code is None or "failed" not in res) and not res.get("worker_lost"):
             atomic_write_text(cache_dir / f"{spec.key(tag)}.json", dumps(res, indent=None))
+        if spec.key(tag) in redone:
+            res["recomputed"] = redone[spec.key(tag)]  # not stored: why this invocation redid it
         results[spec.key(tag)] = res
         if bar is not None:
             bar.set_postfix_str(spec.describe(), refresh=False)
@@ -343,14 +453,50 @@ def _cost_exponent(name):
     return problems.REGISTRY[name].cost_exponent if name in problems.REGISTRY else 1.0
 
 
+WORKER_ATTEMPTS = 3  # a run whose worker process dies this often fails; the others go on
+
+
+def _lost_worker(spec, attempts) -> dict:
+    """The failed row of a run whose worker process died ``attempts`` times."""
+    return {"spec": asdict(spec), "key": "", "problem": spec.problem, "label": spec.label,
+            "resolution": spec.resolution, "wall_s": 0.0, "worker_lost": True,
+            "failed": f"its worker process died {attempts} times while running it (killed, or out of memory)"}
+
+
 def _run_processes(todo, finish, jobs, how):
+    """Run ``todo`` on a pool of local processes. A worker that dies (killed, out of
+    memory) breaks the pool and takes the runs in it down: those are redone one at a time,
+    each in a process of its own, so the run that kills its worker is told apart from the
+    ones it took down; it fails after :data:`WORKER_ATTEMPTS` deaths, and the suite
+    always finishes."""
+    lost = _pool_round(todo, finish, jobs, how)
+    if lost:
+        print(f"sphverify suite: a worker process died; redoing the {len(lost)} run(s) it took down, one at a time",
+              file=sys.stderr)
+    for spec in lost:
+        for attempt in range(2, WORKER_ATTEMPTS + 1):
+            if not _pool_round([spec], finish, 1, how):
+                break
+        else:
+            finish(spec, _lost_worker(spec, WORKER_ATTEMPTS))
+
+
+def _pool_round(todo, finish, jobs, how) -> list:
+    """Run ``todo`` on a new pool of ``jobs`` processes; the specs lost with a dead worker."""
     from concurrent.futures import ProcessPoolExecutor, as_completed
+    from concurrent.futures.process import BrokenProcessPool
 
     pool = ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent)
+    lost = []
     try:
         futures = {pool.submit(execute, spec, *how): spec for spec in todo}
         for fut in as_completed(futures):
-            finish(futures[fut], fut.result())
+            try:
+                res = fut.result()
+            except BrokenProcessPool:
+                lost.append(futures[fut])
+                continue
+            finish(futures[fut], res)
     except BaseException:
         # Ctrl-C, SIGTERM or a failure: what finished is cached; stop the workers now
         for proc in list(getattr(pool, "_processes", {}).values()):
@@ -358,6 +504,7 @@ def _run_processes(todo, finish, jobs, how):
         pool.shutdown(wait=False, cancel_futures=True)
         raise
     pool.shutdown(wait=True)
+    return sorted(lost, key=todo.index)
 
 
 def _run_dask(todo, finish, jobs, scheduler, how):
@@ -374,10 +521,15 @@ def _run_dask(todo, finish, jobs, scheduler, how):
                                processes=True, dashboard_address=None)
         client = Client(cluster)
     try:
-        futures = {client.submit(execute, spec, *how, pure=False, key=f"sphverify-{spec.key(how[1].tag if len(how) > 1 else how[0])}"): spec
+        futures = {client.submit(execute, spec, *how, pure=False, key=f"sphverify-{spec.key(how[1].tag if how[1] is not None else how[0])}"): spec
                    for spec in todo}
         for fut in as_completed(futures):
-            finish(futures[fut], fut.result())
+            try:
+                res = fut.result()
+            except Exception as exc:  # KilledWorker: the run took down its workers (Dask retried it)
+                res = _lost_worker(futures[fut], "several")
+                res["failed"] += f" ({type(exc).__name__}: {str(exc).splitlines()[0][:200] if str(exc) else ''})"
+            finish(futures[fut], res)
     finally:
         client.close()
         if cluster is not None:
