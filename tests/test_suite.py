@@ -45,7 +45,7 @@ def test_cache_and_resume_after_interruption(tmp_path, monkeypatch):
     assert len(list((tmp_path / "cache").glob("*.json"))) == 2
     assert not list((tmp_path / "cache").glob(".*.tmp"))  # atomic writes left nothing half-written
     calls.clear()
-    monkeypatch.setattr(suite, "execute", lambda spec, adapter=None: (calls.append(spec.key()), real(spec))[1])
+    monkeypatch.setattr(suite, "execute", lambda spec, *how: (calls.append(spec.key()), real(spec))[1])
     results = run_suite(specs, tmp_path, jobs=1, progress=False)
     assert len(calls) == 2  # only the unfinished runs
     assert [r["key"] for r in results] == [s.key() for s in specs]
