@@ -27,6 +27,7 @@ def test_bad_speed_is_refused():
         Viscosity(switch="cullen_dehnen", cd_speed="light")
 
 
+@pytest.mark.slow
 def test_sound_speed_form_converges_on_noh2d():
     from verification.checks.errors import scene_errors
 

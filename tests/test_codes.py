@@ -124,3 +124,67 @@ def test_converge_runs_a_ladder_with_a_code(tmp_path, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert len(doc["files"]) == 3 and 0.6 <= doc["order_rho"] <= 1.2 and doc["verdict"] == "pass"
     assert main(["converge", "x.hdf5", "--problem", "sod", "--code", str(REFERENCE_CODE)]) == 2
+
+
+# -- a code that builds its own set-up (Phantom's way) -------------------------------------
+OWN_SETUP = '''
+name = "own-setup"
+setup = "own"
+command = "$python -m verification.cli run sod --n $n --gamma $gamma --t-end $t_end --snapshots 1 --out out --timesteps global"
+snapshots = "out/snapshot_*.hdf5"
+gamma = 1.4
+timeout = 120
+
+[resolutions]
+sod = [40, 80]
+
+[executable]
+all = "unused"
+
+[env]
+PYTHONPATH = "%s"
+'''
+
+
+def _own(tmp_path, text=None):
+    f = tmp_path / "own.toml"
+    f.write_text(text or OWN_SETUP % Path(__file__).resolve().parents[1])
+    c = load_code(f)
+    return c, ExternalCode(c, str(tmp_path / "work"), code_tag(c))
+
+
+def test_a_code_with_its_own_setup_is_judged_as_check_judges_its_file(tmp_path):
+    from verification.studies.check import check_snapshot
+    from verification.studies.suite import runs_for_code
+
+    desc, code = _own(tmp_path)
+    runs = runs_for_code(desc)
+    assert [(r.problem, r.resolution) for r in runs] == [("sod", 40.0), ("sod", 80.0)]
+    res = [execute(r, None, code.at(r)) for r in runs]
+    assert all("errors" in r for r in res), [r.get("failed") for r in res]
+    for r in res:
+        last = sorted(Path(r["workdir"]).glob("out/snapshot_*.hdf5"))[-1]
+        judged = check_snapshot(read_snapshot(last), "sod").summary
+        for k in ("l1_rho", "l1_u", "l1_p"):
+            assert r["errors"][k] == judged[k]
+        assert r["conservation"]["momentum"] is None and r["parameters"]["x0"]["value"] == 1.0  # SWIFT's box [0, 2]
+    assert res[1]["errors"]["l1_rho"] < res[0]["errors"]["l1_rho"]  # it converges
+
+
+def test_own_setup_descriptions_are_checked(tmp_path):
+    base = OWN_SETUP % "x"
+    for bad, text in ((r"needs \[resolutions\]", base.replace("[resolutions]\nsod = [40, 80]\n", "")),
+                      ("unknown problem", base.replace("sod = [40, 80]", "bogus = [4]")),
+                      ("positive integers", base.replace("sod = [40, 80]", "sod = [40.5]")),
+                      ("setup must be", base.replace('setup = "own"', 'setup = "theirs"')),
+                      ("cannot set", base + '\n[problem.sod]\nname = "x"\n'),
+                      ("unknown or malformed", base + '\n[problem.sod]\ncommand = "$nope"\n')):
+        with pytest.raises(ValueError, match=bad):
+            _own(tmp_path, text)
+
+
+def test_a_problem_table_overrides_what_its_runs_use(tmp_path):
+    text = OWN_SETUP % "x" + '\n[problem.sod]\ngamma = 1.6666666666666667\nsnapshots = "o/*.h5"\n'
+    desc, _ = _own(tmp_path, text)
+    assert desc.gamma == 1.4 and desc.for_problem("sod").gamma == pytest.approx(5 / 3)
+    assert desc.for_problem("sod").snapshots == "o/*.h5" and desc.for_problem("sedov3d") is desc

@@ -66,6 +66,7 @@ def test_a_full_disk_stops_a_run_keeps_its_good_snapshots_and_resume_continues(t
             assert np.array_equal(a["PartType0"][key][...], b["PartType0"][key][...])
 
 
+@pytest.mark.slow
 def test_a_full_disk_stops_a_suite_keeps_its_cache_and_a_rerun_finishes(tmp_path):
     args = ["suite", "--problems", "soundwave1d,noh1d", "--no-progress", "--jobs", "2"]
     whole = _cli(args + ["--out", "whole"], tmp_path)

@@ -40,7 +40,7 @@ def _start(out):
     pytest.fail("the suite finished no run within 120 s")
 
 
-@pytest.mark.parametrize("how", ["SIGINT", "SIGKILL"])
+@pytest.mark.parametrize("how", ["SIGINT", pytest.param("SIGKILL", marks=pytest.mark.slow)])
 def test_interrupted_suite_stops_its_workers_and_keeps_what_finished(tmp_path, how):
     out = tmp_path / "suite"
     proc, workers = _start(out)

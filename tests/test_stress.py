@@ -14,6 +14,7 @@ def test_hsolve_detects_non_convergence(tmp_path):
     assert all(row[4] == 0 for row in r.rows if row[2] == 100)
 
 
+@pytest.mark.slow
 def test_timestep_finds_an_unstable_cfl(tmp_path):
     (tmp_path / "plots").mkdir()
     r = stress.timestep(str(tmp_path))

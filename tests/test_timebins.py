@@ -156,7 +156,7 @@ def test_limiter_keeps_the_blast_right():
     assert np.mean(np.abs(rho_on - rho_g)) / np.mean(rho_g) < 0.05
 
 
-@pytest.mark.parametrize("backend", BACKENDS)
+@pytest.mark.parametrize("backend", [pytest.param(b, marks=pytest.mark.slow) if b == "numpy" else b for b in BACKENDS])
 def test_individual_steps_converge_with_cfl(backend):
     """Sod: with individual steps momentum and energy are conserved to the integrator's
     error, not round-off; the energy error falls with the CFL factor at second order

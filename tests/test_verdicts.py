@@ -134,6 +134,7 @@ def test_converge_bad_input(argv, text, capsys):
     assert text in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_converge_pysph_layout_ladder(tmp_path):
     """PySPH-format files (npz, walls at +-0.5, gamma 1.4, t 0.15) at three resolutions,
     written from reference runs: the reader, the region and the order."""
@@ -223,8 +224,9 @@ def test_reference_through_the_adapter_reproduces_the_suite():
         assert b["conservation"]["energy"] == pytest.approx(a["conservation"]["energy"], rel=1e-5, abs=1e-12)
 
 
-@pytest.mark.parametrize("broken, problems", [("asymmetric_force", "sod"), ("no_grad_h", "sedov2d_dt"),
-                                              ("mass_slip", "sod_masses")])
+@pytest.mark.parametrize("broken, problems", [("asymmetric_force", "sod"),
+                                              pytest.param("no_grad_h", "sedov2d_dt", marks=pytest.mark.slow),
+                                              pytest.param("mass_slip", "sod_masses", marks=pytest.mark.slow)])
 def test_suite_through_broken_adapters_fails(tmp_path, broken, problems, capsys):
     code = main(["suite", "--adapter", f"verification.broken:{broken}", "--problems", problems,
                  "--out", str(tmp_path), "--no-progress", "--jobs", "2"])

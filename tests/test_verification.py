@@ -43,7 +43,7 @@ def test_symbolic_kernel_check_catches_a_bad_kernel(monkeypatch):
     assert not symbolic.check_kernel("cubic", 1).passed
 
 
-@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("dim", [1, 2, pytest.param(3, marks=pytest.mark.slow)])
 def test_variational_reference_passes(dim):
     res = check_variational(ReferenceCode(), dim)
     assert res.passed, res.rel_error

@@ -14,7 +14,8 @@ A code description is a small TOML file (read with :mod:`tomllib`; templates fil
     snapshots = "output_*.hdf5"       # a glob in the work directory, in time order by name
     gamma = 1.6666667                 # optional: the adiabatic index the build fixes
     threads = 1
-    timeout = 600                     # seconds per run (each tier may set its own: timeout_full)
+    timeout = 600                     # seconds per run in the quick tier
+    timeout_full = 3600               # in the full tier (default: six times timeout)
     params_file = "params.yml"        # optional: written from params_template
     params_template = '''...$ic_file ... $t_end ... $delta_time ...'''
 
@@ -23,7 +24,14 @@ A code description is a small TOML file (read with :mod:`tomllib`; templates fil
     [env]                             # optional: added to the environment
     OMP_NUM_THREADS = "1"
 
-Placeholders: ``executable``, ``ic_file``, ``t_end``, ``delta_time`` (between outputs),
+A code that builds its own initial conditions (Phantom's ``phantomsetup`` from a
+``.setup`` file) says ``setup = "own"`` and lists, per problem, the resolutions it runs
+(``[resolutions]``, ``sod = [12, 16, 24]``, the code's own resolution parameter given as
+``$n``): no initial conditions are written, and its snapshots are judged as ``sphverify
+check`` judges a file, with the problem's parameters read from the file. ``[executable]``
+may also be keyed by problem name (Phantom builds one executable per set-up).
+
+Placeholders: ``executable``, ``executable_dir`` (its folder), ``n`` (the run's resolution), ``ic_file``, ``t_end``, ``delta_time`` (between outputs),
 ``output_count``, ``gamma``, ``dim``, ``box`` (lengths, space-separated), ``box_x``,
 ``periodic`` (1 or 0), ``cfl``, ``threads``, ``basename`` (``output``), ``workdir``,
 ``python`` (this interpreter). A run that crashes, times out, writes no snapshot, an
@@ -69,7 +77,16 @@ class CodeDescription:
     timeout: float = 600.0
     timeout_full: float | None = None
     env: dict = field(default_factory=dict)
+    setup: str = "ic"                 # "ic": ours, written in ic_format; "own": the code's set-up
+    resolutions: dict = field(default_factory=dict)  # setup = "own": problem -> resolutions
+    problem: dict = field(default_factory=dict)      # problem -> the keys its runs override
     text: str = ""
+
+    def for_problem(self, name) -> "CodeDescription":
+        """The description as it runs ``name`` (its ``[problem.NAME]`` table applied)."""
+        from dataclasses import replace
+
+        return replace(self, **self.problem.get(name, {})) if name in self.problem else self
 
     def missing(self, dims) -> list:
         """``(dim, executable)`` of the dimensions whose executable cannot be found."""
@@ -86,8 +103,9 @@ class CodeDescription:
                 out.append((d, exe))
         return out
 
-    def executable(self, dim) -> str:
-        exe = self.executables.get(dim) or self.executables.get(str(dim)) or self.executables.get("all")
+    def executable(self, dim, problem=None) -> str:
+        exe = ((problem and self.executables.get(problem)) or self.executables.get(dim) or
+               self.executables.get(str(dim)) or self.executables.get("all"))
         if not exe:
             raise ExternalRunError(f"{self.name}: no executable for {dim}-D in {self.path}")
         return os.path.expandvars(os.path.expanduser(str(exe)))
@@ -95,7 +113,11 @@ class CodeDescription:
 
 _KEYS = {"name": str, "command": str, "ic_format": str, "ic_file": str, "snapshots": str, "prepare": str,
          "params_file": str, "params_template": str, "gamma": float, "threads": int, "timeout": float,
-         "timeout_full": float, "executable": (dict, str), "env": dict}
+         "timeout_full": float, "executable": (dict, str), "env": dict, "setup": str, "resolutions": dict,
+         "problem": dict}
+# what a [problem.NAME] table may override
+_PER_PROBLEM = ("command", "prepare", "params_file", "params_template", "snapshots", "gamma", "threads", "timeout",
+                "timeout_full")
 
 
 def load_code(path) -> CodeDescription:
@@ -124,10 +146,42 @@ def load_code(path) -> CodeDescription:
         if key in doc and not isinstance(doc[key], kind if isinstance(kind, tuple) else
                                          ((int, float) if kind is float else kind)):
             raise ValueError(f"--code {path}: '{key}' has the wrong type ({type(doc[key]).__name__})")
+    for name, table in (doc.get("problem") or {}).items():
+        if not isinstance(table, dict):
+            raise ValueError(f"--code {path}: [problem.{name}] must be a table")
+        bad = sorted(set(table) - set(_PER_PROBLEM))
+        if bad:
+            raise ValueError(f"--code {path}: [problem.{name}] cannot set {', '.join(bad)}; it may set "
+                             f"{', '.join(_PER_PROBLEM)}")
+        for key, val in table.items():
+            kind = _KEYS[key]
+            if not isinstance(val, (int, float) if kind is float else kind):
+                raise ValueError(f"--code {path}: [problem.{name}] '{key}' has the wrong type ({type(val).__name__})")
+            if isinstance(val, str):
+                try:
+                    string.Template(val).substitute(_placeholders_probe())
+                except (KeyError, ValueError) as exc:
+                    raise ValueError(f"--code {path}: [problem.{name}] '{key}' uses an unknown or malformed "
+                                     f"placeholder ({exc})") from None
     exe = doc.pop("executable")
     exe = {"all": exe} if isinstance(exe, str) else {str(k): v for k, v in exe.items()}
     if doc.get("ic_format", "swift") not in FORMATS:
         raise ValueError(f"--code {path}: ic_format must be one of {', '.join(FORMATS)}")
+    if doc.get("setup", "ic") not in ("ic", "own"):
+        raise ValueError(f"--code {path}: setup must be 'ic' (ours, written for the code) or 'own' (the code's)")
+    if doc.get("setup") == "own":
+        from verification import problems
+
+        res = doc.get("resolutions") or {}
+        if not res:
+            raise ValueError(f"--code {path}: setup = 'own' needs [resolutions]: the problems it runs and their "
+                             "resolutions (e.g. sod = [12, 16, 24])")
+        for name, ladder in res.items():
+            if name not in problems.REGISTRY:
+                raise ValueError(f"--code {path}: [resolutions] names an unknown problem {name!r}")
+            if not (isinstance(ladder, list) and ladder and all(isinstance(v, int) and not isinstance(v, bool)
+                                                                and 1 <= v <= 10**6 for v in ladder)):
+                raise ValueError(f"--code {path}: [resolutions] {name} must be a list of positive integers")
     if doc.get("params_template") and not doc.get("params_file"):
         raise ValueError(f"--code {path}: params_template needs params_file (the name to write it to)")
     for key in ("threads", "timeout"):
@@ -142,7 +196,7 @@ def load_code(path) -> CodeDescription:
 
 
 def _placeholders_probe():
-    return {k: "x" for k in ("executable", "ic_file", "t_end", "delta_time", "output_count", "gamma", "dim", "box",
+    return {k: "x" for k in ("executable", "executable_dir", "n", "ic_file", "t_end", "delta_time", "output_count", "gamma", "dim", "box",
                              "box_x", "periodic", "cfl", "threads", "basename", "workdir", "python")}
 
 
@@ -176,23 +230,35 @@ def _last_line(path) -> str:
     return lines[-1][:300] if lines else ""
 
 
-def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier="quick", ic=None):
+def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier="quick", ic=None, problem=None,
+             resolution=None):
     """Run ``code`` on ``scene`` in ``workdir``: returns ``(snapshots, wall_s, cpu_s, meta)``,
     the snapshots read (in time order, particles in the scene's order, coordinates in the
-    scene's frame) and the IC's parameters."""
+    scene's frame) and the IC's parameters. A code with its own set-up is given the
+    resolution ``n`` and the scene's end time and adiabatic index; its snapshots come back
+    as the code wrote them (``meta`` then holds only what it was told)."""
     from reference.scenes import end_time
 
     from verification.codes.ic import write_ic
     from verification.readers.snapshots import read_snapshot
 
+    code = code.for_problem(problem)
     work = Path(workdir)
     work.mkdir(parents=True, exist_ok=True)
     for old in work.glob(code.snapshots):
         old.unlink()
     t_end = end_time(scene)
     times = [t_end * k / outputs for k in range(outputs + 1)]
-    meta = write_ic(work / code.ic_file, scene, fmt=code.ic_format, output_times=times, t_end=t_end, ic=ic)
-    values = {"executable": code.executable(scene.dim), "ic_file": code.ic_file, "t_end": repr(t_end),
+    own = code.setup == "own"
+    if own:
+        gamma = code.gamma if code.gamma is not None else float(scene.params()["gamma"])
+        meta = {"gamma": gamma, "box": [0.0], "periodic": False, "t_end": t_end, "output_times": times}
+    else:
+        meta = write_ic(work / code.ic_file, scene, fmt=code.ic_format, output_times=times, t_end=t_end, ic=ic)
+    exe = code.executable(scene.dim, problem)
+    values = {"executable": exe, "executable_dir": os.path.dirname(exe) or ".",
+              "n": str(int(round(resolution if resolution is not None else scene.n))),
+              "ic_file": code.ic_file, "t_end": repr(t_end),
               "delta_time": repr(t_end / outputs), "output_count": str(outputs), "gamma": repr(meta["gamma"]),
               "dim": str(scene.dim), "box": " ".join(repr(b) for b in meta["box"]), "box_x": repr(meta["box"][0]),
               "periodic": "1" if meta["periodic"] else "0", "cfl": repr(cfl), "threads": str(code.threads),
@@ -200,7 +266,7 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
     if code.params_file:
         (work / code.params_file).write_text(string.Template(code.params_template).substitute(values))
     env = {**os.environ, **{k: os.path.expandvars(str(v)) for k, v in code.env.items()}}
-    timeout = code.timeout_full if tier == "full" and code.timeout_full else code.timeout
+    timeout = (code.timeout_full or 6.0 * code.timeout) if tier == "full" else code.timeout
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     for step, tmpl in (("prepare", code.prepare), ("run", code.command)):
@@ -229,7 +295,7 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
     snaps = []
     for f in files:
         try:
-            snaps.append(_in_scene_frame(read_snapshot(f), meta))
+            snaps.append(read_snapshot(f) if own else _in_scene_frame(read_snapshot(f), meta))
         except ValueError as exc:
             raise ExternalRunError(f"{code.name}: {exc} (work directory {work})") from None
     snaps.sort(key=lambda s: s.time)

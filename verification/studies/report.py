@@ -296,7 +296,8 @@ def _run_table(prob, labels):
                              f"failed: {r.get('failed', '?')} |||||| ")
                 continue
             e, c = r["errors"], r["conservation"]
-            mom = f"{c['momentum']:.1e}" if prob is None or prob.momentum else "(walls)"
+            mom = ("(walls)" if prob is not None and not prob.momentum else
+                   "(not judged: the code's set-up)" if c.get("momentum") is None else f"{c['momentum']:.1e}")
             lines.append(f"| {label} | {r['resolution']:g} | {r['n']} | {r['steps']} | {r['wall_s']:.2f} | "
                          f"{e['l1_rho']:.3e} | {e['l1_u']:.3e} | {e['l1_p']:.3e} | {e['binned_l1_rho']:.3e} | "
                          f"{c['energy']:.1e} | {mom} |")

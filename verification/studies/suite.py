@@ -103,7 +103,19 @@ def code_study(tier="quick", problem_names=None) -> list[RunSpec]:
 
 def runs_for_code(description, tier="quick", problem_names=None) -> list[RunSpec]:
     """The runs a described code can do: :func:`code_study`, less a time-step ladder
-    when the code's templates do not take the CFL factor (its runs would all be one)."""
+    when the code's templates do not take the CFL factor (its runs would all be one). A
+    code with its own set-up runs the default row of each problem its description lists,
+    at the resolutions it lists."""
+    if description.setup == "own":
+        out = []
+        for name, ladder in description.resolutions.items():
+            if problem_names and name not in problem_names:
+                continue
+            base = next(s for s in problems.get(name).runs(tier) if s.label == "default")
+            params = dict(base.params)
+            out += [RunSpec(name, base.scene, tuple(sorted({**params, "n": n}.items())), base.config, base.label,
+                            float(n)) for n in ladder]
+        return out
     takes_cfl = "$cfl" in description.command + description.params_template + description.prepare
     return [s for s in code_study(tier, problem_names) if takes_cfl or not problems.get(s.problem).ladder_is_cfl]
 
@@ -125,20 +137,38 @@ def _run_external(problem, scene, cfg, code, tier):
 
     from verification.codes.external import run_code
 
-    ic = scene.initial_conditions()
-    snaps, wall, cpu, _ = run_code(code.description, scene, Path(code.work_root) / code.run_key,
-                                   outputs=problem.external_outputs, cfl=cfg.cfl, tier=tier, ic=ic)
-    states = [_snapshot_state(sn, ic.gamma) for sn in snaps]
+    own = code.description.setup == "own"
+    ic = None if own else scene.initial_conditions()
+    snaps, wall, cpu, meta = run_code(code.description, scene, Path(code.work_root) / code.run_key,
+                                      outputs=problem.external_outputs, cfl=cfg.cfl, tier=tier, ic=ic,
+                                      problem=problem.name, resolution=scene.n)
+    gamma = meta["gamma"]
+    if own:  # judged as `check` judges a file: the problem's parameters read from it
+        from types import SimpleNamespace
+
+        from verification.studies.check import check_snapshot
+
+        try:
+            judged = check_snapshot(snaps[-1], problem)
+        except ValueError as exc:
+            raise ExternalRunError(f"{code.description.name}: {exc}") from None
+        x = snaps[0].x
+        domain = SimpleNamespace(lower=x.min(axis=0), upper=x.max(axis=0))
+    else:
+        judged, domain = None, ic.domain
+    states = [_snapshot_state(sn, gamma) for sn in snaps]
     mon = problem.monitor(scene)
     for st in states if mon is not None else ():
         mon.observe(st)
-    totals = [conserved(st, ic.domain) for st in states]
+    totals = [conserved(st, domain) for st in states]
     rec = {key: np.array([t[key] for t in totals]) for key in totals[0]}
     rec["t"] = np.array([st.t for st in states])
     extra = {"code": code.description.name, "code_file": code.description.path, "cpu_s": cpu,
              "file_precision": max(sn.precision for sn in snaps),
              "workdir": str(Path(code.work_root) / code.run_key), "snapshots": len(snaps),
              **({} if mon is None else mon.result())}
+    if judged is not None:
+        extra["judged"] = (judged, snaps[-1])
     return states[-1], rec, None, wall, extra, None, float(get_kernel("cubic", scene.dim).eta)
 
 
@@ -193,8 +223,9 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
 
     problem = problems.get(run.problem)
     params = dict(run.params)
-    if code is not None and code.description.gamma is not None:
-        params["gamma"] = code.description.gamma  # the build fixes it: the problem is run at the code's
+    if code is not None and code.description.for_problem(run.problem).gamma is not None:
+        # the build (or the code's set-up) fixes it: the problem is run at the code's
+        params["gamma"] = code.description.for_problem(run.problem).gamma
     scene = scenes.get_scene(run.scene, **params)
     cfg = runner.make_config(scene, **dict(run.config))
     tag = code.tag if code is not None else adapter
@@ -215,6 +246,7 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     except (SimulationError, AdapterRunError, AdapterError, ExternalRunError, RunTimeout, ValueError) as exc:
         out.update(failed=str(exc), wall_s=time.perf_counter() - t0)
         return out
+    judged = extra.pop("judged", None)
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
     out["support_radius"] = eta / float(params.get("n", 1))  # the lattice's kernel support radius
     # the momentum scale of the forces, not of the flow: round-off in the pressure forces
@@ -233,6 +265,8 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     if lattice is not None:  # a problem measured without an exact profile
         out.update(lattice)
         return out
+    if judged is not None:  # a code's own set-up, judged as `check` judges its last snapshot
+        return _judged_run(out, *judged)
     c = scene.compare(s.x, s.v, s.t)
     errs = scene_errors(scene, s, comparison=c)
     V = s.m / s.rho
@@ -255,10 +289,48 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     return out
 
 
+def _judged_run(out, judged, snap) -> dict:
+    """A run of a code's own set-up, measured from ``check``'s comparison of its last
+    snapshot ``snap``: the same errors (particle and binned L1, against the exact curve),
+    measures and profiles as a run of ours. Its momentum is not judged (the code's set-up
+    may have walls)."""
+    from verification.checks.errors import binned_l1
+
+    summ, region, curve = judged.summary, judged.region, judged.curve
+    out["conservation"]["momentum"] = None
+    out["conservation"]["angular_momentum"] = None
+    errs = {k: v for k, v in summ.items() if _number(v) and k not in ("time", "gamma", "dim", "n", "n_total")}
+    V = snap.m / snap.rho
+    for key in ("rho", "u", "p"):
+        fn = lambda coord, ys=np.asarray(curve[key], float): np.interp(coord, np.asarray(curve["s"], float), ys)
+        errs[f"binned_l1_{key}"] = binned_l1(judged.s, judged.values[key], V, fn, region)
+    out["errors"] = errs
+    out["parameters"] = summ.get("parameters", {})
+    idx = np.flatnonzero(region)
+    if idx.size > 3000:
+        idx = idx[np.linspace(0, idx.size - 1, 3000).astype(int)]
+    idx = idx[np.argsort(judged.s[idx])]
+    out["profile"] = {"s": judged.s[idx].tolist(), **{k: np.asarray(judged.values[k])[idx].tolist()
+                                                     for k in ("rho", "u", "p")},
+                      "coordinate": "x", "velocity": "v_x"}
+    out["exact_profile"] = {k: np.asarray(curve[k], float).tolist() for k in ("s", "rho", "u", "p")}
+    return out
+
+
+# sources that present results and compute none: editing them keeps the cache
+PRESENTATION_ONLY = frozenset({"verification/studies/report.py", "verification/output/figures.py",
+                               "verification/output/plotting.py", "verification/output/junit.py",
+                               "verification/output/progress.py", "verification/cli.py"} |
+                              {f"verification/commands/{name}.py" for name in
+                               ("__init__", "check", "conserve", "converge", "exact", "ic", "properties", "run",
+                                "stress", "suite")})
+
+
 @functools.lru_cache(maxsize=1)
 def code_version() -> str:
     """The version of the code that computes a run: the cache format's number and a hash of
-    every source file of ``analytic``, ``reference`` and ``verification``. A cache entry
+    the source files of ``analytic``, ``reference`` and ``verification`` (less those in
+    :data:`PRESENTATION_ONLY`). A cache entry
     written by any other version of the code is recomputed, never mixed into a report."""
     import hashlib
 
@@ -270,6 +342,8 @@ def code_version() -> str:
     for package in (analytic, reference, verification):
         root = Path(package.__file__).parent
         for f in sorted(root.rglob("*.py")):
+            if f.relative_to(root.parent).as_posix() in PRESENTATION_ONLY:
+                continue
             digest.update(f.relative_to(root.parent).as_posix().encode())
             digest.update(f.read_bytes())
     return f"{problems.base.VERSION}-{digest.hexdigest()[:16]}"
