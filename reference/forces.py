@@ -51,7 +51,8 @@ class Derivatives:
     v_sig: np.ndarray
 
 
-FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch_inverted", "absolute_velocity")
+FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch_inverted", "absolute_velocity",
+          "signal_gamma")
 
 
 def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, c, gamma,
@@ -68,7 +69,8 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     (receding pairs feel viscosity as if approaching), ``entropy_from_total`` (``dA/dt``
     from the whole ``du/dt``, adiabatic part included), ``switch_inverted`` (Balsara's
     factor used as ``1 - B``), ``absolute_velocity`` (the viscosity's ``v_ij . e_ij`` taken
-    as ``v_i . e_ij``: not Galilean invariant). ``backend="numba"`` evaluates the same pair sums compiled
+    as ``v_i . e_ij``: not Galilean invariant), ``signal_gamma`` (the signal speed, so the time
+    step and the viscosity, from the sound speed of gamma = 5/3 whatever the gas's). ``backend="numba"`` evaluates the same pair sums compiled
     (:mod:`.fast`); the negative controls always run here. ``conduction`` is Price's
     ``alpha_u`` (0: no conduction term), ``u`` the specific thermal energies it needs.
     """
@@ -82,7 +84,9 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     inv_h = 1.0 / h
     # per-particle rows gathered once per pair end (through the parent map for ghosts);
     # a (k, N) layout keeps each gathered row contiguous
-    rows = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c}
+    # the sound speed of a wrong adiabatic index (5/3 whatever the gas's) in the signal speed
+    c_sig = c * np.sqrt((5.0 / 3.0) / gamma) if fault == "signal_gamma" else c
+    rows = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c_sig}
     if viscosity is not None or conduction:
         rows.update(rho=rho, h=h)
     if conduction:

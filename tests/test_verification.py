@@ -145,6 +145,7 @@ def test_pytest_plugin(tmp_path, adapter, expected):
     ("entropy_from_total", "entropy", 1), ("entropy_from_total", "entropy", 3),
     ("switch_inverted", "switch", 2), ("switch_inverted", "switch", 3),
     ("viscosity_ignored", "viscosity_acts", 1), ("viscosity_ignored", "viscosity_acts", 3),
+    ("signal_gamma", "signal_speed", 1), ("signal_gamma", "signal_speed", 3),
 ])
 def test_new_properties_catch_their_bug_class(broken, prop, dim):
     from verification.adapters import broken as variants
@@ -198,3 +199,19 @@ def test_reversibility_in_the_energy_formulation_is_a_rate_and_can_fail():
 
     bad = check_property(Heated(), "reversibility", 2, profile="ci", formulation="energy")
     assert not bad.passed
+
+
+def test_only_the_signal_speed_property_sees_a_sound_speed_of_the_wrong_gamma():
+    """The seeded bug conserves everything: no other property fails on it, and the correct
+    reference passes ``signal_speed`` with both backends and in both formulations (one
+    evaluation: the time-step mode does not enter)."""
+    from verification.adapters import broken as variants
+    from verification.adapters.protocol import ReferenceCode
+
+    bad = variants.signal_gamma()
+    assert [n for n in PROPERTIES if not check_property(bad, n, 2, profile="ci").passed] == ["signal_speed"]
+    for backend in ("numpy", "numba"):
+        for formulation in ("entropy", "energy"):
+            res = check_property(ReferenceCode(backend=backend), "signal_speed", 2, profile="ci",
+                                 formulation=formulation)
+            assert res.passed, (backend, formulation, res.message)

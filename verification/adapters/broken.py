@@ -20,13 +20,16 @@
 * :data:`absolute_velocity` -- the viscosity of ``v_i . e_ij`` (``- v_j`` forgotten):
   conserves momentum and energy, but is not Galilean invariant: caught by the suite's
   moving square (``square/moving`` against the square at rest).
+* :data:`signal_gamma` -- the signal speed (so the time step and the viscosity) from the
+  sound speed of gamma = 5/3 whatever the gas's: conserves everything, invisible at
+  gamma = 5/3; caught by the ``signal_speed`` property.
 
 Use them as ``--adapter verification.broken:no_grad_h``.
 """
 from verification.adapters.protocol import ReferenceCode
 
 __all__ = ["no_grad_h", "asymmetric_force", "mass_slip", "receding_viscosity", "entropy_from_total",
-           "switch_inverted", "viscosity_ignored", "absolute_velocity"]
+           "switch_inverted", "viscosity_ignored", "absolute_velocity", "signal_gamma"]
 
 
 def no_grad_h():
@@ -80,3 +83,7 @@ def absolute_velocity():
     """The viscosity sees ``v_i . e_ij`` instead of ``v_ij . e_ij``: caught by the moving
     square (Galilean invariance), not by a flow at rest."""
     return _faulty("absolute_velocity")
+
+
+def signal_gamma():
+    return _faulty("signal_gamma")

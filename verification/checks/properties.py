@@ -20,6 +20,8 @@ one evaluation of the derivatives (inviscid and viscous)
     * ``viscosity_acts``: viscosity asked for heats a uniform compression (and its force
       does negative work)
     * ``switch``: a declared Balsara switch is off in shear and on in compression
+    * ``signal_speed``: a returned ``v_sig`` is Monaghan's ``max_j (c_i + c_j)`` with
+      ``c = sqrt(gamma P / rho)`` from the EOS where no pair approaches (tol 1e-9)
 the time integration (a kick-drift-kick driver around ``derivatives``)
     * ``energy_convergence``: the energy error falls at second order in the step
     * ``reversibility``: run, flip velocities, run back: positions return to 1e-10
@@ -351,6 +353,73 @@ def prop_switch(code, s):
     return Outcome(value <= 0.1, value, 0.1, "viscous heating in shear / in compression (switch off in shear)")
 
 
+SIGNAL_TOL = 1e-9
+
+
+def _sound_speeds(s: System, d):
+    """``c = sqrt(gamma P / rho)`` from the code's density and the equation of state."""
+    rho = np.asarray(d.rho, float)
+    P = (s.gamma - 1.0) * rho * s.A if s.formulation == "energy" else s.A * rho**s.gamma
+    return np.sqrt(s.gamma * P / rho)
+
+
+def _signal_bracket(code, s: System, d, c):
+    """The least and the largest ``max_j (c_i + c_j)`` a code may mean by its signal speed
+    at rest: over the gather neighbours (``r_ij < H_i``) and over the symmetric ones
+    (``r_ij < max(H_i, H_j)``, the particle itself allowed), ``H`` the support radius."""
+    from scipy.spatial import cKDTree
+
+    H = np.asarray(d.h, float) * float(getattr(code, "h_to_support", 1.0) or 1.0)
+    box = None if s.box is None else np.asarray(s.box, float)
+    x = s.x if box is None else np.mod(s.x, box)
+    pairs = cKDTree(x, boxsize=box).query_pairs(float(H.max()) * (1 + 1e-12), output_type="ndarray")
+    i, j = pairs[:, 0], pairs[:, 1]
+    dx = x[i] - x[j]
+    if box is not None:
+        dx -= box * np.round(dx / box)
+    r = np.sqrt(np.einsum("pd,pd->p", dx, dx))
+    vs = c[i] + c[j]
+    lower, upper = c.copy(), 2.0 * c
+    for a, b in ((i, j), (j, i)):
+        gather = r < H[a]
+        np.maximum.at(lower, a[gather], vs[gather])
+        sym = r < np.maximum(H[a], H[b])
+        np.maximum.at(upper, a[sym], vs[sym])
+    return lower, upper
+
+
+def prop_signal_speed(code, s):
+    """The signal speed a code returns (``v_sig``, when it returns one) is the equation of
+    state's, to round-off, where no pair approaches or recedes (the gas moving as one
+    body): Monaghan's ``v_sig,i = max_j (c_i + c_j)`` over the neighbours, ``c = sqrt(gamma
+    P / rho)`` from the code's own density. Checked on the system itself (the neighbour set
+    bracketed between gather and symmetric, see :func:`_signal_bracket`) and on a uniform
+    periodic lattice of one entropy, where every ``v_sig`` must be ``2 c`` exactly. A sound
+    speed taken with another adiabatic index (in the time step and the viscosity) is off
+    by ``sqrt(gamma'/gamma)``: caught. Not applicable to a code that returns no ``v_sig``."""
+    worst, where = 0.0, ""
+    k = {1: 16, 2: 10, 3: 8}[s.dim]
+    g = (np.arange(k) + 0.5) / k
+    lattice_x = np.stack(np.meshgrid(*[g] * s.dim, indexing="ij"), -1).reshape(-1, s.dim)
+    N = lattice_x.shape[0]
+    lattice = System(lattice_x, np.zeros_like(lattice_x), np.full(N, 1.0 / N), np.full(N, float(np.mean(s.A))),
+                     np.full(N, 2.0 / k), np.ones(s.dim), s.gamma, s.viscous, s.note + f", uniform lattice {k}^{s.dim}",
+                     s.formulation)
+    for name, sys_ in (("the system", s), ("a uniform lattice", lattice)):
+        v = np.broadcast_to(sys_.v.mean(axis=0), sys_.v.shape).copy()  # a rigid translation
+        d = _derivs(code, sys_, v=v)
+        if d.v_sig is None:
+            return Outcome(True, 0.0, SIGNAL_TOL, "not applicable (the code returns no v_sig)")
+        c = _sound_speeds(sys_, d)
+        lower, upper = _signal_bracket(code, sys_, d, c)
+        vsig = np.asarray(d.v_sig, float)
+        dev = float(np.max(np.maximum(lower - vsig, vsig - upper) / upper))
+        if dev >= worst:
+            worst, where = dev, name
+    return Outcome(worst <= SIGNAL_TOL, max(worst, 0.0), SIGNAL_TOL,
+                   f"v_sig outside max_j (c_i + c_j) from the EOS, relative, in {where} moving as one body")
+
+
 PROPERTIES = {
     "momentum": prop_momentum,
     "angular_momentum": prop_angular_momentum,
@@ -364,6 +433,7 @@ PROPERTIES = {
     "no_viscosity_without_approach": prop_no_viscosity_without_approach,
     "viscosity_acts": prop_viscosity_acts,
     "switch": prop_switch,
+    "signal_speed": prop_signal_speed,
 }
 
 

@@ -267,6 +267,11 @@ class Problem:
         """The problem's measures of one foreign snapshot beyond the L1s (the suite's)."""
         return {}
 
+    def measures_from_check(self, summary) -> dict:
+        """:meth:`measures` of a suite run judged from its last snapshot (a code with its own
+        set-up), from ``check``'s summary of that snapshot, under the suite's names."""
+        return {}
+
     def series_measures(self, snaps, results, params) -> dict:
         """A series problem's measures of a foreign run from its snapshots in time."""
         return {}

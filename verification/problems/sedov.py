@@ -118,6 +118,9 @@ class SedovFamily(Problem):
 
         return {"shock_radius_sph": shock_position(result.s, snap.rho, snap.m / snap.rho, result.region)}
 
+    def measures_from_check(self, summary):
+        return {"shock_radius_exact": summary["shock_radius"], "shock_radius": summary["shock_radius_sph"]}
+
 
 _SEDOV2D = ("the blast's L1 rho converges at ~0.5 over n = 64-192 (where the shock spans 8-24 supports), "
             "below the band's 0.6: the local orders (default 0.58, 0.77, 0.14) fall as the error at the shock "

@@ -266,7 +266,7 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
         out.update(lattice)
         return out
     if judged is not None:  # a code's own set-up, judged as `check` judges its last snapshot
-        return _judged_run(out, *judged)
+        return _judged_run(out, problem, *judged)
     c = scene.compare(s.x, s.v, s.t)
     errs = scene_errors(scene, s, comparison=c)
     V = s.m / s.rho
@@ -289,7 +289,7 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     return out
 
 
-def _judged_run(out, judged, snap) -> dict:
+def _judged_run(out, problem, judged, snap) -> dict:
     """A run of a code's own set-up, measured from ``check``'s comparison of its last
     snapshot ``snap``: the same errors (particle and binned L1, against the exact curve),
     measures and profiles as a run of ours. Its momentum is not judged (the code's set-up
@@ -299,7 +299,8 @@ def _judged_run(out, judged, snap) -> dict:
     summ, region, curve = judged.summary, judged.region, judged.curve
     out["conservation"]["momentum"] = None
     out["conservation"]["angular_momentum"] = None
-    errs = {k: v for k, v in summ.items() if _number(v) and k not in ("time", "gamma", "dim", "n", "n_total")}
+    errs = {k: v for k, v in summ.items() if _number(v) and k.startswith(("l1_", "l2_", "linf_"))}
+    errs.update(problem.measures_from_check(summ))
     V = snap.m / snap.rho
     for key in ("rho", "u", "p"):
         fn = lambda coord, ys=np.asarray(curve[key], float): np.interp(coord, np.asarray(curve["s"], float), ys)
