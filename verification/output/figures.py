@@ -70,7 +70,8 @@ def plot_l1_convergence(title, labels, path):
             ax.yaxis.set_minor_formatter(pyplot().NullFormatter())
         ladder_axis(ax, labels)
         ax.set_ylabel(key.replace("_", " ") + " (volume-weighted)")
-        ax.legend(fontsize=7)
+        if ax.get_legend_handles_labels()[0]:  # (every run failed: nothing to label)
+            ax.legend(fontsize=7)
         ax.grid(True, which="both", alpha=0.3)
     fig.suptitle(f"{title}: error against resolution (dotted: fitted slope)", fontsize=10)
     save_png(fig, path)
@@ -111,5 +112,6 @@ def plot_conservation(by, path):
     ax.set_ylabel("|E(t) - E(0)| / |E(0)|")
     ax.set_title("energy conservation of the finest default run of each problem", fontsize=10)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=7, ncol=2)
+    if ax.get_legend_handles_labels()[0]:
+        ax.legend(fontsize=7, ncol=2)
     save_png(fig, path)
