@@ -29,7 +29,10 @@ A code that builds its own initial conditions (Phantom's ``phantomsetup`` from a
 (``[resolutions]``, ``sod = [12, 16, 24]``, the code's own resolution parameter given as
 ``$n``): no initial conditions are written, and its snapshots are judged as ``sphverify
 check`` judges a file, with the problem's parameters read from the file. ``[executable]``
-may also be keyed by problem name (Phantom builds one executable per set-up).
+may also be keyed by problem name (Phantom builds one executable per set-up), and a
+``[problem.NAME]`` table overrides ``command``, ``prepare``, ``params_file``,
+``params_template``, ``snapshots``, ``gamma``, ``threads`` or the timeouts for that
+problem's runs (Phantom's Sedov set-up has its own files).
 
 Placeholders: ``executable``, ``executable_dir`` (its folder), ``n`` (the run's resolution), ``ic_file``, ``t_end``, ``delta_time`` (between outputs),
 ``output_count``, ``gamma``, ``dim``, ``box`` (lengths, space-separated), ``box_x``,

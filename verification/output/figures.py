@@ -21,19 +21,23 @@ def orders_of(runs, key):
     return fit_order([r["resolution"] for r in ok], [r["errors"][key] for r in ok])
 
 
-def plot_profiles(title, run, path):
-    """Density, velocity and pressure of one run's particles over the exact profile."""
+def plot_profiles(title, runs, path):
+    """Density, velocity and pressure of each run's particles over the exact profile: a
+    row per run (a dict, or a list of them: the reference's finest run and each other
+    code's, each in its own frame)."""
+    runs = [runs] if isinstance(runs, dict) else list(runs)
     plt = pyplot()
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
-    pr, ex = run["profile"], run["exact_profile"]
-    for ax, key, lab in zip(axes, ("rho", "u", "p"), ("density", pr["velocity"], "pressure")):
-        who = run["adapter"].split(":")[-1] if run.get("adapter") else "reference"
-        ax.plot(pr["s"], pr[key], ".", ms=2, color="C0", label=f"{who}, N = {run['n']}")
-        ax.plot(ex["s"], ex[key], "-", color="k", lw=1, label="exact")
-        ax.set_xlabel(pr["coordinate"])
-        ax.set_ylabel(lab)
-    axes[0].legend(fontsize=8)
-    fig.suptitle(f"{title}: finest run, t = {run['t_end']:.3g}", fontsize=10)
+    fig, grid = plt.subplots(len(runs), 3, figsize=(13, 3.6 * len(runs)), constrained_layout=True, squeeze=False)
+    for axes, run in zip(grid, runs):
+        pr, ex = run["profile"], run["exact_profile"]
+        who = (run["adapter"].split(":")[-1] if run.get("adapter") else run.get("code") or "reference")
+        for ax, key, lab in zip(axes, ("rho", "u", "p"), ("density", pr["velocity"], "pressure")):
+            ax.plot(pr["s"], pr[key], ".", ms=2, color="C0", label=f"{who}, N = {run['n']}, n = {run['resolution']:g}")
+            ax.plot(ex["s"], ex[key], "-", color="k", lw=1, label="exact")
+            ax.set_xlabel(pr["coordinate"])
+            ax.set_ylabel(lab)
+        axes[0].legend(fontsize=8)
+    fig.suptitle(f"{title}: finest run{'s' if len(runs) > 1 else ''}, t = {runs[0]['t_end']:.3g}", fontsize=10)
     save_png(fig, path)
 
 

@@ -104,8 +104,17 @@ def _problem(name):
     return problems.REGISTRY.get(name)
 
 
+def _shown_path(path) -> str:
+    """A code file's path as a command line would give it (relative where that is shorter)."""
+    rel = os.path.relpath(path)
+    return path if rel.startswith("..") else rel
+
+
 def _header(results, tier, wall_s, jobs, executor, adapter, command):
     who = f"the adapter `{adapter}`" if adapter else "the reference solver"
+    codes = sorted({r["code"] for r in results if r.get("code_file")})
+    if codes:
+        who += " and, from files, " + ", ".join(codes)
     n_cached = sum(bool(r.get("from_cache")) for r in results)
     redone = [r for r in results if r.get("recomputed")]
     why = sorted({r["recomputed"] for r in redone})
@@ -318,9 +327,13 @@ def _problem_lines(name, labels, plots):
         lines += _run_table(prob, labels) + [""]
     lines += prob.report_section(labels, plots)
     default = labels.get("default") or next(iter(labels.values()))
-    finest = [r for r in default if "profile" in r]
+    # the reference's finest run, and each other code's finest default run beneath it
+    finest = [runs[-1] for runs in ([r for r in default if "profile" in r],
+                                    *([r for r in labels[k] if "profile" in r] for k in sorted(labels)
+                                      if k.startswith("default@")))
+              if runs]
     if finest:
-        plot_profiles(title, finest[-1], plots / f"profiles_{name}.png")
+        plot_profiles(title, finest, plots / f"profiles_{name}.png")
         lines += [f"![profiles](plots/profiles_{name}.png)", ""]
     if prob.plot_convergence(labels, plots / f"convergence_{name}.png"):
         lines += [f"![convergence](plots/convergence_{name}.png)", ""]
@@ -339,7 +352,9 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     plots = ensure_folder(out_dir / "plots")
     by = group(results)
     verdicts = judge_all(results)
-    command = f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
+    codes = sorted({(r["code"], _shown_path(r["code_file"])) for r in results if r.get("code_file")})
+    command = (f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
+               + "".join(f" --code {path}" for _, path in codes))
     summary_lines, summary = _summary(verdicts, by)
     lines = _header(results, tier, wall_s, jobs, executor, adapter, command) + DEFINITIONS + summary_lines
     lines += _verdict_lines(verdicts) + _codes_lines(verdicts) + _baseline_lines(baseline) + _other_code_lines(by)

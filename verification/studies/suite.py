@@ -313,7 +313,7 @@ def _judged_run(out, problem, judged, snap) -> dict:
     idx = idx[np.argsort(judged.s[idx])]
     out["profile"] = {"s": judged.s[idx].tolist(), **{k: np.asarray(judged.values[k])[idx].tolist()
                                                      for k in ("rho", "u", "p")},
-                      "coordinate": "x", "velocity": "v_x"}
+                      "coordinate": summ.get("coordinate", "x"), "velocity": summ.get("velocity", "v_x")}
     out["exact_profile"] = {k: np.asarray(curve[k], float).tolist() for k in ("s", "rho", "u", "p")}
     return out
 
