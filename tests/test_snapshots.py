@@ -363,3 +363,50 @@ def test_a_real_phantom_dump_is_read_gas_only_between_its_walls():
     sm = check_snapshot(snap, "sod").summary
     assert sm["x0"] == 0.0 and sm["region"] == [-0.4, 0.4] and sm["time"] == pytest.approx(0.15)
     assert sm["l1_rho"] == pytest.approx(2.745e-2, rel=1e-3)  # measured: Phantom at nx = 16
+
+
+# -- thermodynamic consistency judged by default where a code writes it to its precision --
+def _swift_copy(tmp_path, scale=None, gamma_written=None):
+    import shutil
+
+    import h5py
+
+    src = Path(__file__).resolve().parent / "data" / "swift" / "sodshock_1d_450.hdf5"
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    dst = tmp_path / src.name
+    shutil.copy(src, dst)
+    with h5py.File(dst, "r+") as f:
+        g = f["PartType0"]
+        if gamma_written is not None:  # the pressure of another adiabatic index
+            g["Pressures"][...] = ((gamma_written - 1.0) * g["Densities"][...] * g["InternalEnergies"][...]).astype(
+                g["Pressures"].dtype)
+        if scale is not None:
+            g["Pressures"][...] = (g["Pressures"][...] * scale).astype(g["Pressures"].dtype)
+    return dst
+
+
+def test_swift_pressures_are_judged_by_default_and_a_wrong_eos_fails(tmp_path, capsys):
+    from verification.checks.check import default_tolerances
+    from verification.cli import main
+    from verification.readers.snapshots import read_snapshot
+
+    good = _swift_copy(tmp_path)
+    snap = read_snapshot(good)
+    assert snap.scheme.startswith("SPHENIX") and "P=(gamma-1)rho u" in default_tolerances(snap)
+    assert main(["check", str(good), "--problem", "sod_vs_swift", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    item = doc["consistency"]["P=(gamma-1)rho u"]
+    assert item["passed"] is True and item["max_relative_deviation"] <= 2 * snap.precision
+    assert doc["consistency"]["P=A rho^gamma"]["passed"] is None  # SWIFT's entropies: reported only
+    for bad in (_swift_copy(tmp_path / "g", gamma_written=1.4), _swift_copy(tmp_path / "s", scale=1 + 1e-5)):
+        assert main(["check", str(bad), "--problem", "sod_vs_swift", "--json"]) == 1
+        assert json.loads(capsys.readouterr().out)["consistency"]["P=(gamma-1)rho u"]["passed"] is False
+
+
+def test_pysph_pressures_are_reported_not_judged_by_default(capsys):
+    from verification.cli import main
+
+    path = Path(__file__).resolve().parent / "data" / "pysph" / "sod_shocktube_adke_720.npz"
+    assert main(["check", str(path), "--problem", "sod_vs_pysph", "--json"]) == 0
+    item = json.loads(capsys.readouterr().out)["consistency"]["P=(gamma-1)rho u"]
+    assert item["passed"] is None and item["max_relative_deviation"] > 1e-3  # p of the previous evaluation

@@ -18,7 +18,8 @@ import numpy as np
 
 from verification.readers.snapshots import Snapshot
 
-__all__ = ["SnapshotComparison", "CheckResult", "radial", "radial_comparison", "box_centre", "thermodynamic_consistency", "plot_check"]
+__all__ = ["SnapshotComparison", "CheckResult", "radial", "radial_comparison", "box_centre", "thermodynamic_consistency",
+           "default_tolerances", "plot_check"]
 
 
 @dataclass
@@ -84,13 +85,36 @@ def radial_comparison(snap, centre, profile, rmax, region, velocity, info):
                                "coordinate": "r", "velocity": velocity, **info})
 
 
+# Relations a code's files satisfy to their own precision, measured, so that they are judged
+# by default (tolerance DEFAULT_EPS times the file's unit round-off, ``Snapshot.precision``):
+# * SWIFT with SPHENIX: Pressures = (gamma-1) rho u to 1.0 float32 round-off (1.19e-7 in the
+#   SodShock_1D files of tests/data/swift, 450-1800 particles);
+# * sphverify: P = (gamma-1) rho u to 1 double round-off (2.2e-16), P = A rho^gamma exactly.
+# No default where a code writes the two sides at different stages of a step, or another
+# quantity under the name: SWIFT's Entropies (~1% from P / rho^gamma), PySPH's p and cs
+# (~2e-3 from (gamma-1) rho e: the previous evaluation's), a smoothed pressure (pressure-
+# energy SPH), and any code or scheme not listed (Phantom and GADGET-4 store no pressures).
+DEFAULT_EPS = 8.0
+CONSISTENT = {("SWIFT", "SPHENIX"): ("P=(gamma-1)rho u",),
+              ("sphverify", None): ("P=(gamma-1)rho u", "P=A rho^gamma")}
+
+
+def default_tolerances(snap: Snapshot) -> dict:
+    """The relations judged by default in ``snap`` and their tolerances (see :data:`CONSISTENT`)."""
+    for (code, scheme), relations in CONSISTENT.items():
+        if snap.code == code and (scheme is None or (snap.scheme or "").startswith(scheme)):
+            return {name: DEFAULT_EPS * snap.precision for name in relations}
+    return {}
+
+
 def thermodynamic_consistency(snap: Snapshot, gamma: float, stored: dict, tol=None) -> dict:
     """How far the stored thermodynamic fields are from the ideal-gas relations
     ``P = (gamma-1) rho u``, ``P = A rho^gamma``, ``c = sqrt(gamma P / rho)``, each only
     where the file holds both sides: the largest relative deviation over the particles.
-    Judged (``passed``) only against a given ``tol``; codes write fields from different
-    stages of a step (SWIFT's SPHENIX Entropies deviate by ~1%, PySPH's adke p from
-    (gamma-1) rho e by ~2e-3 in the files here), so there is no universal default."""
+    Judged (``passed``) against ``tol`` when given, else against the default of the
+    relations the file's code and scheme satisfy to their precision
+    (:func:`default_tolerances`); the others are reported only."""
+    defaults = {} if tol is not None else default_tolerances(snap)
     out = {}
     pairs = []
     if stored["u"] and stored["P"]:
@@ -105,10 +129,13 @@ def thermodynamic_consistency(snap: Snapshot, gamma: float, stored: dict, tol=No
             dev = np.abs(a - b) / np.maximum(np.abs(a), np.abs(b))
         dev = np.where(np.isfinite(dev), dev, np.where(a == b, 0.0, np.inf))
         worst = float(np.max(dev)) if dev.size else 0.0
-        out[name] = {"max_relative_deviation": worst, "tolerance": tol,
-                     "passed": None if tol is None else bool(worst <= tol),
+        limit = tol if tol is not None else defaults.get(name)
+        source = "" if limit is None else (" given" if tol is not None else
+                                           f" = {DEFAULT_EPS:g} x the file's round-off, by default for {snap.code}")
+        out[name] = {"max_relative_deviation": worst, "tolerance": limit,
+                     "passed": None if limit is None else bool(worst <= limit),
                      "message": f"{name}: max relative deviation {worst:.3e}" +
-                                ("" if tol is None else f" (tolerance {tol:.1e})")}
+                                ("" if limit is None else f" (tolerance {limit:.1e}{source})")}
     return out
 
 

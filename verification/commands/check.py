@@ -17,7 +17,8 @@ def add_parser(sub):
     p.add_argument("--plot", default=None, help="write a PNG of the particles over the exact profile")
     p.add_argument("--thermo-tol", default=None,
                    help="fail (exit 1) when a stored field departs from P = (gamma-1) rho u, P = A rho^gamma or "
-                        "c = sqrt(gamma P / rho) by more than this relative amount (default: report only)")
+                        "c = sqrt(gamma P / rho) by more than this relative amount (default: 8 x the file's round-off for "
+                        "the relations its code writes to its precision, SWIFT SPHENIX's and ours; the others reported only)")
     p.add_argument("--json", action="store_true")
     p.set_defaults(handler=run)
 

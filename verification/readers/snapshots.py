@@ -70,6 +70,7 @@ class Snapshot:
     extra: dict = field(default_factory=dict)  # other stored fields: "A" (entropic function), "c" (sound speed)
     run_id: str | None = None  # sphverify's Header RunID: one per run, so mixed series can be refused
     precision: float = float(np.finfo(float).eps)  # unit roundoff of the stored fields (float32 files: 6e-8)
+    scheme: str | None = None  # the hydro scheme the file names (SWIFT's HydroScheme/Scheme), if any
 
     @property
     def n(self) -> int:
@@ -417,7 +418,8 @@ def _read_hdf5(p, mass, h_factor):
                         time=None if t is None else float(_scalar(t)), gamma=gamma, dim=dim, box=box,
                         box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra,
                         run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None,
-                        precision=precision or float(np.finfo(float).eps))
+                        precision=precision or float(np.finfo(float).eps),
+                        scheme=None if hs is None or "Scheme" not in hs else _text(_scalar(hs["Scheme"])))
 
 
 def _pysph_arrays(p, arrays, mass, h_factor, t, code):
