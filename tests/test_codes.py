@@ -178,7 +178,10 @@ def test_own_setup_descriptions_are_checked(tmp_path):
                       ("positive integers", base.replace("sod = [40, 80]", "sod = [40.5]")),
                       ("setup must be", base.replace('setup = "own"', 'setup = "theirs"')),
                       ("cannot set", base + '\n[problem.sod]\nname = "x"\n'),
-                      ("unknown or malformed", base + '\n[problem.sod]\ncommand = "$nope"\n')):
+                      ("unknown or malformed", base + '\n[problem.sod]\ncommand = "$nope"\n'),
+                      ("must be positive", base + '\n[problem.sod]\nthreads = 0\n'),
+                      ("above 1", base.replace("gamma = 1.4", "gamma = 0.5")),
+                      ("must be a table", base + '\n[problem]\nsod = 5\n')):
         with pytest.raises(ValueError, match=bad):
             _own(tmp_path, text)
 

@@ -187,9 +187,13 @@ def load_code(path) -> CodeDescription:
                 raise ValueError(f"--code {path}: [resolutions] {name} must be a list of positive integers")
     if doc.get("params_template") and not doc.get("params_file"):
         raise ValueError(f"--code {path}: params_template needs params_file (the name to write it to)")
-    for key in ("threads", "timeout"):
-        if key in doc and not doc[key] > 0:
-            raise ValueError(f"--code {path}: '{key}' must be positive")
+    for where, table in [("", doc)] + [(f"[problem.{k}] ", t) for k, t in (doc.get("problem") or {}).items()
+                                       if isinstance(t, dict)]:
+        for key in ("threads", "timeout", "timeout_full"):
+            if key in table and isinstance(table[key], (int, float)) and not table[key] > 0:
+                raise ValueError(f"--code {path}: {where}'{key}' must be positive")
+        if "gamma" in table and isinstance(table["gamma"], (int, float)) and not 1 < table["gamma"] < 1e6:
+            raise ValueError(f"--code {path}: {where}'gamma' must be an adiabatic index above 1")
     try:
         for tmpl in (doc["command"], doc.get("prepare", ""), doc.get("params_template", "")):
             string.Template(tmpl).substitute(_placeholders_probe())
