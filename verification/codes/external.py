@@ -123,6 +123,12 @@ _PER_PROBLEM = ("command", "prepare", "params_file", "params_template", "snapsho
                 "timeout_full")
 
 
+def _of_kind(key, value) -> bool:
+    """Whether ``value`` has the type a code file's ``key`` takes (a float may be written as an integer)."""
+    kind = _KEYS[key]
+    return isinstance(value, (int, float) if kind is float else kind)
+
+
 def load_code(path) -> CodeDescription:
     """Read and check a code description (ValueError, one line, on anything wrong)."""
     import tomllib
@@ -145,9 +151,8 @@ def load_code(path) -> CodeDescription:
     for key in ("name", "command", "executable"):
         if key not in doc:
             raise ValueError(f"--code {path}: missing '{key}'")
-    for key, kind in _KEYS.items():
-        if key in doc and not isinstance(doc[key], kind if isinstance(kind, tuple) else
-                                         ((int, float) if kind is float else kind)):
+    for key in _KEYS:
+        if key in doc and not _of_kind(key, doc[key]):
             raise ValueError(f"--code {path}: '{key}' has the wrong type ({type(doc[key]).__name__})")
     for name, table in (doc.get("problem") or {}).items():
         if not isinstance(table, dict):
@@ -157,8 +162,7 @@ def load_code(path) -> CodeDescription:
             raise ValueError(f"--code {path}: [problem.{name}] cannot set {', '.join(bad)}; it may set "
                              f"{', '.join(_PER_PROBLEM)}")
         for key, val in table.items():
-            kind = _KEYS[key]
-            if not isinstance(val, (int, float) if kind is float else kind):
+            if not _of_kind(key, val):
                 raise ValueError(f"--code {path}: [problem.{name}] '{key}' has the wrong type ({type(val).__name__})")
             if isinstance(val, str):
                 try:

@@ -223,9 +223,9 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
 
     problem = problems.get(run.problem)
     params = dict(run.params)
-    if code is not None and code.description.for_problem(run.problem).gamma is not None:
-        # the build (or the code's set-up) fixes it: the problem is run at the code's
-        params["gamma"] = code.description.for_problem(run.problem).gamma
+    fixed_gamma = None if code is None else code.description.for_problem(run.problem).gamma
+    if fixed_gamma is not None:  # the build (or the code's set-up) fixes it: the problem is run at the code's
+        params["gamma"] = fixed_gamma
     scene = scenes.get_scene(run.scene, **params)
     cfg = runner.make_config(scene, **dict(run.config))
     tag = code.tag if code is not None else adapter
@@ -276,17 +276,22 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
         errs[f"binned_l1_{key}"] = binned_l1(c.s, q, V, fn(key), c.region)
     errs.update(problem.measures(scene, s, c, out))
     out["errors"] = errs
-    # a profile for the plots: at most 3000 particles in the region
-    idx = np.flatnonzero(c.region)
-    if idx.size > 3000:
-        idx = idx[np.linspace(0, idx.size - 1, 3000).astype(int)]
-    idx = idx[np.argsort(c.s[idx])]
+    idx = _plotted(c.s, c.region)
     out["profile"] = {"s": c.s[idx].tolist(), "rho": s.rho[idx].tolist(), "u": c.u[idx].tolist(),
                       "p": s.P[idx].tolist(), "coordinate": c.coordinate, "velocity": c.velocity}
     lo, hi = float(c.s[c.region].min()), float(c.s[c.region].max())
     fine = np.linspace(lo, hi, 1500)
     out["exact_profile"] = {"s": fine.tolist(), **{k: np.asarray(fn(k)(fine), float).tolist() for k in ("rho", "u", "p")}}
     return out
+
+
+def _plotted(s, region, most=3000):
+    """The particles a run's profile plot shows: at most ``most`` of the region, evenly
+    spaced in it, in order of the profile coordinate ``s``."""
+    idx = np.flatnonzero(region)
+    if idx.size > most:
+        idx = idx[np.linspace(0, idx.size - 1, most).astype(int)]
+    return idx[np.argsort(s[idx])]
 
 
 def _judged_run(out, problem, judged, snap) -> dict:
@@ -307,10 +312,7 @@ def _judged_run(out, problem, judged, snap) -> dict:
         errs[f"binned_l1_{key}"] = binned_l1(judged.s, judged.values[key], V, fn, region)
     out["errors"] = errs
     out["parameters"] = summ.get("parameters", {})
-    idx = np.flatnonzero(region)
-    if idx.size > 3000:
-        idx = idx[np.linspace(0, idx.size - 1, 3000).astype(int)]
-    idx = idx[np.argsort(judged.s[idx])]
+    idx = _plotted(judged.s, region)
     out["profile"] = {"s": judged.s[idx].tolist(), **{k: np.asarray(judged.values[k])[idx].tolist()
                                                      for k in ("rho", "u", "p")},
                       "coordinate": summ.get("coordinate", "x"), "velocity": summ.get("velocity", "v_x")}
@@ -354,6 +356,12 @@ def _number(v, allow_none=False) -> bool:
     return (v is None and allow_none) or (isinstance(v, (int, float)) and not isinstance(v, bool))
 
 
+def _lists_of_numbers(table, keys) -> bool:
+    """Whether ``table`` is a dict whose ``keys`` each hold a list of numbers (or nulls)."""
+    return isinstance(table, dict) and all(
+        isinstance(table.get(k), list) and all(_number(v, True) for v in table[k]) for k in keys)
+
+
 def _entry_problem(hit: dict, spec: RunSpec, key: str) -> str | None:
     """Why a parsed cache entry cannot be trusted for ``spec`` (None when it can): every
     field the report reads must have the type and value the current code writes."""
@@ -378,15 +386,11 @@ def _entry_problem(hit: dict, spec: RunSpec, key: str) -> str | None:
         "conservation": isinstance(hit.get("conservation"), dict) and all(
             _number(hit["conservation"].get(k), allow_none=True) and k in hit["conservation"]
             for k in ("mass", "momentum", "angular_momentum", "energy")),
-        "energy_history": isinstance(hit.get("energy_history"), dict) and all(
-            isinstance(hit["energy_history"].get(k), list) and all(_number(v, True) for v in hit["energy_history"][k])
-            for k in ("t", "dE")),
+        "energy_history": _lists_of_numbers(hit.get("energy_history"), ("t", "dE")),
     }
     for name in ("profile", "exact_profile"):
         if name in hit:
-            checks[name] = isinstance(hit[name], dict) and all(
-                isinstance(hit[name].get(k), list) and all(_number(v, True) for v in hit[name][k])
-                for k in ("s", "rho", "u", "p"))
+            checks[name] = _lists_of_numbers(hit[name], ("s", "rho", "u", "p"))
     bad = [k for k, ok in checks.items() if not ok]
     return f"its {', '.join(bad)} {'is' if len(bad) == 1 else 'are'} missing or of the wrong type" if bad else None
 
@@ -549,7 +553,7 @@ def _run_processes(todo, finish, jobs, how):
         print(f"sphverify suite: a worker process died; redoing the {len(lost)} run(s) it took down, one at a time",
               file=sys.stderr)
     for spec in lost:
-        for attempt in range(2, WORKER_ATTEMPTS + 1):
+        for _ in range(WORKER_ATTEMPTS - 1):  # the death in the shared pool was the first
             if not _pool_round([spec], finish, 1, how):
                 break
         else:
