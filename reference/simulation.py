@@ -17,9 +17,9 @@ import numpy as np
 from . import eos
 from .density import DensityError, NeighbourCache, compute_density, signed_density_ratio, velocity_gradients
 from .domain import Domain
-from .forces import Derivatives, compute_derivatives
+from .forces import FAULTS, Derivatives, compute_derivatives
 from .kernels import get_kernel
-from .timebins import Timeline, TimestepCollapse
+from .timebins import TIMELINE_FAULTS, Timeline, TimestepCollapse
 from .viscosity import Viscosity
 
 __all__ = ["Config", "State", "Simulation", "SimulationError", "RunResult"]
@@ -47,7 +47,7 @@ class Config:
     fixed_h: bool = False
     grad_h: bool = True          # negative control when False (f_i = 1)
     antisymmetric: bool = True   # negative control when False
-    fault: str | None = None     # negative controls only: see reference.forces.FAULTS
+    fault: str | None = None     # negative controls only: reference.forces.FAULTS, reference.timebins.TIMELINE_FAULTS
     backend: str = "auto"        # pair sums: "numpy" (the reference), "numba" (compiled), "auto"
     predict_h: bool = True       # start each step's h iteration from the continuity equation's h
     timesteps: str = "global"    # "global": one step for all; "individual": power-of-two bins (reference.timebins)
@@ -67,6 +67,8 @@ class Config:
             raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
         if not (self.conduction >= 0 and math.isfinite(self.conduction)):
             raise ValueError(f"conduction (alpha_u) must be a finite number >= 0, got {self.conduction}")
+        if self.fault not in FAULTS + TIMELINE_FAULTS:
+            raise ValueError(f"unknown fault {self.fault!r}")
         if self.timesteps not in TIMESTEPS:
             raise ValueError(f"timesteps must be 'global' or 'individual', got {self.timesteps!r}")
 
@@ -172,6 +174,7 @@ class Simulation:
         self.h_iterations = 0
         self.neighbour_builds = 0
         self.particle_updates = 0  # particle steps completed (N per global step)
+        self.timeline = None  # individual steps: the current output interval's reference.timebins.Timeline
         self._h_rate_prev = None  # (d ln h/dt, dt) of the last step, for the second-order h guess
         self.div_v = self.curl_v = self.shear2_v = self.R_cd = None  # the switches' gradients
         self._pairs = None  # the pairs the last density pass summed
@@ -255,7 +258,8 @@ class Simulation:
             self.div_v = self.curl_v = self.shear2_v = self.R_cd = None
         new = compute_derivatives(self.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
-                                  antisymmetric=self.config.antisymmetric, fault=self.config.fault,
+                                  antisymmetric=self.config.antisymmetric,
+                                  fault=None if self.config.fault in TIMELINE_FAULTS else self.config.fault,
                                   backend=self.backend, conduction=self.config.conduction, u=s.u)
         if active is None:
             return new
@@ -404,7 +408,7 @@ class Simulation:
             try:
                 if self.config.timesteps == "individual":
                     if line is None or line.done:
-                        line = Timeline(self, self.state.t, nxt)
+                        line = self.timeline = Timeline(self, self.state.t, nxt)  # visible to monitors
                     dt = line.advance()
                 else:
                     dt = self.timestep()

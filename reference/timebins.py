@@ -36,11 +36,15 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["Timeline", "TICKS", "LIMIT_BINS", "TimestepCollapse"]
+__all__ = ["Timeline", "TICKS", "LIMIT_BINS", "TimestepCollapse", "TIMELINE_FAULTS"]
 
 MAX_BIN = 40
 TICKS = 2**MAX_BIN
 LIMIT_BINS = 2  # a step at most 2^2 = 4 times a neighbour's (Saitoh & Makino 2009)
+# negative controls only (``Config.fault``): the limiter never wakes a sleeping neighbour
+# (it only caps the bins of particles starting a step); the inactive neighbours' density
+# predicted with the wrong sign of the continuity equation
+TIMELINE_FAULTS = ("limiter_asleep", "prediction_sign")
 
 
 class TimestepCollapse(ArithmeticError):
@@ -73,6 +77,7 @@ class Timeline:
         self.Q_half = self._Q(s).copy()
         self.h0, self.rho0 = s.h.copy(), s.rho.copy()
         self.lnrho_rate = np.zeros(n)
+        self.f0, self.lnf_rate = s.f.copy(), np.zeros(n)
         if not isinstance(sim._dt_prev, np.ndarray):  # the switches' history per particle
             sim._dt_prev = np.full(n, sim._dt_prev if sim._dt_prev is not None else 0.0)
         self._start(np.ones(n, bool), spread=True)
@@ -123,7 +128,10 @@ class Timeline:
         new[act] = b
         pairs = sim.neighbour_cache().pairs if spread else sim._pairs
         limited = sim.config.timestep_limiter
-        for _ in range(MAX_BIN if spread and limited else 1 if limited else 0):  # at the interval's start: spread it fully
+        # until no bin changes: particles starting together cap each other in chains (one
+        # pass capped a particle against a neighbour's bin before that one's own cap, leaving
+        # neighbours 8 times apart, which the suite's limiter check found)
+        for _ in range(MAX_BIN if limited else 0):
             lim = self._neighbour_min(pairs, new) + LIMIT_BINS
             capped = act & (new > lim)
             if not np.any(capped):
@@ -131,15 +139,19 @@ class Timeline:
             new[capped] = lim[capped]
         b = new[act]
         L = np.left_shift(np.int64(1), b)
+        elapsed = (T - self.t0[act]) * self.unit  # the step just ended (0 at the interval's start)
         self.t0[act], self.t1[act] = T, T + L
         half = 0.5 * L * self.unit
         self.v_half[act] = s.v[act] + half[:, None] * d.a[act]
         self.Q_half[act] = self._Q(s)[act] + half * self._dQ(d)[act]
         self.h0[act], self.rho0[act] = s.h[act], s.rho[act]
+        if not spread:  # d ln f / dt over the step just ended (none known at the interval's start)
+            self.lnf_rate[act] = np.log(s.f[act] / self.f0[act]) / elapsed
+        self.f0[act] = s.f[act]
         with np.errstate(divide="ignore", invalid="ignore"):
             adiabatic = d.du_dt[act] - d.du_dt_visc[act]
             self.lnrho_rate[act] = np.where(s.P[act] > 0, s.rho[act] * adiabatic / s.P[act], 0.0)
-        if not spread and limited:
+        if not spread and limited and sim.config.fault != "limiter_asleep":
             self._wake(act, new)
 
     def _wake(self, act, new):
@@ -184,9 +196,14 @@ class Timeline:
         Q = self.Q_half + since_mid * self._dQ(d)
         since = t_next - (self.t_a + self.t0 * self.unit)
         growth = np.clip(since * self.lnrho_rate, -0.5, 0.5)
+        if cfg.fault == "prediction_sign":
+            growth = -growth
         s.rho = np.where(act, s.rho, self.rho0 * np.exp(growth))
         if not cfg.fixed_h:
             s.h = self.h0 * np.exp(-growth / s.dim)
+        # the grad-h factor f too: held at its last value it puts a first-order error into
+        # the active neighbours' forces (energy error order 1.4 in dt; 2.1 with f predicted)
+        s.f = np.where(act, s.f, self.f0 * np.exp(np.clip(since * self.lnf_rate, -0.5, 0.5)))
         self._set_Q(s, Q)
         sim._eos(s)
         # the active particles: density, forces, the step's last half-kick

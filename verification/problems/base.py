@@ -25,13 +25,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from verification.checks.timesteps import LIMITER_BOUND
 from verification.checks.verdict import Band, Check, RowVerdict, combine, fit_order, local_orders
 
 __all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Problem", "REGISTRY", "register", "unregister", "parameter",
            "given_vector", "finest_with",
            "MOMENTUM_TOL", "INDIVIDUAL_MOMENTUM_TOL", "REST_TOL"]
 
-VERSION = 12  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list)
+VERSION = 13  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list; 13: the grad-h factor predicted, the limiter watched)
 
 MOMENTUM_TOL = 1e-10     # round-off accumulated over up to ~1e4 steps
 # individual time steps: a pair's kicks act on its two particles at different times, so
@@ -57,6 +58,25 @@ class RunSpec:
 
     def describe(self) -> str:
         return f"{self.problem}[{self.label}] n={self.resolution:g}"
+
+
+def _config(run) -> dict:
+    """A result's configuration as a dict."""
+    return dict(map(tuple, run.get("spec", {}).get("config", ())))
+
+
+def _global_twin(run, by_label):
+    """The run of another row at the same resolution whose configuration is ``run``'s
+    without the time-step choices (its global-step twin), or None. A negative control's
+    ``fault`` is one of them: a seeded bug is judged against the correct global run."""
+    ignored = ("timesteps", "timestep_limiter", "fault")
+    want = {k: v for k, v in _config(run).items() if k not in ignored}
+    for runs in by_label.values():
+        for g in runs:
+            if ("errors" in g and g.get("resolution") == run.get("resolution") and _config(g) == want
+                    and dict(g.get("spec", {}).get("params", ())) == dict(run.get("spec", {}).get("params", ()))):
+                return g
+    return None
 
 
 def spec(problem, scene, label="default", config=None, **params) -> RunSpec:
@@ -98,6 +118,7 @@ class Problem:
     other_codes: tuple = ()   # (code, particles, L1 rho) measured in the same set-up
     findings: dict = {}       # label -> the measured reason printed under that failing row
     ranked: str | None = None  # the error key configurations are ranked by (multi-D tables)
+    individual_energy_factor: float | None = None  # individual steps: energy error at most this x global's
     cost_exponent = 1.0       # run time ~ resolution ** this, for scheduling the longest first
     full_only = False         # in the full tier, or when asked for
     has_profile = True        # runs carry a profile and L1s against the exact one
@@ -175,7 +196,55 @@ class Problem:
                                         f"L1 rho {mine:.2e} against {code}'s {l1:.1e} in the same setup (<= 2x)",
                                         mine))
         checks += self.extra_checks(label, runs, by_label or {label: runs})
+        checks += self._individual_step_checks(label, ok, by_label or {label: runs})
         return RowVerdict(self.name, label, combine(checks), checks, orders)
+
+    def _individual_step_checks(self, label, ok, by_label) -> list:
+        """A row run with the reference's individual time steps, judged beyond momentum:
+
+        * **the limiter**: when a particle starts a step of length ``L`` every neighbour has
+          less than ``2^(k+1) L`` of its own still to go (Saitoh & Makino 2009's rule with
+          ``k = 2``, see :mod:`verification.checks.timesteps`), watched after every sub-step;
+        * **agreement with the global-step run** at the same resolution (the row whose
+          configuration is this one's without ``timesteps``): both integrate the same
+          semi-discrete equations, so they may differ only by the time integration's error.
+          Bound: ``|L1 - L1_global| <= ((n_k+1 / n_k)^0.2 - 1) L1_global``, ``n_k+1 / n_k``
+          the row's smallest ladder ratio: a smaller difference moves no local order by
+          more than 0.2, the verdict's own tolerance of an order (5.9% for a ladder
+          24-32-48, 14.9% for one doubling n);
+        * **energy** (problems with :attr:`individual_energy_factor`: blasts into cold gas,
+          where the limiter matters): the energy error at most that factor times the
+          global-step run's."""
+        if not ok or _config(ok[0]).get("timesteps") != "individual":
+            return []
+        out = []
+        for r in ok:
+            ratio, n = r.get("limiter_ratio"), self.resolution_text(r["resolution"])
+            if ratio is not None:
+                out.append(Check(f"limiter {n}", "pass" if ratio < LIMITER_BOUND else "fail",
+                                 f"a neighbour still had {ratio:.3g} times the step of a particle starting one "
+                                 f"(Saitoh & Makino 2009: below {LIMITER_BOUND:g})", ratio))
+        res = sorted(r["resolution"] for r in ok)
+        step = min((b / a for a, b in zip(res, res[1:]) if b > a), default=2.0)
+        bound = step**0.2 - 1.0
+        for r in ok:
+            twin = _global_twin(r, by_label)
+            if twin is None:
+                continue
+            n = self.resolution_text(r["resolution"])
+            mine, theirs = r["errors"].get("l1_rho"), twin["errors"].get("l1_rho")
+            if mine is not None and theirs:
+                diff = abs(mine - theirs) / theirs
+                out.append(Check(f"individual vs global {n}", "pass" if diff <= bound else "fail",
+                                 f"L1 rho {mine:.4e} against the global-step run's {theirs:.4e}: {diff:.1%} apart "
+                                 f"(<= {bound:.1%}, which moves no order by more than 0.2)", diff))
+            factor = self.individual_energy_factor
+            e, e_g = r.get("conservation", {}).get("energy"), twin.get("conservation", {}).get("energy")
+            if factor is not None and e is not None and e_g:
+                out.append(Check(f"energy vs global {n}", "pass" if e <= factor * e_g else "fail",
+                                 f"energy error {e:.2e}, {e / e_g:.2f} times the global-step run's {e_g:.2e} "
+                                 f"(<= {factor:g}; without the limiter ~100x)", e / e_g))
+        return out
 
     def _order_checks(self, ok, checks) -> dict:
         band, orders = self.band, {}

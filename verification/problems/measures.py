@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["e0_of_simulation", "e0_through_adapter", "e0_stats", "at_times", "Sampler"]
+__all__ = ["e0_of_simulation", "e0_through_adapter", "e0_stats", "at_times", "Sampler", "LimiterWatch"]
 
 
 def e0_stats(a, rho, h_support, P):
@@ -71,3 +71,26 @@ class Sampler:
                 self.values.append(float(np.exp((1 - w) * np.log(v0) + w * np.log(val))) if v0 > 0 and val > 0
                                    else (1 - w) * v0 + w * val)
         self.last = (t, val)
+
+
+class LimiterWatch:
+    """The time-step limiter watched through a reference run with individual steps: after
+    every sub-step, :func:`verification.checks.timesteps.limiter_ratio` of the particles
+    that just started a step, over the pairs the sub-step summed (those touching the
+    active particles, so the watch costs what the sub-step's own work does)."""
+
+    def __init__(self):
+        self.worst, self.substeps = 0.0, 0
+
+    def observe(self, state, sim=None):
+        from verification.checks.timesteps import limiter_ratio
+
+        line = getattr(sim, "timeline", None)
+        if line is None or sim._pairs is None or line.done:
+            return
+        self.substeps += 1
+        pairs, parent = sim._pairs.compact(), sim._cache.ext.parent
+        self.worst = max(self.worst, limiter_ratio(line.T, line.t0, line.t1, parent[pairs.i], parent[pairs.j]))
+
+    def result(self) -> dict:
+        return {"limiter_ratio": self.worst} if self.substeps else {}

@@ -41,6 +41,10 @@ class SedovFamily(Problem):
     band = SHOCK
     min_supports = 8.0
     resolved = "the shock radius"
+    # a blast into cold gas with individual steps: the limiter's test (Saitoh & Makino 2009).
+    # Measured with it 1.4-2.7 times the global-step run's energy error (2-D n = 24-48,
+    # 3-D 16-24); without it 76-760 times
+    individual_energy_factor = 5.0
     options = {"energy": "sedov blast energy, Kamm & Timmes convention (default: the file's total energy less the ambient thermal energy)",
                "rho0": "ambient density (default: from the file)",
                "p0": "ambient pressure (default: from the file)",
@@ -158,7 +162,10 @@ class SedovDt(SedovFamily):
     dim = 2
     title = "Sedov-Taylor blast, 2-D, n = 24: energy error against the time step (CFL 0.1, 0.05, 0.025)"
     literature = ("the leapfrog's energy error falls as dt^2 (the order shown is the order in dt); entropy and "
-                  "thermal-energy formulations both. CFL 0.3 is pre-asymptotic for the thermal-energy formulation "
+                  "thermal-energy formulations both, and individual time steps too, where the inactive "
+                  "neighbours' density, h and grad-h factor are predicted to second order (an error there is "
+                  "first order: the grad-h factor held fixed gave order 1.4, a density predicted with the wrong "
+                  "sign 1.0). CFL 0.3 is pre-asymptotic for the thermal-energy formulation "
                   "(measured local orders 0.9, 1.6, 1.8, 1.9 from CFL 0.3 to 0.019), hence the ladder 0.1-0.025")
     band = LEAPFROG
     min_supports = None
@@ -169,7 +176,7 @@ class SedovDt(SedovFamily):
 
         return [RunSpec(self.name, self.scene, (("dim", 2), ("n", 24)),
                         tuple(sorted({**CONFIGS[label], "cfl": cfl}.items())), label, 1.0 / cfl)
-                for label in ("default", "energy") for cfl in (0.1, 0.05, 0.025)]
+                for label in ("default", "energy", "individual") for cfl in (0.1, 0.05, 0.025)]
 
     def value(self, run, q):
         return run.get("conservation", {}).get("energy") if q == "energy" else super().value(run, q)

@@ -26,6 +26,7 @@ import numpy as np
 from verification import problems
 from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.problems.base import RunSpec, spec
+from verification.problems.measures import LimiterWatch
 from verification.problems.shared import ADAPTER_LABELS
 
 __all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "execute", "run_suite", "ExternalCode"]
@@ -64,10 +65,17 @@ def adapter_study(tier="quick", problem_names=None) -> list[RunSpec]:
 def _run_reference(problem, scene, cfg):
     from reference import runner
 
-    mon = problem.monitor(scene)
-    res = runner.run_scene(scene, cfg, monitor=None if mon is None else (lambda sim: mon.observe(sim.state, sim)))
-    extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations,
-             **({} if mon is None else mon.result())}
+    # the problem's own measures, and with individual steps the limiter watched
+    monitors = [m for m in (problem.monitor(scene), LimiterWatch() if cfg.timesteps == "individual" else None) if m]
+
+    def observe(sim):
+        for m in monitors:
+            m.observe(sim.state, sim)
+
+    res = runner.run_scene(scene, cfg, monitor=observe if monitors else None)
+    extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations}
+    for m in monitors:
+        extra.update(m.result())
     lattice = None if problem.has_profile else problem.lattice_errors(scene, res.state, simulation=res.simulation)
     return res.state, res.record, res.steps, res.wall_s, extra, lattice, float(res.simulation.kernel.eta)
 
