@@ -23,13 +23,20 @@
 * :data:`signal_gamma` -- the signal speed (so the time step and the viscosity) from the
   sound speed of gamma = 5/3 whatever the gas's: conserves everything, invisible at
   gamma = 5/3; caught by the ``signal_speed`` property.
+* :data:`step_sound_speed` -- the reference's own ``step`` taking ``cfl H / c`` (the sound
+  speed alone, not the signal speed): about twice the declared Courant step; caught by
+  ``step_timestep`` only (its derivatives are right).
+* :data:`step_first_order` -- the reference's own ``step`` as kick-then-drift with the old
+  acceleration (symplectic Euler): caught by ``step_energy_convergence`` and
+  ``step_reversibility`` only.
 
 Use them as ``--adapter verification.broken:no_grad_h``.
 """
-from verification.adapters.protocol import ReferenceCode
+from verification.adapters.protocol import ReferenceCode, ReferenceStepper
 
 __all__ = ["no_grad_h", "asymmetric_force", "mass_slip", "receding_viscosity", "entropy_from_total",
-           "switch_inverted", "viscosity_ignored", "absolute_velocity", "signal_gamma"]
+           "switch_inverted", "viscosity_ignored", "absolute_velocity", "signal_gamma", "step_sound_speed",
+           "step_first_order"]
 
 
 def no_grad_h():
@@ -87,3 +94,11 @@ def absolute_velocity():
 
 def signal_gamma():
     return _faulty("signal_gamma")
+
+
+def step_sound_speed():
+    return ReferenceStepper(step_fault="sound_speed_step")
+
+
+def step_first_order():
+    return ReferenceStepper(step_fault="first_order")

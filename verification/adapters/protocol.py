@@ -48,8 +48,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-__all__ = ["SPHCode", "Derivatives", "StepResult", "ReferenceCode", "ReferenceNumba", "load_adapter", "call_derivatives",
-           "AdapterError"]
+__all__ = ["SPHCode", "Derivatives", "StepResult", "ReferenceCode", "ReferenceNumba", "ReferenceStepper",
+           "ReferenceIndividual", "load_adapter", "call_derivatives", "call_step", "AdapterError"]
 
 
 class AdapterError(RuntimeError):
@@ -118,6 +118,37 @@ def call_derivatives(code, x, v, m, Q, h, box, *, gamma, viscous, formulation="e
     return Derivatives(v_sig=v_sig, **out)
 
 
+def call_step(code, x, v, m, Q, h, box, *, gamma, viscous, t, dt_max, formulation="entropy") -> StepResult:
+    """``code.step`` with its result checked: ``x``, ``v``, ``A``, ``h``, ``rho`` of the
+    right shapes and finite, ``rho > 0``, and ``0 < dt <= dt_max``. Raises
+    :class:`AdapterError` (one line naming the code) otherwise."""
+    name = getattr(code, "name", type(code).__name__)
+    kw = {"gamma": gamma, "viscous": viscous, "t": t, "dt_max": dt_max}
+    if formulation != "entropy":
+        kw["formulation"] = formulation
+    try:
+        out = code.step(x, v, m, Q, h, box, **kw)
+    except Exception as exc:
+        raise AdapterError(f"{name}: step() raised {_one_line(exc)}") from None
+    n, dim = np.shape(x)
+    shapes = {"x": (n, dim), "v": (n, dim), "A": (n,), "h": (n,), "rho": (n,)}
+    got = {}
+    for key, shape in shapes.items():
+        try:
+            arr = np.asarray(getattr(out, key, None), dtype=float)
+        except (TypeError, ValueError):
+            raise AdapterError(f"{name}: step() returned a non-numeric {key}") from None
+        if arr.shape != shape or not np.all(np.isfinite(arr)):
+            raise AdapterError(f"{name}: step() returned {key} of shape {arr.shape} (expected {shape}) or not finite")
+        got[key] = arr
+    dt = getattr(out, "dt", None)
+    if not (isinstance(dt, (int, float, np.floating)) and 0 < float(dt) <= float(dt_max) * (1 + 1e-12)):
+        raise AdapterError(f"{name}: step() returned dt = {dt!r} (must be in (0, {dt_max:.6g}])")
+    if not np.all(got["rho"] > 0):
+        raise AdapterError(f"{name}: step() returned non-positive densities")
+    return StepResult(dt=float(dt), **got)
+
+
 @runtime_checkable
 class SPHCode(Protocol):
     name: str
@@ -159,7 +190,7 @@ class ReferenceCode:
 
         return get_kernel(self.kernel, dim).eta if self.eta is None else self.eta
 
-    def derivatives(self, x, v, m, A, h, box, *, gamma, viscous, formulation="entropy"):
+    def _simulation(self, x, v, m, A, h, box, gamma, viscous, formulation, **config):
         from reference.domain import Domain
         from reference.simulation import Config, Simulation
         from reference.viscosity import Viscosity
@@ -174,11 +205,73 @@ class ReferenceCode:
             dom = Domain((0.0,) * dim, tuple(float(b) for b in box), ("periodic",) * dim)
         cfg = Config(kernel=self.kernel, eta=self.eta, h_tolerance=self.h_tolerance, formulation=formulation,
                      viscosity=Viscosity(form=self.viscosity, switch=self.switch) if viscous else None,
-                     grad_h=self.grad_h, antisymmetric=self.antisymmetric, fault=self.fault, backend=self.backend)
+                     grad_h=self.grad_h, antisymmetric=self.antisymmetric, fault=self.fault, backend=self.backend,
+                     **config)
         state = {"A": A} if formulation == "entropy" else {"u": A}  # the energy formulation is given u
-        sim = Simulation(dom, x, v, m, h, gamma, cfg, **state)
+        return Simulation(dom, x, v, m, h, gamma, cfg, **state)
+
+    def derivatives(self, x, v, m, A, h, box, *, gamma, viscous, formulation="entropy"):
+        sim = self._simulation(x, v, m, A, h, box, gamma, viscous, formulation)
         s, d = sim.state, sim.derivs
         return Derivatives(rho=s.rho, h=s.h, a=d.a, du_dt=d.du_dt, dA_dt=d.dA_dt, v_sig=d.v_sig)
+
+
+STEP_FAULTS = (None, "sound_speed_step", "first_order")
+
+
+class ReferenceStepper(ReferenceCode):
+    """The reference with its own time integration behind ``step`` (global steps: one
+    kick-drift-kick of ``min(cfl H / v_sig, dt_max)``; individual steps: the whole
+    interval ``dt_max`` on the power-of-two timeline with the limiter), so the integration
+    properties judge the reference's integrator as any code's. ``cfl`` is declared in the
+    protocol's convention, ``dt <= cfl H_i / v_sig,i`` with ``H`` the support radius.
+    ``step_fault`` seeds a negative control: ``sound_speed_step`` (the step from the sound
+    speed alone, ``cfl H / c``: about twice the declared Courant step) or ``first_order``
+    (kick then drift with the old acceleration, symplectic Euler)."""
+
+    def __init__(self, timesteps="global", cfl=0.25, step_fault=None, **kw):
+        super().__init__(**kw)
+        if timesteps not in ("global", "individual"):
+            raise ValueError(f"timesteps must be 'global' or 'individual', got {timesteps!r}")
+        if step_fault not in STEP_FAULTS:
+            raise ValueError(f"unknown step fault {step_fault!r}")
+        self.timesteps, self.cfl, self.step_fault = timesteps, float(cfl), step_fault
+        self.name += f" with its {timesteps} steps" + (f" (broken: {step_fault})" if step_fault else "")
+
+    def step(self, x, v, m, A, h, box, *, gamma, viscous, t, dt_max, formulation="entropy"):
+        sim = self._simulation(x, v, m, A, h, box, gamma, viscous, formulation, cfl=self.cfl,
+                               timesteps=self.timesteps)
+        sim.state.t = float(t)
+        if self.timesteps == "individual":
+            if not math.isfinite(dt_max):
+                raise ValueError("individual steps advance a whole interval: dt_max must be finite")
+            sim.run(float(t) + float(dt_max))
+            dt = float(dt_max)
+        elif self.step_fault == "first_order":
+            s, d = sim.state, sim.derivs
+            dt = min(sim.timestep(), float(dt_max))
+            s.v = s.v + dt * d.a
+            s.x = s.x + dt * s.v
+            if formulation == "energy":
+                s.u = s.u + dt * d.du_dt
+            if sim.domain.any_periodic:
+                sim.domain.wrap(s.x)
+            sim.evaluate(s)
+        else:
+            own = (self.cfl * float(np.min(sim.state.h / sim.state.c)) if self.step_fault == "sound_speed_step"
+                   else sim.timestep())
+            dt = min(own, float(dt_max))
+            sim.step(dt)
+        s = sim.state
+        Q = s.u if formulation == "energy" else s.A
+        return StepResult(x=s.x, v=s.v, A=Q, h=s.h, rho=s.rho, dt=dt)
+
+
+def ReferenceIndividual(**kw):
+    """The reference with individual time steps behind ``step`` (a whole interval a call)."""
+    code = ReferenceStepper(timesteps="individual", **kw)
+    code.individual_steps = True
+    return code
 
 
 def ReferenceNumba(**kw):

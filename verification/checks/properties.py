@@ -26,6 +26,10 @@ the time integration (a kick-drift-kick driver around ``derivatives``)
     * ``energy_convergence``: the energy error falls at second order in the step
     * ``reversibility``: run, flip velocities, run back: positions return to 1e-10
       (entropy formulation); the return error falls as dt^3 (energy formulation)
+the code's own time integration (adapters with ``step``; not applicable otherwise)
+    * ``step_energy_convergence``, ``step_reversibility``: the two above through ``step``
+    * ``step_timestep``: every step within the declared ``cfl H / v_sig`` with ``v_sig``
+      recomputed from the EOS (at gamma 1.4, 5/3 and 2), and stable there
 
 :func:`check_all` runs them with hypothesis; a failure reports the smallest failing
 system hypothesis finds (``hypothesis.find`` shrinks it).
@@ -41,7 +45,7 @@ from hypothesis import HealthCheck, Phase, find, settings
 from hypothesis import strategies as st
 from hypothesis.errors import NoSuchExample
 
-from verification.adapters.protocol import AdapterError, call_derivatives
+from verification.adapters.protocol import AdapterError, call_derivatives, call_step
 
 __all__ = ["System", "systems", "PROPERTIES", "INTEGRATION_PROPERTIES", "check_property", "check_all", "PROFILES"]
 
@@ -493,17 +497,61 @@ def _subsonic(s, mach=0.3):
                   s.formulation)
 
 
-def prop_energy_convergence(code, s):
+def _stepped(code, s, dt, steps, x=None, v=None, energies=None, Q=None, return_Q=False):
+    """:func:`kdk`'s counterpart through the code's own ``step``: ``steps`` calls with
+    ``dt_max = dt`` (inviscid), the total energy after each appended to ``energies``.
+    Raises :class:`_OwnStepShorter` when the code takes a shorter step than ``dt``."""
+    x = s.x.copy() if x is None else x.copy()
+    v = s.v.copy() if v is None else v.copy()
+    Q = s.A.copy() if Q is None else Q.copy()
+    h, t = s.h.copy(), 0.0
+    for _ in range(steps):
+        out = call_step(code, x, v, s.m, Q, h, s.box, gamma=s.gamma, viscous=False, t=t, dt_max=dt,
+                        formulation=s.formulation)
+        if out.dt < dt * (1 - 1e-9):
+            raise _OwnStepShorter(out.dt)
+        x, v, Q, h, t = out.x, out.v, out.A, out.h, t + out.dt
+        if energies is not None:
+            u = Q if s.formulation == "energy" else Q * out.rho ** (s.gamma - 1.0) / (s.gamma - 1.0)
+            energies.append(0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * u))
+    return (x, v, Q) if return_Q else (x, v)
+
+
+class _OwnStepShorter(Exception):
+    """The code's own step was shorter than the ``dt_max`` a property needs to bind."""
+
+
+def _has_step(code) -> bool:
+    return callable(getattr(code, "step", None))
+
+
+def _own_step(code, s, integrate) -> float:
+    """Half the code's own first step from ``s``, in sound-crossing times of a spacing (so a
+    ladder of steps below it binds as the state evolves), or infinity under the harness's
+    driver and for a code whose ``step`` advances whole intervals of individual steps."""
+    if integrate is not _stepped or getattr(code, "individual_steps", False):
+        return math.inf
+    out = call_step(code, s.x, s.v, s.m, s.A, s.h, s.box, gamma=s.gamma, viscous=False, t=0.0, dt_max=math.inf,
+                    formulation=s.formulation)
+    return 0.5 * out.dt / _sound_time(s)
+
+
+def _energy_order(code, s, integrate):
     """The largest energy error over a run of two sound-crossing times of a spacing
-    (subsonic), with 16, 32 and 64 steps: the fitted order must be >= 1.7 (leapfrog: 2)."""
+    (subsonic), with 16, 32 and 64 steps: the fitted order must be >= 1.7 (leapfrog: 2,
+    e.g. Springel 2005 sec. 3; the band of the suite's ``*_dt`` rows)."""
     s = _subsonic(s)
-    T = 2.0 * _sound_time(s)
+    T = min(2.0, 16 * _own_step(code, s, integrate)) * _sound_time(s)
     E0, _ = _energy(code, s, s.x, s.v, s.A)
     steps_list = (16, 32, 64)
     errs = []
     for steps in steps_list:
         E = []
-        kdk(code, s, T / steps, steps, energies=E)
+        try:
+            integrate(code, s, T / steps, steps, energies=E)
+        except _OwnStepShorter as exc:
+            return Outcome(True, 2.0, 1.7, f"not applicable: the code's own step ({exc.args[0]:.3g}) is below "
+                                            f"the {T / steps:.3g} the ladder needs")
         errs.append(float(np.max(np.abs(np.array(E) - E0))) / abs(E0))
     if errs[-1] < 1e-13:  # at round-off already
         return Outcome(True, 2.0, 1.7, f"errors {errs} at round-off")
@@ -513,7 +561,21 @@ def prop_energy_convergence(code, s):
                    + ", ".join(f"{e:.2e}" for e in errs) + ")")
 
 
-def prop_reversibility(code, s):
+def prop_energy_convergence(code, s):
+    """:func:`_energy_order` with the harness's kick-drift-kick around ``derivatives``."""
+    return _energy_order(code, s, kdk)
+
+
+def prop_step_energy_convergence(code, s):
+    """:func:`_energy_order` with the code's own ``step`` (``dt_max`` set to the ladder's
+    step, which must bind): a code whose integrator is first order (a kick and a drift with
+    the old acceleration, say) fails. Not applicable to a code without ``step``."""
+    if not _has_step(code):
+        return Outcome(True, 2.0, 1.7, "not applicable (the code has no step())")
+    return _energy_order(code, s, _stepped)
+
+
+def _return_error(code, s, integrate):
     """Integrate forward, flip the velocities, integrate back: the start is recovered.
     Entropy formulation without viscosity: the forces depend on positions (and A, fixed)
     alone and kick-drift-kick is exactly reversible, so to round-off. Energy formulation:
@@ -526,25 +588,96 @@ def prop_reversibility(code, s):
     dx = (1.0 / s.x.shape[0]) ** (1.0 / s.dim)
 
     def back_error(dt, steps):
-        x1, v1, Q1 = kdk(code, s, dt, steps, return_Q=True)
-        x2, _ = kdk(code, s, dt, steps, x=x1, v=-v1, Q=Q1)  # back from where the forward run ended
+        x1, v1, Q1 = integrate(code, s, dt, steps, return_Q=True)
+        x2, _ = integrate(code, s, dt, steps, x=x1, v=-v1, Q=Q1)  # back from where the forward run ended
         d = x2 - s.x
         if s.box is not None:
             d -= s.box * np.rint(d / s.box)
         return float(np.abs(d).max() / dx)
 
-    dt = 0.2 * _sound_time(s)
-    e1 = back_error(dt, 10)
-    if s.formulation != "energy":
-        return Outcome(e1 <= 1e-10, e1, 1e-10, "max |x_back - x_start| / spacing")
-    e2 = back_error(0.5 * dt, 20)
+    dt = min(0.2, _own_step(code, s, integrate)) * _sound_time(s)
+    try:
+        e1 = back_error(dt, 10)
+        if s.formulation != "energy":
+            return Outcome(e1 <= 1e-10, e1, 1e-10, "max |x_back - x_start| / spacing")
+        e2 = back_error(0.5 * dt, 20)
+    except _OwnStepShorter as exc:
+        return Outcome(True, 0.0, 1e-10, f"not applicable: the code's own step ({exc.args[0]:.3g}) is below {dt:.3g}")
     if e1 <= 1e-10:
         return Outcome(True, e1, 1e-10, "max |x_back - x_start| / spacing")
     order = math.log2(e1 / max(e2, 1e-300))
     return Outcome(order >= 2.5, order, 2.5, "order of the return error in dt (energy formulation; 3 expected)")
 
 
-INTEGRATION_PROPERTIES = {"energy_convergence": prop_energy_convergence, "reversibility": prop_reversibility}
+def prop_reversibility(code, s):
+    """:func:`_return_error` with the harness's kick-drift-kick."""
+    return _return_error(code, s, kdk)
+
+
+def prop_step_reversibility(code, s):
+    """:func:`_return_error` with the code's own ``step``. Not applicable without one, or
+    to individual time steps (``individual_steps = True``), which are not time-symmetric:
+    each step's bin is chosen from the state at its start, so the run back takes other
+    steps than the run forth (the reference's return error: ~1e-3 of a spacing)."""
+    if not _has_step(code) or getattr(code, "individual_steps", False):
+        return Outcome(True, 0.0, 1e-10, "not applicable (no step(), or individual steps: not time-symmetric)")
+    return _return_error(code, s, _stepped)
+
+
+STABLE_ENERGY = 1e-2
+STABLE_STEPS = 20
+STABLE_MACH = 0.1  # slow enough that no inviscid particles cross in 20 steps
+
+
+def prop_step_timestep(code, s):
+    """The code's own time step is the Courant step it declares, and stable there: from a
+    subsonic state, at each adiabatic index of 1.4, 5/3 and 2 (a sound speed of the wrong
+    index shows at one of them), every step taken satisfies ``dt <= cfl H_i / v_sig,i``
+    with ``H`` the support radius, ``cfl`` the code's declared ``cfl`` and ``v_sig,i =
+    max_j (c_i + c_j)`` over the gather neighbours, recomputed by the harness from the
+    code's densities and the EOS (``c = sqrt(gamma P / rho)``; an approaching pair only
+    raises a code's ``v_sig``, so this is a lower bound and the bound on ``dt`` an upper
+    one); and over 20 steps with ``dt_max`` unbounded (Mach 0.1, a periodic box) the state stays finite and the
+    energy error below 1e-2. Not applicable without ``step``, or to a code whose ``step``
+    advances a whole interval of individual steps (``individual_steps = True``: the
+    suite's limiter check judges those)."""
+    if not _has_step(code) or getattr(code, "individual_steps", False):
+        return Outcome(True, 0.0, 1.0, "not applicable (no step(), or one advancing a whole interval)")
+    cfl = getattr(code, "cfl", None)
+    k = float(getattr(code, "h_to_support", 1.0) or 1.0)
+    worst, what = 0.0, ""
+    for gamma in sorted({float(s.gamma), 1.4, 2.0}):
+        sys_ = _subsonic(System(s.x, s.v, s.m, s.A, s.h, s.box, gamma, False, s.note, s.formulation), STABLE_MACH)
+        x, v, Q, h, t = sys_.x.copy(), sys_.v.copy(), sys_.A.copy(), sys_.h.copy(), 0.0
+        E0, _ = _energy(code, sys_, x, v, Q)
+        for step in range(STABLE_STEPS):
+            d = _derivs(code, sys_, x=x, v=v, Q=Q)
+            if cfl is not None:
+                at = System(x, v, sys_.m, Q, h, sys_.box, gamma, False, sys_.note, sys_.formulation)
+                lower, _ = _signal_bracket(code, at, d, _sound_speeds(at, d))
+                allowed = float(cfl) * float(np.min(np.asarray(d.h, float) * k / lower))
+            out = call_step(code, x, v, sys_.m, Q, h, sys_.box, gamma=gamma, viscous=False, t=t, dt_max=math.inf,
+                            formulation=sys_.formulation)
+            if cfl is not None and out.dt / allowed - 1.0 > worst:
+                worst, what = out.dt / allowed - 1.0, (f"step {step + 1} at gamma {gamma:.4g}: dt {out.dt:.4g} against "
+                                                        f"cfl H / v_sig = {allowed:.4g}")
+            x, v, Q, h, t = out.x, out.v, out.A, out.h, t + out.dt
+        u = Q if sys_.formulation == "energy" else Q * out.rho ** (gamma - 1.0) / (gamma - 1.0)
+        E = 0.5 * np.sum(sys_.m[:, None] * v * v) + np.sum(sys_.m * u)
+        drift = abs(E - E0) / abs(E0)
+        if not drift <= STABLE_ENERGY:
+            return Outcome(False, float(drift), STABLE_ENERGY,
+                           f"unstable at its own step: energy error {drift:.3e} after {STABLE_STEPS} steps at gamma "
+                           f"{gamma:.4g} (must stay below {STABLE_ENERGY:g})")
+    if cfl is None:
+        return Outcome(True, 0.0, 1e-9, f"stable over {STABLE_STEPS} steps (no cfl declared: the step not bounded)")
+    return Outcome(worst <= 1e-9, worst, 1e-9, "dt / (cfl min H / v_sig) - 1 (the step beyond the declared Courant "
+                                                 f"step; worst {what or 'none'})")
+
+
+INTEGRATION_PROPERTIES = {"energy_convergence": prop_energy_convergence, "reversibility": prop_reversibility,
+                          "step_energy_convergence": prop_step_energy_convergence,
+                          "step_reversibility": prop_step_reversibility, "step_timestep": prop_step_timestep}
 
 
 @dataclass
@@ -586,6 +719,8 @@ def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic
         viscous = False
     if name == "angular_momentum":
         periodic = False  # conserved only in an open domain
+    if name == "step_timestep":
+        periodic = True  # an open system's edge expands at the sound speed: its h grows without bound
     base = systems(dim=dim, periodic=periodic, viscous=viscous)
     strategy = base.map(lambda sys_: _with_formulation(sys_, formulation))
     seen = {"n": 0, "worst": 0.0, "tol": None, "msg": "", "error": None}
@@ -602,7 +737,7 @@ def check_property(code, name, dim, *, profile="ci", max_examples=None, periodic
         if out.message.startswith("order"):  # a rate: the worst is the lowest
             seen["worst"] = min(seen["worst"], out.value) if seen.get("rate") else out.value
             seen["rate"] = True
-        elif name not in ("positive_density", "energy_convergence"):
+        elif name not in ("positive_density", "energy_convergence", "step_energy_convergence"):
             seen["worst"] = max(seen["worst"], out.value)
         return not out.ok
 
