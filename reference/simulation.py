@@ -8,6 +8,7 @@ neighbour list is reused while no particle has moved more than the skin allows.
 """
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -26,6 +27,7 @@ __all__ = ["Config", "State", "Simulation", "SimulationError", "RunResult"]
 
 FORMULATIONS = ("entropy", "energy")
 TIMESTEPS = ("global", "individual")
+KERNEL_FAULTS = ("kernel_norm",)  # negative control: the kernel's normalisation 5% high
 
 
 class SimulationError(RuntimeError):
@@ -47,7 +49,7 @@ class Config:
     fixed_h: bool = False
     grad_h: bool = True          # negative control when False (f_i = 1)
     antisymmetric: bool = True   # negative control when False
-    fault: str | None = None     # negative controls only: reference.forces.FAULTS, reference.timebins.TIMELINE_FAULTS
+    fault: str | None = None     # negative controls only: forces.FAULTS, timebins.TIMELINE_FAULTS, KERNEL_FAULTS
     backend: str = "auto"        # pair sums: "numpy" (the reference), "numba" (compiled), "auto"
     predict_h: bool = True       # start each step's h iteration from the continuity equation's h
     timesteps: str = "global"    # "global": one step for all; "individual": power-of-two bins (reference.timebins)
@@ -67,7 +69,7 @@ class Config:
             raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
         if not (self.conduction >= 0 and math.isfinite(self.conduction)):
             raise ValueError(f"conduction (alpha_u) must be a finite number >= 0, got {self.conduction}")
-        if self.fault not in FAULTS + TIMELINE_FAULTS:
+        if self.fault not in FAULTS + TIMELINE_FAULTS + KERNEL_FAULTS:
             raise ValueError(f"unknown fault {self.fault!r}")
         if self.timesteps not in TIMESTEPS:
             raise ValueError(f"timesteps must be 'global' or 'individual', got {self.timesteps!r}")
@@ -158,6 +160,9 @@ class Simulation:
         self.config = config
         self.gamma = float(gamma)
         self.kernel = get_kernel(config.kernel, dim)
+        if config.fault == "kernel_norm":  # negative control: every density 5% high, forces derived from them
+            self.kernel = copy.copy(self.kernel)
+            object.__setattr__(self.kernel, "sigma", 1.05 * self.kernel.sigma)
         from . import fast
 
         self.backend = fast.resolve(config.backend)
@@ -259,7 +264,7 @@ class Simulation:
         new = compute_derivatives(self.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
                                   antisymmetric=self.config.antisymmetric,
-                                  fault=None if self.config.fault in TIMELINE_FAULTS else self.config.fault,
+                                  fault=self.config.fault if self.config.fault in FAULTS else None,
                                   backend=self.backend, conduction=self.config.conduction, u=s.u)
         if active is None:
             return new

@@ -29,6 +29,10 @@
 * :data:`step_first_order` -- the reference's own ``step`` as kick-then-drift with the old
   acceleration (symplectic Euler): caught by ``step_energy_convergence`` and
   ``step_reversibility`` only.
+* :data:`kernel_misnormalised` -- the kernel's normalisation 5% high, every density with
+  it, the forces derived from those densities (so conserving, invariant and variational
+  for its own kernel), declaring no kernel as a foreign code may: caught by the
+  consistency study's density bias only.
 
 Use them as ``--adapter verification.broken:no_grad_h``.
 """
@@ -36,7 +40,7 @@ from verification.adapters.protocol import ReferenceCode, ReferenceStepper
 
 __all__ = ["no_grad_h", "asymmetric_force", "mass_slip", "receding_viscosity", "entropy_from_total",
            "switch_inverted", "viscosity_ignored", "absolute_velocity", "signal_gamma", "step_sound_speed",
-           "step_first_order"]
+           "step_first_order", "kernel_misnormalised"]
 
 
 def no_grad_h():
@@ -102,3 +106,10 @@ def step_sound_speed():
 
 def step_first_order():
     return ReferenceStepper(step_fault="first_order")
+
+
+def kernel_misnormalised():
+    code = _faulty("kernel_norm")
+    code.kernel = None  # declares none, as an adapter for a foreign code may: no variational check
+    code.name = "broken: kernel normalised 5% high"
+    return code

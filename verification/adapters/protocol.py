@@ -173,7 +173,8 @@ class ReferenceCode:
                  grad_h=True, antisymmetric=True, fault=None, backend="numpy"):
         from reference.kernels import get_kernel
 
-        self.kernel = kernel
+        self.kernel = kernel  # what the adapter declares (a broken variant may declare none)
+        self._kernel = kernel
         self.eta = eta
         self.viscosity = viscosity
         self.switch = switch
@@ -188,7 +189,7 @@ class ReferenceCode:
     def effective_eta(self, dim):
         from reference.kernels import get_kernel
 
-        return get_kernel(self.kernel, dim).eta if self.eta is None else self.eta
+        return get_kernel(self._kernel, dim).eta if self.eta is None else self.eta
 
     def _simulation(self, x, v, m, A, h, box, gamma, viscous, formulation, **config):
         from reference.domain import Domain
@@ -203,7 +204,7 @@ class ReferenceCode:
             dom = Domain(tuple(lo), tuple(hi), ("open",) * dim)
         else:
             dom = Domain((0.0,) * dim, tuple(float(b) for b in box), ("periodic",) * dim)
-        cfg = Config(kernel=self.kernel, eta=self.eta, h_tolerance=self.h_tolerance, formulation=formulation,
+        cfg = Config(kernel=self._kernel, eta=self.eta, h_tolerance=self.h_tolerance, formulation=formulation,
                      viscosity=Viscosity(form=self.viscosity, switch=self.switch) if viscous else None,
                      grad_h=self.grad_h, antisymmetric=self.antisymmetric, fault=self.fault, backend=self.backend,
                      **config)

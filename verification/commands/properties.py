@@ -13,6 +13,10 @@ def add_parser(sub):
     p.add_argument("--profile", default="ci", choices=["ci", "thorough"])
     p.add_argument("--properties", default=None, help="comma-separated subset of the properties")
     p.add_argument("--no-variational", action="store_true", help="skip the mpmath variational check")
+    p.add_argument("--no-consistency", action="store_true",
+                   help="skip the consistency study of the density and acceleration (manufactured fields)")
+    p.add_argument("--report", default=None, metavar="DIR",
+                   help="also write DIR/index.md (every result, the consistency tables) and DIR/plots/consistency.png")
     visc = p.add_mutually_exclusive_group()
     visc.add_argument("--viscous", dest="viscous", action="store_const", const=True, default=None,
                       help="evaluate with artificial viscosity only (default: hypothesis draws both)")
@@ -87,10 +91,58 @@ def run(args):
             if not args.json:
                 print(f"  {d}-D {'variational':20s} {'pass' if v.passed else 'FAIL'}  "
                       f"(relative error {v.rel_error:.2e}, tolerance {v.tolerance:.0e})", flush=True)
+    studies = []
+    if not args.no_consistency:
+        from verification.checks.consistency import check_consistency
+
+        for d in dims:
+            try:
+                c = check_consistency(code, d, glass=args.report is not None)
+            except AdapterError as exc:
+                results.append({"name": "consistency", "dim": d, "passed": False, "examples": 1, "worst": None,
+                                "tolerance": None, "failing_example": None, "message": str(exc)})
+                if not args.json:
+                    print(f"  {d}-D {'consistency':20s} FAIL  ({exc})", flush=True)
+                continue
+            studies.append(c)
+            results.append({"name": "consistency", "dim": d, "passed": c.passed, "examples": len(c.points),
+                            "worst": None, "tolerance": None, "failing_example": None, "message": c.message,
+                            "points": [p.__dict__ for p in c.points]})
+            if not args.json:
+                print(f"  {d}-D {'consistency':20s} {'pass' if c.passed else 'FAIL'}  ({c.message})", flush=True)
     failed = [r for r in results if not r["passed"]]
+    if args.report is not None:
+        _write_report(args.report, code, args, results, studies)
     if args.json:
         print(dumps({"adapter": args.adapter, "name": code.name, "profile": args.profile, "results": results,
                      "passed": not failed}))
     else:
         print(f"{len(results) - len(failed)} of {len(results)} passed", flush=True)
     return 1 if failed else 0
+
+
+def _write_report(folder, code, args, results, studies):
+    """``index.md`` with every property's result and the consistency study, its figure."""
+    from pathlib import Path
+
+    from verification.output.jsonio import atomic_write_text, ensure_folder
+    from verification.studies.report import consistency_lines
+
+    out = Path(folder)
+    plots = ensure_folder(out / "plots")
+    failed = [r for r in results if not r["passed"]]
+    lines = [f"# Properties of {code.name}", "",
+             f"`sphverify properties --adapter {args.adapter} --dim {args.dim} --profile {args.profile} "
+             f"--report {folder}`: {len(results) - len(failed)} of {len(results)} passed.", "",
+             "| dimension | property | verdict | examples | worst | tolerance | message |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        worst = "-" if r.get("worst") is None else f"{r['worst']:.2e}"
+        tol = "-" if r.get("tolerance") is None else f"{r['tolerance']:.1e}"
+        msg = r.get("message", "") + (f"; smallest failing example: {r['failing_example']}"
+                                      if r.get("failing_example") else "")
+        lines.append(f"| {r['dim']}-D | {r['name']} | {'pass' if r['passed'] else '**FAIL**'} | {r['examples']} | "
+                     f"{worst} | {tol} | {msg.replace('|', chr(92) + '|')} |")
+    lines.append("")
+    if studies:
+        lines += consistency_lines(studies, {}, plots)
+    atomic_write_text(out / "index.md", "\n".join(lines) + "\n")

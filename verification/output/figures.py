@@ -10,7 +10,7 @@ from verification.checks.verdict import fit_order
 from verification.output.plotting import pyplot, save_png
 
 __all__ = ["plot_profiles", "plot_l1_convergence", "ladder_axis", "plot_work_precision", "plot_conservation",
-           "orders_of"]
+           "orders_of", "plot_consistency"]
 
 QUANTITY_NAMES = {"l1_rho": "L1 density error", "l1_u": "L1 velocity error"}
 
@@ -118,4 +118,33 @@ def plot_conservation(by, path):
     ax.grid(True, alpha=0.3)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, ncol=2)
+    save_png(fig, path)
+
+
+def plot_consistency(studies, path, title="consistency of the SPH estimates (manufactured fields)"):
+    """The density error (bias removed), the acceleration error and the density bias of
+    each study (``{label: [consistency.Point]}``) against resolution: lattice solid, glass
+    dashed, with slope 2 through each lattice's finest point."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.2), constrained_layout=True)
+    for k, (label, points) in enumerate(sorted(studies.items())):
+        for layout, style in (("lattice", "o-"), ("glass", "s--")):
+            pts = [p for p in points if p.layout == layout]
+            if not pts:
+                continue
+            n = np.array([p.n for p in pts], float)
+            for ax, key in zip(axes, ("rho_error", "acc_error", "bias")):
+                y = np.abs([getattr(p, key) for p in pts])
+                ax.loglog(n, np.maximum(y, 1e-17), style, color=f"C{k}", ms=4,
+                          label=f"{label} ({layout})" if key == "rho_error" else None)
+                if layout == "lattice" and key != "bias":
+                    ax.loglog(n, y[-1] * (n / n[-1]) ** -2.0, ":", color="0.6", lw=0.8)
+    for ax, name in zip(axes, ("density error, bias removed: rms(rho / (rho_exact (1 + bias)) - 1)",
+                               "acceleration error: rms|a - a_exact| / rms|a_exact|",
+                               "density bias |<rho> - 1| at uniform density")):
+        ax.set_xlabel("particles per unit length n")
+        ax.set_title(name, fontsize=8)
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].legend(fontsize=7)
+    fig.suptitle(f"{title}; dotted: slope 2", fontsize=10)
     save_png(fig, path)

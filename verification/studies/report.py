@@ -156,6 +156,14 @@ def _summary(verdicts, by):
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     summary = {}
     for v in verdicts:
+        mark = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic"}.get(v.verdict, v.verdict)
+        if v.problem not in by:  # a study without runs: the consistency of the estimates
+            o = {k: val.get("order") for k, val in v.orders.items()}
+            summary[f"{v.problem}/{v.label}"] = {f"order_{k}": val for k, val in o.items()} | {"verdict": v.verdict}
+            text = {k: "-" if val is None else f"{val:.2f}" for k, val in o.items()}
+            lines.append(f"| {v.problem} | {v.label} | - | - | - | {text.get('rho', '-')} (lattice) | "
+                         f"{text.get('a', '-')} (acceleration) | - | - | - | - | {mark} |")
+            continue
         prob = _problem(v.problem)
         profiled = prob is None or prob.has_profile
         runs = ([r for rr in by[v.problem].values() for r in rr] if not profiled
@@ -164,7 +172,6 @@ def _summary(verdicts, by):
         o = {k: orders_of(ok, f"l1_{k}") for k in ("rho", "u", "p")} if profiled else {}
         summary[f"{v.problem}/{v.label}"] = {f"order_{k}": val[0] for k, val in o.items()} | \
             {f"order_{k}_se": val[1] for k, val in o.items()} | {"verdict": v.verdict}
-        mark = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic"}.get(v.verdict, v.verdict)
         wall = sum(r.get("wall_s", 0) for r in runs)
         if not ok or not profiled:
             fin = ok[-1] if ok else None
@@ -345,6 +352,66 @@ def _problem_lines(name, labels, plots):
     return lines
 
 
+CONSISTENCY_KERNELS = ("cubic", "quintic", "wendland2", "wendland4", "wendland6")
+CONSISTENCY_ETAS = (2.2, 2.8, 3.6, 4.5, 5.64)  # Wendland C6 in 2-D: ~15 to ~100 neighbours
+
+
+def reference_consistency(dim=2):
+    """The consistency study (:mod:`verification.checks.consistency`) of each of the
+    reference's kernels in ``dim`` dimensions (a few seconds), and the neighbour-number
+    study of Wendland C6 on a glass and a lattice of 32 per unit length."""
+    from verification.adapters.protocol import ReferenceCode
+    from verification.checks.consistency import check_consistency, neighbour_study
+
+    judged = [check_consistency(ReferenceCode(kernel=k), dim) for k in CONSISTENCY_KERNELS]
+    more = {layout: neighbour_study(lambda eta: ReferenceCode(kernel="wendland6", eta=eta), dim, CONSISTENCY_ETAS,
+                                    n=32, layout=layout) for layout in ("glass", "lattice")} if dim == 2 else {}
+    return judged, more
+
+
+def consistency_verdicts(judged) -> list:
+    """The consistency studies as report rows (problem ``consistency``, a row per code)."""
+    from verification.checks.verdict import Check, RowVerdict
+
+    return [RowVerdict("consistency", f"{r.name} {r.dim}-D", "pass" if r.passed else "fail",
+                       [Check("lattice orders and bias", "pass" if r.passed else "fail", r.message)],
+                       {q: {"order": o} for q, o in r.orders.items()}) for r in judged]
+
+
+def consistency_lines(judged, more, plots, name="consistency.png") -> list:
+    """Markdown of the consistency studies: the errors along each ladder, the verdicts, the
+    neighbour-number study, and their figure (written into ``plots``)."""
+    from verification.output.figures import plot_consistency
+
+    lines = ["## Consistency of the SPH estimates (manufactured fields)", "",
+             "Smooth density and pressure fields with known gradients, realised by the particles' masses and "
+             "entropies in a periodic box (`verification.checks.consistency`), evaluated once: the density bias "
+             "of the arrangement at uniform density, the density error with that bias taken out and the error of "
+             "the acceleration against `-grad P / rho`. Judged: on a lattice both errors fall at second order "
+             "(>= 1.7; the kernel's smoothing error, Monaghan 2005, Quinlan et al. 2006) and the bias stays below "
+             "1%. Reported: a glass, where the zeroth-order error E0 sets a floor that does not fall with "
+             "resolution at a fixed neighbour number (Read et al. 2010; Dehnen & Aly 2012).", "",
+             "| code | layout | n | neighbours | density bias | density error | acceleration error |",
+             "|---|---|---|---|---|---|---|"]
+    for r in judged:
+        for p in r.points:
+            lines.append(f"| {r.name} {r.dim}-D | {p.layout} | {p.n} | {p.neighbours:.1f} | {p.bias:.2e} | "
+                         f"{p.rho_error:.2e} | {p.acc_error:.2e} |")
+    lines += [""] + [f"* **{'pass' if r.passed else 'FAIL'}** {r.name} {r.dim}-D: {r.message}" for r in judged] + [""]
+    if more:
+        lines += ["More neighbours at n = 32 (Wendland C6): on a glass the acceleration error's floor falls "
+                  "(E0 shrinks), on a lattice the smoothing error grows as h^2, and the density bias of the "
+                  "Wendland kernels falls (Dehnen & Aly 2012 sec. 2.5).", "",
+                  "| layout | neighbours | density bias | density error | acceleration error |", "|---|---|---|---|---|"]
+        for layout, points in more.items():
+            lines += [f"| {layout} | {p.neighbours:.0f} | {p.bias:.2e} | {p.rho_error:.2e} | {p.acc_error:.2e} |"
+                      for p in points]
+        lines.append("")
+    plot_consistency({f"{r.name} {r.dim}-D": r.points for r in judged}, plots / name)
+    lines += [f"![consistency](plots/{name})", ""]
+    return lines
+
+
 def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None):
     """``index.md``, ``results.json`` and plots of a suite; returns the results document
     (with ``verdicts``, ``baseline`` comparisons and ``passed``)."""
@@ -352,6 +419,9 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     plots = ensure_folder(out_dir / "plots")
     by = group(results)
     verdicts = judge_all(results)
+    consistency = reference_consistency() if adapter is None else None  # the reference's kernels
+    if consistency is not None:
+        verdicts += consistency_verdicts(consistency[0])
     codes = sorted({(r["code"], _shown_path(r["code_file"])) for r in results if r.get("code_file")})
     command = (f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
                + "".join(f" --code {path}" for _, path in codes))
@@ -365,6 +435,8 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     order = [p for p in problems.names() if p in by] + sorted(set(by) - set(problems.REGISTRY))
     for name in order:
         lines += _problem_lines(name, by[name], plots)
+    if consistency is not None:
+        lines += consistency_lines(*consistency, plots)
     lines += ["## Reproduce", "", f"`{command} --out {out_dir}` "
               "(finished runs are cached in `cache/` and reused; delete it to recompute)."]
     atomic_write_text(out_dir / "index.md", "\n".join(lines) + "\n")
