@@ -27,10 +27,18 @@ a multiplier):
   limiter is the paper's eq. 18, ``xi = |2 (1 - R)^4 div v|^2 / (|2 (1 - R)^4 div v|^2 +
   tr(S S^T))`` with ``R_i`` of eq. 17 and ``S`` the traceless shear; only the time
   derivative of ``div v`` is a finite difference between steps instead of eq. 11.
-  ``cd_speed="sound"`` puts the sound speed ``c_i`` in ``alpha_loc``'s denominator in
-  place of ``v_sig`` (as Phantom does, Price et al. 2018): in a cold inflow ``v_sig`` is
-  the approach speed and keeps ``alpha_loc`` at ~0.2 at a strong shock (Noh 2-D,
-  measured), the sound speed does not.
+  The signal speed in ``alpha_loc`` and ``tau_i`` (``cd_speed``), named by source:
+
+  - ``"cd2010"`` (default): the paper's ``v_sig,i = max_j (c_bar_ij - min(0, w_ij))``,
+    ``c_bar_ij = (c_i + c_j)/2``, ``w_ij = v_ij . x_ij / r_ij``: half the viscosity's
+    Monaghan signal speed ``max_j (c_i + c_j - 2 min(0, w_ij))`` (``beta = 2``, the
+    default; with another ``beta`` it is half of that one's);
+  - ``"signal"``: the viscosity's signal speed itself (sphverify's form before issue 24):
+    twice the paper's, so ``alpha_loc`` is smaller where ``h^2 A`` is below ``v_sig^2``;
+  - ``"sound"``: the sound speed ``c_i`` (Phantom, Price et al. 2018; SWIFT's SPHENIX,
+    Borrow et al. 2022, read in their sources), ``tau_i`` staying the signal speed's: in
+    a cold inflow the signal speeds are the approach speed and keep ``alpha_loc`` low at a
+    strong shock (Noh 2-D: ~0.2 with ``"signal"``, measured), the sound speed does not.
 """
 from __future__ import annotations
 
@@ -38,7 +46,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Viscosity", "FORMS", "SWITCHES"]
+__all__ = ["Viscosity", "FORMS", "SWITCHES", "CD_SPEEDS"]
+
+CD_SPEEDS = ("cd2010", "signal", "sound")
 
 FORMS = ("monaghan97", "alphabeta")
 SWITCHES = ("none", "balsara", "morris_monaghan", "cullen_dehnen")
@@ -53,15 +63,15 @@ class Viscosity:
     alpha_min: float = 0.1
     alpha_max: float = 1.0
     epsilon: float = 0.01
-    cd_speed: str = "signal"  # Cullen-Dehnen alpha_loc: "signal" (v_sig, the paper's) or "sound" (c_i)
+    cd_speed: str = "cd2010"  # Cullen-Dehnen alpha_loc and tau: "cd2010" (the paper's), "signal", "sound"
 
     def __post_init__(self):
         if self.form not in FORMS:
             raise ValueError(f"unknown viscosity form {self.form!r}; choose one of {', '.join(FORMS)}")
         if self.switch not in SWITCHES:
             raise ValueError(f"unknown viscosity switch {self.switch!r}; choose one of {', '.join(SWITCHES)}")
-        if self.cd_speed not in ("signal", "sound"):
-            raise ValueError(f"cd_speed must be 'signal' or 'sound', got {self.cd_speed!r}")
+        if self.cd_speed not in CD_SPEEDS:
+            raise ValueError(f"cd_speed must be one of {', '.join(CD_SPEEDS)}, got {self.cd_speed!r}")
         if not (self.alpha >= 0 and self.beta >= 0 and 0 <= self.alpha_min <= self.alpha_max):
             raise ValueError("viscosity parameters must satisfy alpha, beta >= 0 and 0 <= alpha_min <= alpha_max")
 
@@ -113,10 +123,11 @@ class Viscosity:
             else:
                 xi = div**2 / (div**2 + curl**2 + 1e-30)
             A = xi * np.maximum(-ddiv, 0.0)
-            speed = c if self.cd_speed == "sound" else v_sig
+            v_cd = 0.5 * v_sig if self.cd_speed == "cd2010" else v_sig  # the paper's signal speed, or ours
+            speed = c if self.cd_speed == "sound" else v_cd
             alpha_loc = self.alpha_max * h**2 * A / (speed**2 + h**2 * A + 1e-300)
             alpha_loc = np.where(div < 0, alpha_loc, 0.0)
-            tau = h / (2.0 * 0.05 * v_sig)
+            tau = h / (2.0 * 0.05 * v_cd)
             decayed = alpha_loc + (alpha - alpha_loc) * np.exp(-dt / tau)
             new = np.where(alpha < alpha_loc, alpha_loc, decayed)
             return np.clip(new, self.alpha_min, self.alpha_max)

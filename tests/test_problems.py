@@ -251,5 +251,7 @@ def test_committed_reports_are_judged_identically_by_the_registry(tier):
 
     doc = json.loads((Path(__file__).resolve().parent.parent / "reports" / tier / "results.json").read_text())
     verdicts = judge_all(doc["runs"])
-    assert [plain(v.as_dict()) for v in verdicts] == doc["verdicts"]
-    assert plain(_summary(verdicts, group(doc["runs"]))[1]) == doc["orders"]
+    # the consistency rows are computed with the report, not from runs
+    assert [plain(v.as_dict()) for v in verdicts] == [v for v in doc["verdicts"] if v["problem"] != "consistency"]
+    assert plain(_summary(verdicts, group(doc["runs"]))[1]) == {k: v for k, v in doc["orders"].items()
+                                                                 if not k.startswith("consistency/")}

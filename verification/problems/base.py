@@ -116,7 +116,6 @@ class Problem:
     min_supports: float | None = None  # least resolved length in support radii for a fitted run
     resolved = "the shock radius"      # what that length is, for the reason
     other_codes: tuple = ()   # (code, particles, L1 rho) measured in the same set-up
-    findings: dict = {}       # label -> the measured reason printed under that failing row
     ranked: str | None = None  # the error key configurations are ranked by (multi-D tables)
     individual_energy_factor: float | None = None  # individual steps: energy error at most this x global's
     cost_exponent = 1.0       # run time ~ resolution ** this, for scheduling the longest first
@@ -148,6 +147,14 @@ class Problem:
         return {}
 
     # -- the verdict -----------------------------------------------------------------
+    @property
+    def findings(self) -> dict:
+        """Label -> the measured reason printed under that failing row
+        (:mod:`verification.problems.findings`, presentation only)."""
+        from verification.problems.findings import FINDINGS
+
+        return FINDINGS.get(self.name, {})
+
     def value(self, run, q):
         """The judged quantity ``q`` of a run (a band quantity)."""
         return run.get("errors", {}).get(f"l1_{q}")

@@ -117,11 +117,6 @@ class Noh2D(NohFamily):
     angular_momentum = True
     ranked = "l1_rho"
     cost_exponent = 2
-    findings = {"cullen_dehnen": "the Cullen-Dehnen switch in a cold strong shock: v_sig^2 dominates h^2 A in "
-                                 "alpha_loc, so alpha at the shock stays ~0.2 (alpha_max 1; 0.36 with alpha_max 2, "
-                                 "measured at n = 32) and the inflow penetrates the shock (L1 rho ~3, not falling); "
-                                 "with the sound speed in alpha_loc instead, as Phantom has it, alpha reaches 1 at "
-                                 "the shock and the row converges (the cullen_dehnen_sound row)"}
 
     def runs(self, tier):
         # the Cullen-Dehnen switch in the full tier: its row fails (L1 rho ~3 at n = 16-32,

@@ -126,11 +126,6 @@ class SedovFamily(Problem):
         return {"shock_radius_exact": summary["shock_radius"], "shock_radius": summary["shock_radius_sph"]}
 
 
-_SEDOV2D = ("the blast's L1 rho converges at ~0.5 over n = 64-192 (where the shock spans 8-24 supports), "
-            "below the band's 0.6: the local orders (default 0.58, 0.77, 0.14) fall as the error at the shock "
-            "shrinks and the centre's, where the exact density vanishes and SPH's cannot (binned L1 0.063 at "
-            "n = 128, 0.067 at 192), takes over; the energy error also grows with n (0.37% at 64, 0.56% at 192; "
-            "the energy is deposited over a fixed number of spacings, so the initial hot spot shrinks as n grows)")
 
 
 @register
@@ -139,7 +134,6 @@ class Sedov2D(SedovFamily):
     dim = 2
     title = "Sedov-Taylor blast, 2-D (gamma 5/3, shock at r = 0.3)"
     literature = "~1 or below in density L1 (shock-dominated; e.g. Rosswog 2015)"
-    findings = {label: _SEDOV2D for label in ("default", "energy", "individual", "balsara")}
     ranked = "l1_rho"
     cost_exponent = 2
 

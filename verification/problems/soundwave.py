@@ -54,9 +54,6 @@ def _fit(s, q, wavelength) -> complex:
     return complex(b, a)
 
 
-_AXIS_FLOOR = ("along a lattice axis the compressed lattice's density bias shifts the sound speed by a fixed "
-               "amount (see the phase table), so the error floors: SPH at fixed neighbour number on a lattice "
-               "does not converge here; along the diagonal it does (the diagonal row)")
 
 
 class SoundWaveFamily(Problem):
@@ -195,7 +192,6 @@ class SoundWave2D(SoundWaveFamily):
                   "(Dehnen & Aly 2012 find the Wendland/quintic kernels at large N converge best). Along the lattice "
                   "diagonal the bias shifts the sound speed less and falls with resolution (phase error 0.15, "
                   "0.094, 0.069 rad at n = 16, 24, 32): the order of the diagonal row is ~1.2")
-    findings = {label: _AXIS_FLOOR for label in ("quintic", "wendland6", "wendland6_ngb100")}
 
     def runs(self, tier):
         full = tier == "full"
@@ -221,11 +217,6 @@ class SoundWave3D(SoundWaveFamily):
                   "floor (phase error ~0.11 rad, ~1.7%, by n = 16, approached from below at coarser n where the "
                   "kernel's dispersion error partly cancels it), so the axis row need not converge; along the "
                   "cube's diagonal the error falls (phase error 0.46, 0.19, 0.14 rad at n = 8, 12, 16)")
-    findings = {"default": _AXIS_FLOOR,
-                "wendland6_ngb200": "the Wendland C6 kernel at ~200 neighbours over-estimates the lattice's "
-                                    "density by a fixed 5e-4 (Dehnen & Aly 2012 discuss this bias of Wendland "
-                                    "kernels), five times the wave's amplitude, so L1 rho floors; its velocity "
-                                    "error floors too, at 2.1e-6 (the cubic spline's 7.0e-6)"}
 
     def runs(self, tier):
         # along a lattice axis and along the cube's diagonal (issue 14); full tier (or asked

@@ -329,9 +329,17 @@ def _judged_run(out, problem, judged, snap) -> dict:
 
 
 # sources that present results and compute none: editing them keeps the cache
+# (the properties, the variational and symbolic checks, the consistency study and the broken
+# variants compute nothing of a suite's runs either: the consistency study is computed anew
+# with each report)
 PRESENTATION_ONLY = frozenset({"verification/studies/report.py", "verification/output/figures.py",
                                "verification/output/plotting.py", "verification/output/junit.py",
-                               "verification/output/progress.py", "verification/cli.py"} |
+                               "verification/output/progress.py", "verification/cli.py",
+                               "verification/problems/findings.py", "verification/checks/properties.py",
+                               "verification/checks/variational.py", "verification/checks/symbolic.py",
+                               "verification/checks/consistency.py", "verification/adapters/broken.py",
+                               "verification/broken.py", "verification/adapter_tests.py",
+                               "verification/pytest_plugin.py"} |
                               {f"verification/commands/{name}.py" for name in
                                ("__init__", "check", "conserve", "converge", "exact", "ic", "properties", "run",
                                 "stress", "suite")})
