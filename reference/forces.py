@@ -18,7 +18,7 @@ formulations so that the energy budget ``sum m v.a + sum m du/dt = 0`` can be ch
 
 Artificial conduction (Price 2008, JCP 227, 10040, eq. 28; optional, ``conduction =
 alpha_u > 0``) diffuses thermal energy across contact discontinuities, where the pressure
-is continuous but ``u`` jumps:
+is continuous but ``u`` jumps::
 
     du_i/dt += m_j alpha_u v_u (u_i - u_j) / rho_ij (dW_i + dW_j)/2,   v_u = sqrt(|P_i - P_j| / rho_ij)
 

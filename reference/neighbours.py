@@ -18,13 +18,19 @@ __all__ = ["Pairs", "find_pairs", "separations"]
 class Pairs:
     """Unordered pairs and their geometry.
 
-    i, j : ndarray, shape (P,), int32 or int64, ``i < j``
-    x_ij : ndarray, shape (dim, P), ``x_i - x_j`` (minimum image); one contiguous row
-        per dimension, as the pair loops read it
-    r_ij : ndarray, shape (P,)
-    sel : ndarray of int, or None: the indices of the pairs that count (individual time
-        steps: those touching an active particle; the compiled loops visit only these,
-        the NumPy code takes them out as a list of their own with :meth:`compact`)
+    Attributes
+    ----------
+    i, j : ndarray
+        Shape (P,), int32 or int64, ``i < j``.
+    x_ij : ndarray
+        Shape (dim, P), ``x_i - x_j`` (minimum image); one contiguous row per dimension,
+        as the pair loops read it.
+    r_ij : ndarray
+        Shape (P,).
+    sel : ndarray of int, or None
+        The indices of the pairs that count (individual time steps: those touching an
+        active particle; the compiled loops visit only these, the NumPy code takes them
+        out as a list of their own with :meth:`compact`).
     """
 
     i: np.ndarray

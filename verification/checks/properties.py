@@ -11,7 +11,7 @@ one evaluation of the derivatives (inviscid and viscous)
     * ``angular_momentum`` (open boxes, 2-D/3-D): ``sum m_i r_i x a_i`` likewise
     * ``energy``: ``sum m_i v_i . a_i + sum m_i du_i/dt = 0`` likewise
     * ``galilean``, ``rotation``, ``translation``, ``permutation``: accelerations
-      transform as they must (relative 1e-8 of max |a|)
+      transform as they must (relative 1e-8 of max ``|a|``)
     * ``positive_density``: all densities finite and positive
     * ``entropy``: ``dA/dt = 0`` without viscosity, ``>= 0`` with it and equal to the
       EOS's ``(gamma-1) rho^(1-gamma)`` times the viscous heating (tol 1e-10)
