@@ -4,7 +4,7 @@ file). Kept to 1-D and 2-D: each new PySPH equation set costs a ~10 s compile.""
 import numpy as np
 import pytest
 
-pytest.importorskip("pysph", reason="PySPH is not installed (see the README's PySPH recipe; CI: .ci/pysph)")
+pytest.importorskip("pysph", reason="PySPH is not installed (see docs/tutorials/adapter.md for the recipe; CI: .ci/pysph)")
 
 from verification.adapters.protocol import ReferenceCode, call_derivatives  # noqa: E402
 from verification.adapters.pysph import PySPHGasD  # noqa: E402
@@ -87,7 +87,7 @@ def test_the_readme_pysph_commands_run_verbatim():
     from pathlib import Path
 
     root = Path(__file__).resolve().parents[1]
-    text = (root / "README.md").read_text()
+    text = "\n".join(p.read_text() for p in [root / "README.md", *sorted((root / "docs").rglob("*.md"))])
     lines = [ln.strip() for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S) for ln in block.splitlines()
              if ln.strip().startswith("sphverify ") and "adapters.pysph" in ln]
     assert lines

@@ -1,4 +1,5 @@
-"""Every `sphverify` command in the README's bash blocks runs as written, from a folder
+"""Every `sphverify` command in the bash blocks of the README and of the documentation
+site's pages (docs/**/*.md: the tutorials' commands, so none rots) runs as written, from a folder
 laid out like a fresh clone (tests/data and reports beside it), with the exit status the
 README gives it (0, or the `# exit N` it states). The set-up commands (installs) and the
 adapter template (which the user must fill in first) are left to CI and to the
@@ -17,8 +18,11 @@ ROOT = Path(__file__).resolve().parents[1]
 SKIP = ("mycode_adapter", "pip install", "adapters.pysph")  # PySPH's commands: tests/test_pysph_adapter.py
 
 
+PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").rglob("*.md"))
+
+
 def readme_commands():
-    text = (ROOT / "README.md").read_text()
+    text = "\n".join(p.read_text() for p in PAGES)
     out = []
     for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
         for line in block.splitlines():

@@ -24,7 +24,7 @@ Conventions (PySPH's, converted by the protocol's attributes):
 * periodic boxes through PySPH's ``DomainManager`` (``periodic_in_x/y/z``), with the
   scheme's ghost-property update (``has_ghosts``); open domains have no ghosts.
 
-PySPH is optional (``pip install "sphverify[pysph]"``; see the README for the recipe that
+PySPH is optional (``pip install "sphverify[pysph]"``; see docs/tutorials/adapter.md for the recipe that
 builds it on Python 3.11). Use it as any adapter::
 
     sphverify properties --adapter verification.adapters.pysph:PySPHGasD
@@ -50,7 +50,7 @@ class PySPHGasD:
         try:
             import pysph  # noqa: F401
         except ImportError:
-            raise ImportError("PySPH is not installed: see the README's PySPH recipe "
+            raise ImportError("PySPH is not installed: see docs/tutorials/adapter.md for the recipe "
                               "(pip install --no-build-isolation pysph after cyarray)") from None
         self.eta = float(kernel_factor)
         self.htol = float(htol)

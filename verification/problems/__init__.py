@@ -3,7 +3,7 @@
 A new problem is one module here: a :class:`~verification.problems.base.Problem`
 subclass decorated with :func:`~verification.problems.base.register`, imported below.
 The suite, the verdicts, the report, ``check`` and ``converge`` read it from
-:data:`REGISTRY` and are not modified (see the README's "Add a problem").
+:data:`REGISTRY` and are not modified (see docs/explanation/problems.md, "Add a problem").
 """
 from __future__ import annotations
 
