@@ -20,7 +20,11 @@ sys.path.insert(0, str(ROOT))
 project = "sphverify"
 author = "the sphverify developers"
 copyright = "2026, the sphverify developers"
-extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax"]
+extensions = ["myst_parser", "sphinx.ext.autodoc", "sphinx.ext.napoleon", "sphinx.ext.mathjax",
+              "matplotlib.sphinxext.plot_directive"]  # plots executed at every build
+plot_include_source = True
+plot_html_show_source_link = False
+plot_formats = [("png", 100)]
 source_suffix = {".md": "markdown", ".rst": "restructuredtext"}
 exclude_patterns = ["_build", "**/_*.md"]
 html_theme = "furo"
@@ -42,15 +46,20 @@ def _bands() -> str:
     """Markdown: every registered problem with its band (or why it has none) and source."""
     from verification import problems
 
-    lines = ["| problem | title | band of the order | quantities | source |", "|---|---|---|---|---|"]
+    cell = lambda s: str(s).replace("|", "\\|")
+    lines = ["| problem | what it tests | band of the order | quantities | source | what the literature expects |",
+             "|---|---|---|---|---|---|"]
+    findings = []
     for name in problems.names():
         p = problems.get(name)
         if p.band is None:
             band, qs, src = "none", "-", p.unjudged
         else:
             band, qs, src = f"[{p.band.lo:g}, {p.band.hi:g}]", ", ".join(p.band.quantities), p.band.source
-        cell = lambda s: str(s).replace("|", "\\|")
-        lines.append(f"| `{name}` | {cell(p.title)} | {band} | {qs} | {cell(src)} |")
+        lines.append(f"| `{name}` | {cell(p.title)} | {band} | {qs} | {cell(src)} | {cell(p.literature)} |")
+        findings += [f"* `{name}` / `{label}`: {text}" for label, text in sorted(p.findings.items())]
+    lines += ["", "## Findings", "", "The measured reason printed under each row that fails by design (the method, "
+              "not the band, would have to change), from `verification/problems/findings.py`:", ""] + findings
     return "\n".join(lines) + "\n"
 
 
