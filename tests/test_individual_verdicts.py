@@ -4,6 +4,7 @@ of the reference's timeline (``Config.fault``: ``limiter_asleep``, ``prediction_
 import pytest
 
 from verification import problems
+from verification.adapters import broken
 from verification.problems.base import RunSpec
 from verification.studies import suite
 
@@ -17,7 +18,7 @@ def _runs(problem, label, config, ns=(24, 32)):
 def sedov_rows():
     return {"default": _runs("sedov2d", "default", {}),
             "individual": _runs("sedov2d", "individual", {"timesteps": "individual"}),
-            "asleep": _runs("sedov2d", "asleep", {"timesteps": "individual", "fault": "limiter_asleep"})}
+            "asleep": _runs("sedov2d", "asleep", broken.TIMELINE_FAULTS["limiter_asleep"])}
 
 
 def _checks(verdict, prefix):
@@ -61,6 +62,6 @@ def test_energy_order_in_dt_with_individual_steps():
     good = prob.judge("individual", _dt_row({"timesteps": "individual"}))
     order = next(c for c in good.checks if c.name == "order_energy")
     assert order.status == "pass" and 1.9 < order.value < 2.4, order.message
-    bad = prob.judge("individual", _dt_row({"timesteps": "individual", "fault": "prediction_sign"}))
+    bad = prob.judge("individual", _dt_row(broken.TIMELINE_FAULTS["prediction_sign"]))
     order = next(c for c in bad.checks if c.name == "order_energy")
     assert order.status == "fail" and order.value < 1.3, order.message

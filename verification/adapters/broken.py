@@ -34,13 +34,25 @@
   for its own kernel), declaring no kernel as a foreign code may: caught by the
   consistency study's density bias only.
 
+The reference's own integrators have seeded bugs too, as configurations (they live in
+its time line, not behind the adapter protocol), each caught by a suite check of the rows
+run with individual time steps (``tests/test_individual_verdicts.py``):
+:data:`TIMELINE_FAULTS` -- ``limiter_asleep`` (the limiter never wakes a sleeping
+neighbour: the limiter check, a neighbour 16x and more the step of one starting) and
+``prediction_sign`` (the inactive neighbours' density predicted with the wrong sign: the
+``sedov2d_dt`` row's energy order in dt, 1.0).
+
 Use them as ``--adapter verification.broken:no_grad_h``.
 """
 from verification.adapters.protocol import ReferenceCode, ReferenceStepper
 
 __all__ = ["no_grad_h", "asymmetric_force", "mass_slip", "receding_viscosity", "entropy_from_total",
            "switch_inverted", "viscosity_ignored", "absolute_velocity", "signal_gamma", "step_sound_speed",
-           "step_first_order", "kernel_misnormalised"]
+           "step_first_order", "kernel_misnormalised", "TIMELINE_FAULTS"]
+
+# reference configurations (reference.runner.make_config keywords) with a seeded bug
+TIMELINE_FAULTS = {"limiter_asleep": {"timesteps": "individual", "fault": "limiter_asleep"},
+                   "prediction_sign": {"timesteps": "individual", "fault": "prediction_sign"}}
 
 
 def no_grad_h():

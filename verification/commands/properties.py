@@ -74,42 +74,40 @@ def run(args):
         print(f"properties of {code.name} (profile {args.profile})", flush=True)
     results = [r.as_dict() for r in check_all(code, dims, profile=args.profile, max_examples=examples,
                                                names=names, progress=show, viscous=args.viscous, formulations=forms)]
-    if not args.no_variational and getattr(code, "kernel", None):
+    def per_dimension(name, check, row, line):
+        """``check(d)`` in each dimension: its row and line, or an adapter's error as a failure."""
         for d in dims:
             try:
-                v = check_variational(code, d)
+                out = check(d)
             except AdapterError as exc:
-                results.append({"name": "variational", "dim": d, "passed": False, "examples": 1, "worst": None,
+                results.append({"name": name, "dim": d, "passed": False, "examples": 1, "worst": None,
                                 "tolerance": None, "failing_example": None, "message": str(exc)})
                 if not args.json:
-                    print(f"  {d}-D {'variational':20s} FAIL  ({exc})", flush=True)
+                    print(f"  {d}-D {name:20s} FAIL  ({exc})", flush=True)
                 continue
-            results.append({"name": "variational", "dim": d, "passed": v.passed, "examples": 1,
-                            "worst": v.rel_error, "tolerance": v.tolerance, "failing_example": None if v.passed else
-                            f"{v.n} particles in {d}-D (verification.variational.random_system seed 0)",
-                            "message": f"max |a + grad E/m| / max |a| = {v.rel_error:.3e}"})
+            results.append({"name": name, "dim": d, "failing_example": None, **row(out, d)})
             if not args.json:
-                print(f"  {d}-D {'variational':20s} {'pass' if v.passed else 'FAIL'}  "
-                      f"(relative error {v.rel_error:.2e}, tolerance {v.tolerance:.0e})", flush=True)
+                print(f"  {d}-D {name:20s} {'pass' if out.passed else 'FAIL'}  ({line(out)})", flush=True)
+
+    if not args.no_variational and getattr(code, "kernel", None):
+        per_dimension("variational", lambda d: check_variational(code, d),
+                      lambda v, d: {"passed": v.passed, "examples": 1, "worst": v.rel_error, "tolerance": v.tolerance,
+                                    "message": f"max |a + grad E/m| / max |a| = {v.rel_error:.3e}",
+                                    **({} if v.passed else {"failing_example": f"{v.n} particles in {d}-D "
+                                                            "(verification.variational.random_system seed 0)"})},
+                      lambda v: f"relative error {v.rel_error:.2e}, tolerance {v.tolerance:.0e}")
     studies = []
     if not args.no_consistency:
         from verification.checks.consistency import check_consistency
 
-        for d in dims:
-            try:
-                c = check_consistency(code, d, glass=args.report is not None)
-            except AdapterError as exc:
-                results.append({"name": "consistency", "dim": d, "passed": False, "examples": 1, "worst": None,
-                                "tolerance": None, "failing_example": None, "message": str(exc)})
-                if not args.json:
-                    print(f"  {d}-D {'consistency':20s} FAIL  ({exc})", flush=True)
-                continue
-            studies.append(c)
-            results.append({"name": "consistency", "dim": d, "passed": c.passed, "examples": len(c.points),
-                            "worst": None, "tolerance": None, "failing_example": None, "message": c.message,
-                            "points": [p.__dict__ for p in c.points]})
-            if not args.json:
-                print(f"  {d}-D {'consistency':20s} {'pass' if c.passed else 'FAIL'}  ({c.message})", flush=True)
+        def consistency(d):
+            studies.append(check_consistency(code, d, glass=args.report is not None))
+            return studies[-1]
+
+        per_dimension("consistency", consistency,
+                      lambda c, d: {"passed": c.passed, "examples": len(c.points), "worst": None, "tolerance": None,
+                                    "message": c.message, "points": [p.__dict__ for p in c.points]},
+                      lambda c: c.message)
     failed = [r for r in results if not r["passed"]]
     if args.report is not None:
         _write_report(args.report, code, args, results, studies)
