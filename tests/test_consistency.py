@@ -61,3 +61,21 @@ def test_a_glass_is_reported_not_judged():
     assert res.passed and len(glass) == 2
     assert glass[1].acc_error > 0.5 * glass[0].acc_error  # no second-order fall (measured: it grows)
     assert measure(code, 2, 16, "glass").acc_error > 10 * measure(code, 2, 64).acc_error
+
+
+def test_properties_report_writes_the_tables_and_the_figure(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "rep"
+    cmd = [sys.executable, "-m", "verification.cli", "properties", "--dim", "2", "--properties", "momentum",
+           "--no-variational", "--report", str(out)]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    text = (out / "index.md").read_text()
+    assert "| 2-D | consistency | pass |" in text and "| glass | 32 |" in text
+    assert (out / "plots" / "consistency.png").stat().st_size > 10_000
+    blocked = tmp_path / "a_file"
+    blocked.write_text("")
+    proc = subprocess.run(cmd[:-1] + [str(blocked)], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 2 and "cannot create the folder" in proc.stderr and "momentum" not in proc.stdout

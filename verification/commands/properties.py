@@ -1,6 +1,8 @@
 """``sphverify properties --adapter module:object``: every property on any SPH code."""
 from __future__ import annotations
 
+from pathlib import Path
+
 from verification.cli import UsageError, parse_integer
 
 
@@ -41,6 +43,10 @@ def run(args):
     if not dims or any(d not in (1, 2, 3) for d in dims):
         raise UsageError("--dim: dimensions must be 1, 2 or 3")
     examples = parse_integer(args.examples, "--examples", 1, 10000)
+    if args.report is not None:  # a folder that cannot be written is refused before the checks run
+        from verification.output.jsonio import ensure_folder
+
+        ensure_folder(Path(args.report) / "plots")
     code = load_adapter(args.adapter)
     from verification.checks.properties import formulations_of
 
@@ -121,8 +127,6 @@ def run(args):
 
 def _write_report(folder, code, args, results, studies):
     """``index.md`` with every property's result and the consistency study, its figure."""
-    from pathlib import Path
-
     from verification.output.jsonio import atomic_write_text, ensure_folder
     from verification.studies.report import consistency_lines
 
