@@ -163,8 +163,8 @@ def test_report_shows_the_growth_against_linear_theory(coarse_runs, tmp_path):
     assert f"| default | 32 | {k['growth_rate']:.3f} | {k['growth_rate_linear']:.3f} |" in text
     assert (tmp_path / "plots" / "kh_growth.png").stat().st_size > 10_000
     # n = 32 leaves the layer unresolved (support radius 0.074 > L = 0.025)
-    assert {v["label"]: v["verdict"] for v in doc["verdicts"]} == {"default": "not asymptotic",
-                                                                   "cullen_dehnen": "not asymptotic"}
+    assert {v["label"]: v["verdict"] for v in doc["verdicts"] if v["problem"] == "kh"} == {
+        "default": "not asymptotic", "cullen_dehnen": "not asymptotic"}
 
 
 def _row(errors, eta=2.3718):

@@ -100,9 +100,9 @@ def test_properties_cli(capsys):
     assert main(["properties", "--dim", "2", "--properties", "momentum,energy", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["passed"] and {r["name"] for r in d["results"]} == {"momentum", "energy", "momentum[energy]",
-                                                                 "energy[energy]", "variational"}
+                                                                 "energy[energy]", "variational", "consistency"}
     assert main(["properties", "--dim", "1", "--properties", "entropy", "--formulation", "energy", "--inviscid",
-                 "--no-variational", "--json"]) == 0
+                 "--no-variational", "--no-consistency", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert [r["name"] for r in d["results"]] == ["entropy[energy]"]
     for bad in (["--examples", "1e20"], ["--formulation", "lagrangian"], ["--dim", ""]):
@@ -178,7 +178,8 @@ def test_failing_adapter_is_one_line_per_property(tmp_path, capsys, monkeypatch)
     assert main(["properties", "--adapter", "flaky_adapter:Boom", "--dim", "1", "--properties",
                  "momentum,energy", "--json"]) == 1
     d = json.loads(capsys.readouterr().out)
-    assert [r["passed"] for r in d["results"]] == [False, False]
+    assert [(r["name"], r["passed"]) for r in d["results"]] == [("momentum", False), ("energy", False),
+                                                                 ("consistency", False)]
     assert all("RuntimeError: the code crashed" in r["message"] and "line two" not in r["message"]
                for r in d["results"])
 

@@ -8,6 +8,7 @@ its own measurements and plots) is the problem's (:mod:`verification.problems`).
 from __future__ import annotations
 
 import datetime
+import functools
 import os
 import platform
 from pathlib import Path
@@ -356,6 +357,7 @@ CONSISTENCY_KERNELS = ("cubic", "quintic", "wendland2", "wendland4", "wendland6"
 CONSISTENCY_ETAS = (2.2, 2.8, 3.6, 4.5, 5.64)  # Wendland C6 in 2-D: ~15 to ~100 neighbours
 
 
+@functools.lru_cache(maxsize=2)
 def reference_consistency(dim=2):
     """The consistency study (:mod:`verification.checks.consistency`) of each of the
     reference's kernels in ``dim`` dimensions (a few seconds), and the neighbour-number
