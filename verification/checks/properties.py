@@ -512,8 +512,7 @@ def _stepped(code, s, dt, steps, x=None, v=None, energies=None, Q=None, return_Q
             raise _OwnStepShorter(out.dt)
         x, v, Q, h, t = out.x, out.v, out.A, out.h, t + out.dt
         if energies is not None:
-            u = Q if s.formulation == "energy" else Q * out.rho ** (s.gamma - 1.0) / (s.gamma - 1.0)
-            energies.append(0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * u))
+            energies.append(0.5 * np.sum(s.m[:, None] * v * v) + np.sum(s.m * _internal(s, out, Q)))
     return (x, v, Q) if return_Q else (x, v)
 
 
@@ -662,8 +661,7 @@ def prop_step_timestep(code, s):
                 worst, what = out.dt / allowed - 1.0, (f"step {step + 1} at gamma {gamma:.4g}: dt {out.dt:.4g} against "
                                                         f"cfl H / v_sig = {allowed:.4g}")
             x, v, Q, h, t = out.x, out.v, out.A, out.h, t + out.dt
-        u = Q if sys_.formulation == "energy" else Q * out.rho ** (gamma - 1.0) / (gamma - 1.0)
-        E = 0.5 * np.sum(sys_.m[:, None] * v * v) + np.sum(sys_.m * u)
+        E = 0.5 * np.sum(sys_.m[:, None] * v * v) + np.sum(sys_.m * _internal(sys_, out, Q))
         drift = abs(E - E0) / abs(E0)
         if not drift <= STABLE_ENERGY:
             return Outcome(False, float(drift), STABLE_ENERGY,
