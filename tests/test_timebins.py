@@ -4,6 +4,8 @@ and resumability."""
 import numpy as np
 import pytest
 
+from verification.checks.timesteps import limiter_ratio
+
 from reference import runner, scenes
 from reference.simulation import Config, Simulation
 from reference.timebins import LIMIT_BINS, TICKS, Timeline, aligned_bin
@@ -88,13 +90,7 @@ class _Watch:
             return
         parent = self.sim._cache.ext.parent
         p = self.sim._cache.pairs
-        pi, pj = parent[p.i], parent[p.j]
-        left = line.t1 - line.T
-        for a, b in ((pi, pj), (pj, pi)):
-            on = started[a]
-            ratio = left[b[on]] / L[a[on]]
-            if ratio.size:
-                self.worst = max(self.worst, float(ratio.max()))
+        self.worst = max(self.worst, limiter_ratio(line.T, line.t0, line.t1, parent[p.i], parent[p.j]))
 
 
 def _sedov(n=24, limiter=True, backend="numba"):
