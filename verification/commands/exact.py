@@ -3,14 +3,13 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from verification.cli import UsageError, parse_floats, parse_integer
-from verification.output.jsonio import dumps
+
+HELP = "print an exact solution (riemann, sedov, noh)"  # NumPy is imported by the handlers only (``--help`` stays fast)
 
 
 def add_parser(sub):
-    p = sub.add_parser("exact", help="print an exact solution (riemann, sedov, noh)")
+    p = sub.add_parser("exact", help=HELP)
     ps = p.add_subparsers(dest="problem", metavar="PROBLEM")
     ps.required = True
 
@@ -78,6 +77,10 @@ def _value(v):
 
 
 def _riemann(args):
+    import numpy as np
+
+    from verification.output.jsonio import dumps
+
     from analytic import riemann
 
     left = parse_floats(args.left, "--left", 3)
@@ -119,6 +122,8 @@ def _riemann(args):
 
 
 def _radial(args, sol, default_max, label):
+    import numpy as np
+
     t = _one(args.t, "--t")
     if not t > 0:
         raise UsageError(f"--t must be positive, got {args.t!r}")
@@ -139,6 +144,8 @@ def _print_radial(title, scalars, samples):
 
 
 def _sedov(args):
+    from verification.output.jsonio import dumps
+
     from analytic import sedov  # scipy.integrate: imported by the command that needs it, not by every CLI call
 
     sol = sedov.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu), energy=_one(args.energy, "--energy"),
@@ -159,6 +166,8 @@ def _sedov(args):
 
 
 def _noh(args):
+    from verification.output.jsonio import dumps
+
     from analytic import noh
 
     sol = noh.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu), rho0=_one(args.rho0, "--rho0"))
