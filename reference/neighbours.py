@@ -94,12 +94,14 @@ def find_pairs(x, radius, periodic) -> Pairs:
     radius : ndarray, shape (N,)
     periodic : sequence of float, shape (dim,); box length of periodic dims, 0 otherwise
     """
-    from scipy.spatial import cKDTree  # here, not at import: the compiled backend never needs it (0.3 s)
-
     x = np.ascontiguousarray(x, dtype=float)
     n, dim = x.shape
     radius = np.asarray(radius, dtype=float)
     periodic = np.asarray(periodic, dtype=float)
+    if dim == 1:
+        return _sorted_pairs_1d(x, radius, periodic)
+    from scipy.spatial import cKDTree  # here, not at import: 1-D and the compiled backend never need it (0.2 s)
+
     boxsize = None
     xt = x
     if np.any(periodic > 0):
@@ -139,6 +141,12 @@ def find_pairs(x, radius, periodic) -> Pairs:
             keys.append(lo * n + hi)
         key = np.unique(np.concatenate(keys)) if keys else np.empty(0, np.int64)
         i, j = (key // n).astype(itype), (key % n).astype(itype)
+    return _within(x, i, j, radius, periodic)
+
+
+def _within(x, i, j, radius, periodic) -> Pairs:
+    """The candidate pairs ``i < j`` sorted by ``i``, their geometry, and only those with
+    ``r_ij < max(radius_i, radius_j)`` kept."""
     order = np.argsort(i, kind="stable")  # by i (radix sort): gathers and bincounts walk memory in order
     i = i[order]
     j = j[order]
@@ -149,7 +157,43 @@ def find_pairs(x, radius, periodic) -> Pairs:
         k = int(np.count_nonzero(keep))
         for arr in (i, j, r_ij):
             arr[:k] = arr[keep]
-        for d in range(dim):
+        for d in range(x_ij.shape[0]):
             x_ij[d, :k] = x_ij[d, keep]
         i, j, r_ij, x_ij = i[:k], j[:k], r_ij[:k], x_ij[:, :k]
     return Pairs(i, j, x_ij, r_ij)
+
+
+def _sorted_pairs_1d(x, radius, periodic) -> Pairs:
+    """:func:`find_pairs` in 1-D by sorting: after ``argsort`` every particle's candidates
+    are the next ones up to ``x + max(radius)`` (``searchsorted``), and in a periodic box
+    also the first ones of the sorted list shifted by the box length (the pairs across
+    the boundary; with the support below half the box no pair is found both ways)."""
+    n = x.shape[0]
+    itype = _index_dtype(n)
+    L = float(periodic[0])
+    xt = x[:, 0]
+    if L > 0:
+        xt = np.mod(xt, L)
+        xt[xt >= L] = 0.0
+        if n and 2 * radius.max() > L:
+            raise ValueError("a smoothing length exceeds half the periodic box: too few particles "
+                             "for this kernel, or a box that is too small")
+    if n == 0:
+        empty = np.empty(0, itype)
+        return Pairs(empty, empty, np.empty((1, 0)), np.empty(0))
+    order = np.argsort(xt, kind="stable")
+    xs = xt[order]
+    rmax = float(radius.max())
+    if L > 0:  # the images one box up of the particles within rmax of the lower boundary
+        wrap = int(np.searchsorted(xs, rmax, "left"))
+        xs = np.concatenate([xs, xs[:wrap] + L])
+        order = np.concatenate([order, order[:wrap]])
+    a = np.arange(n)
+    hi = np.searchsorted(xs, xs[:n] + rmax, "left")
+    count = np.maximum(hi - a - 1, 0)
+    first = np.repeat(a, count)
+    second = first + 1 + (np.arange(first.size) - np.repeat(np.cumsum(count) - count, count))
+    oa, ob = order[first], order[second]
+    keep = oa != ob  # a particle and its own image (a box no wider than rmax: refused above)
+    oa, ob = oa[keep], ob[keep]
+    return _within(x, np.minimum(oa, ob).astype(itype), np.maximum(oa, ob).astype(itype), radius, periodic)

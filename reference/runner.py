@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -55,9 +56,52 @@ def make_config(scene, *, kernel="cubic", viscosity: str | None = None, form="mo
                   fixed_h=scene.fixed_h, timesteps=timesteps, **kw)
 
 
+# particle updates per second of one core, measured with `sphverify run` (Sod 1-D at
+# 2e3-1e4 particles, Sedov 2-D/3-D): the numba backend and the NumPy reference
+UPDATES_PER_SECOND = {"numba": {1: 1.5e6, 2: 6e5, 3: 3e5}, "numpy": {1: 3e5, 2: 1.5e5, 3: 8e4}}
+# CPU seconds before numba's first loop runs in a process: its import (0.2 s) and the
+# set-up of its compiler target when the first cached loop loads (0.4 s), measured here
+NUMBA_LOAD_SECONDS = 0.65
+
+
+def estimated_updates(scene, config: Config) -> float:
+    """A run's particle updates before it starts, from each particle's initial step
+    ``cfl h / v_sig`` (``v_sig ~ 2 c + |v|``, the density from the masses and smoothing
+    lengths): global steps update every particle at the smallest step, individual steps
+    each particle at its own. Shocks shorten the steps later: a lower estimate."""
+    from .kernels import get_kernel
+
+    ic = scene.initial_conditions()
+    dim = ic.x.shape[1]
+    eta = config.eta or get_kernel(config.kernel, dim).eta
+    rho = ic.rho if ic.rho is not None else ic.m * (eta / ic.h) ** dim
+    c = np.sqrt(ic.gamma * ic.A * rho ** (ic.gamma - 1.0))
+    dt = config.cfl * ic.h / np.maximum(2.0 * c + np.sqrt(np.einsum("nd,nd->n", ic.v, ic.v)), 1e-300)
+    t_end = end_time(scene)
+    updates = t_end * np.sum(1.0 / dt) if config.timesteps == "individual" else t_end / dt.min() * dt.size
+    return float(updates)
+
+
+def resolve_backend(scene, config: Config) -> Config:
+    """``config`` with ``backend="auto"`` made concrete for ``scene``: the NumPy pair sums
+    when the run is too short for the compiled ones to pay for loading numba
+    (:data:`NUMBA_LOAD_SECONDS`, against the time they save per update at the measured
+    throughputs), else numba where it can be imported. The choice depends on the scene
+    and the configuration only, so a run and its resumption choose alike."""
+    if config.backend != "auto":
+        return config
+    dim = scene.dim
+    saved = 1.0 / UPDATES_PER_SECOND["numpy"][dim] - 1.0 / UPDATES_PER_SECOND["numba"][dim]
+    if estimated_updates(scene, config) * saved < NUMBA_LOAD_SECONDS:
+        return replace(config, backend="numpy")  # and numba is not even imported
+    from . import fast
+
+    return replace(config, backend=fast.resolve("auto"))
+
+
 def make_simulation(scene, config: Config) -> Simulation:
     ic = scene.initial_conditions()
-    return Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, config, A=ic.A)
+    return Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, resolve_backend(scene, config), A=ic.A)
 
 
 def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, progress=None, resume=False,
@@ -81,6 +125,7 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
 
     if notify is None:
         notify = lambda msg: print(msg, file=sys.stderr)
+    config = resolve_backend(scene, config)
 
     t_end = end_time(scene) if t_end is None else float(t_end)
     if not t_end > 0:

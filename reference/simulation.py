@@ -163,9 +163,12 @@ class Simulation:
         if config.fault == "kernel_norm":  # negative control: every density 5% high, forces derived from them
             self.kernel = copy.copy(self.kernel)
             object.__setattr__(self.kernel, "sigma", 1.05 * self.kernel.sigma)
-        from . import fast
+        if config.backend == "numpy":
+            self.backend = "numpy"
+        else:  # imports numba: only when it may be used
+            from . import fast
 
-        self.backend = fast.resolve(config.backend)
+            self.backend = fast.resolve(config.backend)
         self.viscosity = config.viscosity
         if (A is None) == (u is None):
             raise ValueError("give exactly one of A (entropy) or u (thermal energy)")

@@ -107,3 +107,44 @@ def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
         need = set(zip(fresh.i.tolist(), fresh.j.tolist()))
         assert need <= kept, len(need - kept)
     assert checked >= 1
+
+
+def _brute_pairs(x, radius, periodic):
+    """Every unordered pair with r_ij < max(radius_i, radius_j), by all N^2 separations."""
+    d = x[:, None, :] - x[None, :, :]
+    for k, L in enumerate(periodic):
+        if L > 0:
+            d[..., k] -= L * np.rint(d[..., k] / L)
+    r = np.sqrt((d**2).sum(-1))
+    i, j = np.nonzero((r < np.maximum(radius[:, None], radius[None, :])) & np.triu(np.ones(r.shape, bool), 1))
+    return set(zip(i.tolist(), j.tolist()))
+
+
+@pytest.mark.parametrize("dim,periodic", [(1, True), (1, False), (2, True), (3, False)])
+@pytest.mark.parametrize("seed", range(4))
+def test_pair_search_finds_exactly_the_pairs_of_all_separations(dim, periodic, seed):
+    """The NumPy search (sorting in 1-D, cKDTree above) and the compiled cell list both
+    return exactly the brute-force set, with correct geometry: random points (some
+    coincident, some on the box's faces), radii varying 8-fold."""
+    from reference import fast
+    from reference.neighbours import find_pairs
+
+    rng = np.random.default_rng(seed)
+    n = {1: 120, 2: 150, 3: 150}[dim]
+    x = rng.random((n, dim))
+    x[:5] = x[5:10]            # coincident points
+    x[10:12] = 0.0             # on the lower faces
+    radius = {1: 0.03, 2: 0.09, 3: 0.18}[dim] * 8 ** (rng.random(n) - 0.5)
+    L = np.full(dim, 1.0 if periodic else 0.0)
+    want = _brute_pairs(x, radius, L)
+    finders = [find_pairs] + ([fast.find_pairs] if fast.available() else [])
+    for find in finders:
+        p = find(x, radius, L)
+        got = list(zip(p.i.tolist(), p.j.tolist()))
+        assert len(got) == len(set(got)) and set(got) == want, find.__module__
+        assert np.all(p.i < p.j)
+        d = x[p.i] - x[p.j]
+        if periodic:
+            d -= np.rint(d)
+        assert_allclose(p.x_ij.T, d, atol=1e-15)
+        assert_allclose(p.r_ij, np.sqrt((d**2).sum(1)), atol=1e-15)

@@ -220,33 +220,17 @@ def _check_memory(scene, force=False):
                          f"{avail / 2**30:.1f} GiB available: lower --n, or --force to try anyway")
 
 
-# particle updates per second of one core, measured with `run` (Sod 1-D at 2e3-1e4
-# particles, Sedov 2-D/3-D): the numba backend and the NumPy reference
-UPDATES_PER_SECOND = {"numba": {1: 1.5e6, 2: 6e5, 3: 3e5}, "numpy": {1: 3e5, 2: 1.5e5, 3: 8e4}}
 TIME_LIMIT_S = 3600.0  # a run estimated to take longer needs --force
 
 
 def estimated_seconds(scene, config):
-    """A run's time before it starts: the particle updates its steps need, from each
-    particle's initial step ``cfl h / v_sig`` (``v_sig ~ 2 c + |v|``, the density from the
-    masses and smoothing lengths), at the measured throughput. Global steps update every
-    particle at the smallest step; individual steps each particle at its own. Shocks
-    shorten the steps later, so it is a lower estimate."""
-    import numpy as np
+    """A run's time before it starts, and its particle updates
+    (:func:`reference.runner.estimated_updates`), at the measured throughput of one core."""
+    from reference import runner
 
-    from reference import fast
-    from reference.kernels import get_kernel
-    from reference.scenes import end_time
-
-    ic = scene.initial_conditions()
-    dim = ic.x.shape[1]
-    eta = config.eta or get_kernel(config.kernel, dim).eta
-    rho = ic.rho if ic.rho is not None else ic.m * (eta / ic.h) ** dim
-    c = np.sqrt(ic.gamma * ic.A * rho ** (ic.gamma - 1.0))
-    dt = config.cfl * ic.h / np.maximum(2.0 * c + np.sqrt(np.einsum("nd,nd->n", ic.v, ic.v)), 1e-300)
-    t_end = end_time(scene)
-    updates = (t_end * np.sum(1.0 / dt) if config.timesteps == "individual" else t_end / dt.min() * dt.size)
-    return float(updates) / UPDATES_PER_SECOND[fast.resolve(config.backend)][dim], float(updates)
+    updates = runner.estimated_updates(scene, config)
+    backend = runner.resolve_backend(scene, config).backend
+    return updates / runner.UPDATES_PER_SECOND[backend][scene.dim], updates
 
 
 def _check_time(scene, config, force=False):
