@@ -26,6 +26,10 @@ __all__ = ["available", "resolve", "warm_up", "density_sums", "force_sums", "gra
            "touching"]
 
 BACKENDS = ("auto", "numpy", "numba")
+# below this many particles the loops run serially whatever the thread count: starting the
+# threads costs more than they save (measured: ~1e4 pairs per thread to break even)
+THREADED_MIN_PARTICLES = 2000
+_THREADS = {"n": 1}  # the thread count of the loops: set_threads()
 CELL_FRACTION = 0.5  # cell side over the median search radius (measured fastest of 1, 0.5, 0.34)
 _PAIRS_PER_PARTICLE = {}  # per dimension, from the last search: the next one's buffer size
 _NOTICE = {"shown": False}
@@ -57,6 +61,45 @@ def resolve(backend: str) -> str:
     return "numba"
 
 
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, as ``taskset`` or a container
+    sets it), not the machine's count."""
+    import os
+
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
+        return max(1, os.cpu_count() or 1)
+
+
+def set_threads(n: int | None) -> int:
+    """The number of threads the compiled loops use from now on (None: every available
+    core); 1 runs the serial loops. Returns the number set."""
+    n = available_cores() if n is None else int(n)
+    if n < 1:
+        raise ValueError(f"threads must be at least 1, got {n}")
+    if _nb is not None and n > 1:
+        n = min(n, _nb.config.NUMBA_NUM_THREADS)  # numba's pool is sized at start-up
+        _nb.set_num_threads(n)
+    _THREADS["n"] = n
+    return n
+
+
+def use_threads(n: int) -> None:
+    """Switch to ``n`` threads already validated by :func:`set_threads` (cheap: called
+    before every evaluation)."""
+    if _THREADS["n"] != n:
+        if _nb is not None and n > 1:
+            _nb.set_num_threads(n)
+        _THREADS["n"] = n
+
+
+def _threads(pairs_count: int) -> int:
+    """The threads for a loop over ``pairs_count`` pairs (1 for short loops)."""
+    T = _THREADS["n"]
+    return T if T > 1 and pairs_count >= 8 * THREADED_MIN_PARTICLES else 1
+
+
 def _is_m4(kernel) -> bool:
     """The kernel is M4 exactly as ``_m4`` writes it out."""
     return tuple((b, n, tuple(p)) for b, n, p in kernel.pieces) == ((1.0, 3, (1.0,)), (0.5, 3, (-4.0,)))
@@ -77,6 +120,7 @@ def kernel_table(kernel):
 
 if _nb is not None:
     _jit = _nb.njit(cache=True, fastmath=False, nogil=True)
+    _pjit = _nb.njit(cache=True, fastmath=False, nogil=True, parallel=True)  # the threaded drivers
 
     @_jit
     def _w_dw(q, b, n, coef):
@@ -116,15 +160,17 @@ if _nb is not None:
             dw += 12.0 * s2 * s2
         return w, dw
 
+    # Each pair sum is a loop body over a range of the pair list (``_*_range``, writing
+    # into the arrays it is given) and two drivers: the serial one runs the whole range
+    # into one set of sums; the threaded one (``threads`` > 1) gives each of ``threads``
+    # equal slices of the list its own set and adds them in a fixed order, so a run is
+    # the same bit for bit at the same thread count and equal to the serial sums to
+    # round-off (the additions are grouped differently).
+
     @_jit
-    def _density(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef):
-        n_ext = m.shape[0]
-        masked = n_sel >= 0
-        rho = np.zeros(n_ext)
-        drho = np.zeros(n_ext)
-        inv_h = 1.0 / h
-        norm = sigma * inv_h**nu
-        for kk in range(n_sel if masked else i_arr.shape[0]):
+    def _density_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, m, inv_h, norm, nu, gather, m4, b, n, coef,
+                       rho, drho):
+        for kk in range(k0, k1):
             k = sel[kk] if masked else kk  # individual steps: only the pairs touching active particles
             i = i_arr[k]
             j = j_arr[k]
@@ -143,20 +189,55 @@ if _nb is not None:
             else:
                 rho[i] += m[j] * norm[j] * wj
                 rho[j] += m[i] * norm[i] * wi
-        return rho, drho
 
     @_jit
-    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
-                balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef):
-        n_ext, dim = v_ext.shape
-        a = np.zeros((n_ext, dim))
-        du = np.zeros(n_ext)
-        duv = np.zeros(n_ext)
-        vsig = np.zeros(n_ext)
+    def _density(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef):
+        n_ext = m.shape[0]
+        masked = n_sel >= 0
+        rho = np.zeros(n_ext)
+        drho = np.zeros(n_ext)
+        inv_h = 1.0 / h
+        norm = sigma * inv_h**nu
+        K = n_sel if masked else i_arr.shape[0]
+        _density_range(0, K, i_arr, j_arr, r_arr, sel, masked, m, inv_h, norm, nu,
+                       gather, m4, b, n, coef, rho, drho)
+        return rho, drho
+
+    @_pjit
+    def _density_threads(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef, threads):
+        n_ext = m.shape[0]
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        rho_t = np.zeros((threads, n_ext))
+        drho_t = np.zeros((threads, n_ext))
+        inv_h = 1.0 / h
+        norm = sigma * inv_h**nu
+        for t in _nb.prange(threads):
+            _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, m, inv_h, norm,
+                           nu, gather, m4, b, n, coef, rho_t[t], drho_t[t])
+        return _add_rows(rho_t), _add_rows(drho_t)
+
+    @_pjit
+    def _add_rows(parts):
+        """``parts[0] + parts[1] + ...`` in that order, per element (threaded over elements)."""
+        out = np.empty(parts.shape[1:])
+        flat_in = parts.reshape(parts.shape[0], -1)
+        flat_out = out.reshape(-1)
+        for e in _nb.prange(flat_out.shape[0]):
+            s = 0.0
+            for t in range(flat_in.shape[0]):
+                s += flat_in[t, e]
+            flat_out[e] = s
+        return out
+
+    @_jit
+    def _forces_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h,
+                      alpha, alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef,
+                      a, du, duv, vsig):
+        dim = v_ext.shape[1]
         use_alpha = alpha.shape[0] > 0
         use_bals = balsara.shape[0] > 0
-        masked = n_sel >= 0
-        for kk in range(n_sel if masked else i_arr.shape[0]):
+        for kk in range(k0, k1):
             k = sel[kk] if masked else kk
             i = i_arr[k]
             j = j_arr[k]
@@ -216,14 +297,49 @@ if _nb is not None:
                     vsig[i] = vs
                 if vs > vsig[j]:
                     vsig[j] = vs
-        return a, du, duv, vsig
 
     @_jit
-    def _gradients(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef):
+    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
+                balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef):
         n_ext, dim = v_ext.shape
-        grad = np.zeros((n_ext, dim * dim))
+        a = np.zeros((n_ext, dim))
+        du = np.zeros(n_ext)
+        duv = np.zeros(n_ext)
+        vsig = np.zeros(n_ext)
         masked = n_sel >= 0
-        for kk in range(n_sel if masked else i_arr.shape[0]):
+        K = n_sel if masked else i_arr.shape[0]
+        _forces_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent,
+                      inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara, visc_form, beta, eps, viscous,
+                      alpha_u, u, P, m4, b, n, coef, a, du, duv, vsig)
+        return a, du, duv, vsig
+
+    @_pjit
+    def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha,
+                        alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef, threads):
+        n_ext, dim = v_ext.shape
+        a_t = np.zeros((threads, n_ext, dim))
+        du_t = np.zeros((threads, n_ext))
+        duv_t = np.zeros((threads, n_ext))
+        vsig_t = np.zeros((threads, n_ext))
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        for t in _nb.prange(threads):
+            _forces_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
+                          parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara, visc_form, beta, eps,
+                          viscous, alpha_u, u, P, m4, b, n, coef, a_t[t], du_t[t], duv_t[t], vsig_t[t])
+        vsig = np.empty(n_ext)
+        for p in _nb.prange(n_ext):
+            s = 0.0
+            for t in range(threads):
+                s = max(s, vsig_t[t, p])
+            vsig[p] = s
+        return _add_rows(a_t), _add_rows(du_t), _add_rows(duv_t), vsig
+
+    @_jit
+    def _gradients_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n,
+                         coef, grad):
+        dim = v_ext.shape[1]
+        for kk in range(k0, k1):
             k = sel[kk] if masked else kk
             i = i_arr[k]
             j = j_arr[k]
@@ -245,7 +361,28 @@ if _nb is not None:
                     o = va * x_ij[b_, k] * inv_r
                     grad[i, a_ * dim + b_] += o * wi
                     grad[j, a_ * dim + b_] += o * wj
+
+    @_jit
+    def _gradients(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef):
+        n_ext, dim = v_ext.shape
+        grad = np.zeros((n_ext, dim * dim))
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        _gradients_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent,
+                         m, h, sigma, nu, m4, b, n, coef, grad)
         return grad
+
+    @_pjit
+    def _gradients_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef,
+                           threads):
+        n_ext, dim = v_ext.shape
+        grad_t = np.zeros((threads, n_ext, dim * dim))
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        for t in _nb.prange(threads):
+            _gradients_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
+                             parent, m, h, sigma, nu, m4, b, n, coef, grad_t[t])
+        return _add_rows(grad_t)
 
 
 if _nb is not None:
@@ -264,21 +401,54 @@ if _nb is not None:
 
     @_jit
     def _cell_pairs(xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r):
+        """The pairs of every particle (:func:`_cell_pairs_range` over all of them)."""
+        return _cell_pairs_range(0, xs.shape[0], xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b,
+                                 out_x, out_r, 0, out_a.shape[0])
+
+    @_pjit
+    def _cell_pairs_threads(xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r, bounds,
+                            offsets, caps):
+        """:func:`_cell_pairs_range` for the particle slices ``bounds[t]:bounds[t + 1]``, each
+        into its own part ``offsets[t]``, ``caps[t]`` long, of the buffers (in parallel);
+        the pairs found per slice."""
+        T = bounds.shape[0] - 1
+        found = np.zeros(T, np.int64)
+        for t in _nb.prange(T):
+            found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, periodic, lo, size, ncell, start, order,
+                                         out_a, out_b, out_x, out_r, offsets[t], caps[t])
+        return found
+
+    @_pjit
+    def _gather_parts(src_a, src_b, offsets, found, out_a, out_b):
+        """The slices' pairs, each moved (in parallel) to follow the previous ones."""
+        T = offsets.shape[0]
+        dst = np.zeros(T + 1, np.int64)
+        for t in range(T):
+            dst[t + 1] = dst[t] + found[t]
+        for t in _nb.prange(T):
+            o, d0 = offsets[t], dst[t]
+            for k in range(found[t]):
+                out_a[d0 + k] = src_a[o + k]
+                out_b[d0 + k] = src_b[o + k]
+
+    @_jit
+    def _cell_pairs_range(a0, a1, xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r,
+                          offset, cap):
         """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
         3-D) with ``r_ab < max(r_a, r_b)``: each particle scans the cells within its own
         radius (skipping those whose box is farther), each cell with the periodic image
         shift of its block; a pair both ends find is emitted by the lower index only.
         Written as the original indices ``order[a]``, ``order[b]``, lower first, with their
-        separation ``x_i - x_j`` (minimum image) and distance, grouped by ``a``; returns the
-        number found (written only while it fits)."""
+        separation ``x_i - x_j`` (minimum image) and distance, grouped by ``a``, for the
+        particles ``a0 <= a < a1``, from ``offset`` on; returns the number found (written
+        only while fewer than ``cap``)."""
         dim = out_x.shape[0]
-        n = xs.shape[0]
+        geometry = out_r.shape[0] > 0  # else the indices only
         lo_c = np.empty(3, np.int64)
         hi_c = np.empty(3, np.int64)
         full = np.zeros(3, np.bool_)
-        cap = out_a.shape[0]
         P = 0
-        for a in range(n):
+        for a in range(a0, a1):
             ra = rs[a]
             ra2 = ra * ra
             xa0, xa1, xa2 = xs[a, 0], xs[a, 1], xs[a, 2]
@@ -331,14 +501,16 @@ if _nb is not None:
                             if P < cap:
                                 oa, ob = order[a], order[b]
                                 sign = 1.0 if oa < ob else -1.0
-                                out_a[P] = min(oa, ob)
-                                out_b[P] = max(oa, ob)
-                                out_x[0, P] = sign * d0
-                                if dim > 1:
-                                    out_x[1, P] = sign * d1
-                                if dim > 2:
-                                    out_x[2, P] = sign * d2
-                                out_r[P] = np.sqrt(r2)
+                                w = offset + P
+                                out_a[w] = min(oa, ob)
+                                out_b[w] = max(oa, ob)
+                                if geometry:
+                                    out_x[0, w] = sign * d0
+                                    if dim > 1:
+                                        out_x[1, w] = sign * d1
+                                    if dim > 2:
+                                        out_x[2, w] = sign * d2
+                                    out_r[w] = np.sqrt(r2)
                             P += 1
         return P
 
@@ -354,9 +526,22 @@ if _nb is not None:
 
     @_jit
     def _separations(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r):
-        dim = x.shape[1]
+        K = n_sel if n_sel >= 0 else i_arr.shape[0]
         masked = n_sel >= 0
-        for kk in range(n_sel if masked else i_arr.shape[0]):
+        _separations_range(0, K, x, i_arr, j_arr, sel, masked, periodic, out_x, out_r)
+
+    @_pjit
+    def _separations_threads(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r, threads):
+        K = n_sel if n_sel >= 0 else i_arr.shape[0]
+        masked = n_sel >= 0
+        for t in _nb.prange(threads):  # each pair's own entries: the same numbers as the serial loop
+            _separations_range(K * t // threads, K * (t + 1) // threads, x, i_arr, j_arr, sel, masked, periodic,
+                               out_x, out_r)
+
+    @_jit
+    def _separations_range(k0, k1, x, i_arr, j_arr, sel, masked, periodic, out_x, out_r):
+        dim = x.shape[1]
+        for kk in range(k0, k1):
             k = sel[kk] if masked else kk  # the others are left as they were: nobody reads them
             i = i_arr[k]
             j = j_arr[k]
@@ -412,18 +597,43 @@ def find_pairs(x, radius, periodic):
     else:  # half the mean number within each radius at the mean density (a uniform box)
         ball = math.pi ** (dim / 2) / math.gamma(dim / 2 + 1) * float(np.mean(radius**dim))
         per = 0.5 * n / float(np.prod(np.where(extent > 0, extent, 1.0))) * ball
-    cap = int(per * 1.25 * n) + 16
     itype = _index_dtype(n)
     order = order.astype(itype)
+    T = _THREADS["n"] if n >= THREADED_MIN_PARTICLES else 1
+    if T == 1:
+        cap = int(per * 1.25 * n) + 16
+        while True:
+            i, j, x_ij, r_ij = np.empty(cap, itype), np.empty(cap, itype), np.empty((dim, cap)), np.empty(cap)
+            P = _cell_pairs(xs, rs, per3, lo3, size3, ncell3, start, order, i, j, x_ij, r_ij)
+            if P <= cap:
+                break
+            cap = P
+        _PAIRS_PER_PARTICLE[dim] = P / n
+        # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
+        return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
+    # threaded: each thread searches for an equal slice of the cell-sorted particles into
+    # its own part of the index buffers; the parts are then moved together in slice order,
+    # so the list is the serial search's, pair for pair, and its geometry is computed in
+    # place (threaded; equal to the search's own to round-off)
+    bounds = ((np.arange(T + 1) * n) // T).astype(np.int64)
+    caps = (per * 1.25 * np.diff(bounds)).astype(np.int64) + 16
+    none = np.empty((dim, 0)), np.empty(0)
     while True:
-        i, j, x_ij, r_ij = np.empty(cap, itype), np.empty(cap, itype), np.empty((dim, cap)), np.empty(cap)
-        P = _cell_pairs(xs, rs, per3, lo3, size3, ncell3, start, order, i, j, x_ij, r_ij)
-        if P <= cap:
+        offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
+        tot = int(caps.sum())
+        bi, bj = np.empty(tot, itype), np.empty(tot, itype)
+        found = _cell_pairs_threads(xs, rs, per3, lo3, size3, ncell3, start, order, bi, bj, *none, bounds,
+                                    offsets, caps)
+        if np.all(found <= caps):
             break
-        cap = P
+        caps = np.maximum(caps, found)
+    P = int(found.sum())
     _PAIRS_PER_PARTICLE[dim] = P / n
-    # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
-    return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
+    i, j = np.empty(P, itype), np.empty(P, itype)
+    _gather_parts(bi, bj, offsets, found, i, j)
+    x_ij, r_ij = np.empty((dim, P)), np.empty(P)
+    _separations_threads(x, i, j, _ALL, -1, periodic, x_ij, r_ij, T)
+    return Pairs(i, j, x_ij, r_ij)
 
 
 _ALL = np.empty(0, np.int64)  # no selection: every pair (n_sel = -1)
@@ -436,8 +646,10 @@ def _sel(pairs):
 
 def separations(x, i, j, periodic, out_x, out_r, sel=None):
     """Pair geometry in place; with ``sel`` (pair indices) only for those pairs."""
-    _separations(np.ascontiguousarray(x, float), i, j, *((_ALL, -1) if sel is None else (sel, sel.shape[0])),
-                 np.ascontiguousarray(periodic, float), out_x, out_r)
+    args = (np.ascontiguousarray(x, float), i, j, *((_ALL, -1) if sel is None else (sel, sel.shape[0])),
+            np.ascontiguousarray(periodic, float), out_x, out_r)
+    T = _threads(i.shape[0] if sel is None else sel.shape[0])
+    _separations(*args) if T == 1 else _separations_threads(*args, T)
     return out_x, out_r
 
 
@@ -453,16 +665,60 @@ if _nb is not None:
         return out[:n_sel]
 
 
+    @_pjit
+    def _touching_threads(i_arr, j_arr, on, threads):
+        """:func:`_touching` by slices: counted, then written at their offsets (the same list)."""
+        K = i_arr.shape[0]
+        count = np.zeros(threads + 1, np.int64)
+        for t in _nb.prange(threads):
+            c = 0
+            for k in range(K * t // threads, K * (t + 1) // threads):
+                if on[i_arr[k]] or on[j_arr[k]]:
+                    c += 1
+            count[t + 1] = c
+        for t in range(threads):
+            count[t + 1] += count[t]
+        out = np.empty(count[threads], np.int64)
+        for t in _nb.prange(threads):
+            w = count[t]
+            for k in range(K * t // threads, K * (t + 1) // threads):
+                if on[i_arr[k]] or on[j_arr[k]]:
+                    out[w] = k
+                    w += 1
+        return out
+
+
 def touching(pairs, on):
     """Indices of the pairs with an end where ``on`` (bool per extended particle) is set."""
-    return _touching(pairs.i, pairs.j, on)
+    T = _threads(len(pairs))
+    return _touching(pairs.i, pairs.j, on) if T == 1 else _touching_threads(pairs.i, pairs.j, on, T)
 
 
 if _nb is not None:
     @_jit
     def _pair_min(i_arr, j_arr, sel, n_sel, parent, values, src, out):
         masked = n_sel >= 0
-        for kk in range(n_sel if masked else i_arr.shape[0]):
+        K = n_sel if masked else i_arr.shape[0]
+        _pair_min_range(0, K, i_arr, j_arr, sel, masked, parent, values, src, out)
+
+    @_pjit
+    def _pair_min_threads(i_arr, j_arr, sel, n_sel, parent, values, src, out, threads):
+        """Each slice's minima apart, then the least of them (the serial result exactly)."""
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        parts = np.empty((threads, out.shape[0]), out.dtype)
+        for t in _nb.prange(threads):
+            parts[t] = out
+            _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, sel, masked, parent, values, src,
+                            parts[t])
+        for p in _nb.prange(out.shape[0]):
+            for t in range(threads):
+                if parts[t, p] < out[p]:
+                    out[p] = parts[t, p]
+
+    @_jit
+    def _pair_min_range(k0, k1, i_arr, j_arr, sel, masked, parent, values, src, out):
+        for kk in range(k0, k1):
             k = sel[kk] if masked else kk
             i = i_arr[k]
             j = j_arr[k]
@@ -477,17 +733,27 @@ if _nb is not None:
 def pair_min(pairs, parent, values, src, out):
     """``out[i] = min(out[i], values[j])`` over the pairs' neighbours ``j`` with ``src[j]``
     (real-particle arrays; ``parent`` maps extended indices), in place."""
-    _pair_min(pairs.i, pairs.j, *_sel(pairs), parent, values, src, out)
+    T = _threads(_count(pairs))
+    if T == 1:
+        _pair_min(pairs.i, pairs.j, *_sel(pairs), parent, values, src, out)
+    else:
+        _pair_min_threads(pairs.i, pairs.j, *_sel(pairs), parent, values, src, out, T)
     return out
+
+
+def _count(pairs) -> int:
+    return len(pairs) if pairs.sel is None else int(pairs.sel.shape[0])
 
 
 def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     """Pair parts of ``rho`` and ``-d rho/d h`` (self terms added by the caller), as
     :func:`reference.density.density_sums`."""
     b, n, coef = kernel_table(kernel)
-    return _density(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
-                    np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
-                    _is_m4(kernel), b, n, coef)
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
+            np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
+            _is_m4(kernel), b, n, coef)
+    T = _threads(_count(pairs))
+    return _density(*args) if T == 1 else _density_threads(*args, T)
 
 
 def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
@@ -497,21 +763,25 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
     empty = np.empty(0)
     viscous = viscosity is not None
     form = 0 if (not viscous or viscosity.form == "monaghan97") else 1
-    return _forces(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
-                   inv_h, dnorm, fP, m, c, rho, h,
-                   empty if alpha is None else np.ascontiguousarray(alpha, float),
-                   0.0 if alpha_const is None else float(alpha_const),
-                   empty if balsara is None else np.ascontiguousarray(balsara, float), form,
-                   viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
-                   float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
-                   empty if not conduction else np.ascontiguousarray(P, float),
-                   _is_m4(kernel), b, n, coef)
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
+            inv_h, dnorm, fP, m, c, rho, h,
+            empty if alpha is None else np.ascontiguousarray(alpha, float),
+            0.0 if alpha_const is None else float(alpha_const),
+            empty if balsara is None else np.ascontiguousarray(balsara, float), form,
+            viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
+            float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
+            empty if not conduction else np.ascontiguousarray(P, float),
+            _is_m4(kernel), b, n, coef)
+    T = _threads(_count(pairs))
+    return _forces(*args) if T == 1 else _forces_threads(*args, T)
 
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef = kernel_table(kernel)
-    return _gradients(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
-                      m, h, float(kernel.sigma), int(kernel.dim), _is_m4(kernel), b, n, coef)
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
+            m, h, float(kernel.sigma), int(kernel.dim), _is_m4(kernel), b, n, coef)
+    T = _threads(_count(pairs))
+    return _gradients(*args) if T == 1 else _gradients_threads(*args, T)
 
 
 def warm_up() -> float:

@@ -62,6 +62,9 @@ UPDATES_PER_SECOND = {"numba": {1: 1.5e6, 2: 6e5, 3: 3e5}, "numpy": {1: 3e5, 2: 
 # CPU seconds before numba's first loop runs in a process: its import (0.2 s) and the
 # set-up of its compiler target when the first cached loop loads (0.4 s), measured here
 NUMBA_LOAD_SECONDS = 0.65
+# ... and only this few particles: the estimate from the initial state misses what a blast
+# or a collapse does to the steps later, which a small system cannot make expensive
+NUMPY_MAX_PARTICLES = 1000
 
 
 def estimated_updates(scene, config: Config) -> float:
@@ -84,15 +87,16 @@ def estimated_updates(scene, config: Config) -> float:
 
 def resolve_backend(scene, config: Config) -> Config:
     """``config`` with ``backend="auto"`` made concrete for ``scene``: the NumPy pair sums
-    when the run is too short for the compiled ones to pay for loading numba
-    (:data:`NUMBA_LOAD_SECONDS`, against the time they save per update at the measured
-    throughputs), else numba where it can be imported. The choice depends on the scene
+    for a small system (:data:`NUMPY_MAX_PARTICLES`) whose run is too short for the
+    compiled ones to pay for loading numba (:data:`NUMBA_LOAD_SECONDS`, against the time
+    they save per update at the measured throughputs), else numba where it can be imported. The choice depends on the scene
     and the configuration only, so a run and its resumption choose alike."""
     if config.backend != "auto":
         return config
     dim = scene.dim
     saved = 1.0 / UPDATES_PER_SECOND["numpy"][dim] - 1.0 / UPDATES_PER_SECOND["numba"][dim]
-    if estimated_updates(scene, config) * saved < NUMBA_LOAD_SECONDS:
+    small = scene.initial_conditions().x.shape[0] <= NUMPY_MAX_PARTICLES
+    if small and estimated_updates(scene, config) * saved < NUMBA_LOAD_SECONDS:
         return replace(config, backend="numpy")  # and numba is not even imported
     from . import fast
 

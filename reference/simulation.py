@@ -55,6 +55,7 @@ class Config:
     timesteps: str = "global"    # "global": one step for all; "individual": power-of-two bins (reference.timebins)
     timestep_limiter: bool = True  # individual steps: Saitoh & Makino's limiter (off only to show why)
     conduction: float = 0.0      # artificial conduction alpha_u (Price 2008); 0: none
+    threads: int | None = None   # the compiled loops' threads (None: every available core); NumPy runs serially
 
     def __post_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -71,6 +72,8 @@ class Config:
             raise ValueError(f"conduction (alpha_u) must be a finite number >= 0, got {self.conduction}")
         if self.fault not in FAULTS + TIMELINE_FAULTS + KERNEL_FAULTS:
             raise ValueError(f"unknown fault {self.fault!r}")
+        if self.threads is not None and not (isinstance(self.threads, int) and self.threads >= 1):
+            raise ValueError(f"threads must be a whole number of at least 1 (or None: every core), got {self.threads!r}")
         if self.timesteps not in TIMESTEPS:
             raise ValueError(f"timesteps must be 'global' or 'individual', got {self.timesteps!r}")
 
@@ -169,6 +172,11 @@ class Simulation:
             from . import fast
 
             self.backend = fast.resolve(config.backend)
+        # the compiled loops' thread count (results equal to the serial loops' to round-off,
+        # the same bit for bit at the same count); the NumPy reference is serial
+        self.threads = 1
+        if self.backend == "numba":
+            self.threads = fast.set_threads(config.threads)
         self.viscosity = config.viscosity
         if (A is None) == (u is None):
             raise ValueError("give exactly one of A (entropy) or u (thermal energy)")
@@ -211,6 +219,7 @@ class Simulation:
         """The current neighbour list (built at the current state if there is none)."""
         if self._cache is None:
             s = self.state
+            self._use_threads()
             self._cache = NeighbourCache.build(self.domain, s.x, s.v, s.h, self.skin, backend=self.backend)
             self.neighbour_builds += 1
         return self._cache
@@ -219,6 +228,7 @@ class Simulation:
         """Density, ``h`` and ``f`` of every particle, or only of ``active`` ones (bool (N,);
         the others keep theirs and the pairs summed are kept for the forces)."""
         cfg = self.config
+        self._use_threads()
         res = compute_density(self.kernel, self.domain, s.x, s.v, s.m, s.h, eta=cfg.eta, fixed_h=cfg.fixed_h,
                               tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=self.skin, cache=self._cache,
                               backend=self.backend, active=active)
@@ -251,6 +261,7 @@ class Simulation:
         """The derivatives of every particle, or (``active``, bool (N,)) those of the active
         ones over the pairs the last density pass summed, merged into :attr:`derivs`."""
         visc = self.viscosity
+        self._use_threads()
         cache = self._cache if active is None else replace(self._cache, pairs=self._pairs)
         balsara = None
         if visc is not None and visc.needs_gradients:
@@ -273,6 +284,14 @@ class Simulation:
             return new
         return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), active)
                               for k in Derivatives.__dataclass_fields__})
+
+    def _use_threads(self):
+        """This run's thread count for the compiled loops (another simulation in the same
+        process may have set another)."""
+        if self.backend == "numba":
+            from . import fast
+
+            fast.use_threads(self.threads)
 
     @staticmethod
     def _merge(old, new, active):

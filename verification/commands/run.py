@@ -26,8 +26,11 @@ def add_parser(sub):
     p.add_argument("--viscosity-form", default="monaghan97", help="monaghan97 or alphabeta")
     p.add_argument("--formulation", default="entropy", help="entropy or energy")
     p.add_argument("--backend", default="auto", choices=("auto", "numpy", "numba"),
-                   help="pair sums: numba (compiled, the default when numba imports), numpy (the reference "
-                        "code itself), auto")
+                   help="pair sums: numba (compiled), numpy (the reference code itself), or auto (default): "
+                        "numba, except for a run too short to pay for loading it (under a second)")
+    p.add_argument("--threads", default=None,
+                   help="threads of the compiled pair loops and neighbour search (default: every core this "
+                        "process may use; 1: the serial loops). Results equal the serial run's to round-off")
     p.add_argument("--timesteps", default="auto", choices=("auto", "global", "individual"),
                    help="one step for all particles (global), power-of-two bins per particle with the "
                         "Saitoh-Makino limiter (individual), or auto (default): individual for a blast into cold gas "
@@ -83,6 +86,7 @@ def run(args):
     conduction = parse_number(args.conduction, "--conduction")
     if not 0 <= conduction <= 10:
         raise UsageError(f"--conduction must be between 0 and 10, got {args.conduction!r}")
+    threads = parse_integer(args.threads, "--threads", 1, 1024)
     eta = parse_number(args.eta, "--eta")
     if eta is not None and not 0.5 <= eta <= 20:
         raise UsageError(f"--eta must be between 0.5 and 20 (support radius over spacing), got {args.eta!r}")
@@ -96,7 +100,7 @@ def run(args):
     scene = scenes.get_scene(args.scene, **{k: v for k, v in params.items() if k in known})
     config = runner.make_config(scene, kernel=args.kernel, viscosity=args.viscosity, form=args.viscosity_form,
                                 formulation=args.formulation, cfl=cfl, eta=eta, backend=args.backend,
-                                timesteps=args.timesteps, conduction=conduction)
+                                timesteps=args.timesteps, conduction=conduction, threads=threads)
     out = args.out or f"runs/{args.scene}"
     _check_memory(scene, force=args.force)
     _check_time(scene, config, force=args.force)

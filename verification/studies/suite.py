@@ -154,6 +154,7 @@ def _run_external(problem, scene, cfg, code, tier):
     if own:  # judged as `check` judges a file: the problem's parameters read from it
         from types import SimpleNamespace
 
+        from verification.codes.external import ExternalRunError
         from verification.studies.check import check_snapshot
 
         try:
@@ -235,7 +236,9 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     if fixed_gamma is not None:  # the build (or the code's set-up) fixes it: the problem is run at the code's
         params["gamma"] = fixed_gamma
     scene = scenes.get_scene(run.scene, **params)
-    cfg = runner.make_config(scene, **dict(run.config))
+    # one thread per run: the suite runs its runs side by side (``--jobs``), so threads
+    # within a run would only compete for the same cores
+    cfg = runner.make_config(scene, **{"threads": 1, **dict(run.config)})
     tag = code.tag if code is not None else adapter
     out = {"spec": asdict(run), "key": run.key(tag), "problem": run.problem,
            "label": run.label if code is None else f"{run.label}@{code.description.name}",

@@ -1,0 +1,88 @@
+"""The threaded compiled loops (issue 23) against the serial ones: the same pair list pair
+for pair, sums equal to round-off (not bit for bit: the threads' partial sums are added
+in another grouping), and bit for bit from run to run at one thread count. The loops go
+threaded only above a size; the tests lower it so small systems take the threaded path."""
+import numpy as np
+import pytest
+
+from reference import fast, runner, scenes
+from reference.simulation import Config, Simulation
+
+from test_fast import CASES, assert_same
+
+pytestmark = pytest.mark.skipif(not fast.available(), reason="numba is not importable here")
+
+
+@pytest.fixture(autouse=True)
+def threaded_at_any_size(monkeypatch):
+    monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    yield
+    fast.set_threads(1)
+
+
+def _sim(scene, threads, **kw):
+    cfg = runner.make_config(scene, backend="numba", threads=threads, **kw)
+    return runner.make_simulation(scene, cfg)
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{c[1].get('dim', 1)}d-{c[2]}-{c[3]}" for c in CASES])
+def test_threaded_evaluation_equals_serial_to_round_off(case):
+    name, opts, switch, form = case
+    scene = scenes.get_scene(name, **opts)
+    serial = _sim(scene, 1, viscosity=switch, form=form)
+    threaded = _sim(scene, 2, viscosity=switch, form=form)
+    assert serial.threads == 1 and threaded.threads == 2
+    assert_same(serial, threaded)
+    p1, p2 = serial.neighbour_cache().pairs, threaded.neighbour_cache().pairs
+    assert np.array_equal(p1.i, p2.i) and np.array_equal(p1.j, p2.j)  # the same list, in the same order
+    np.testing.assert_allclose(p2.r_ij, p1.r_ij, rtol=1e-14, atol=1e-15)
+
+
+@pytest.mark.parametrize("kernel", ["quintic", "wendland4"])
+def test_threaded_table_kernels_equal_serial(kernel):
+    scene = scenes.get_scene("sedov", n=10, dim=2)
+    assert_same(_sim(scene, 1, kernel=kernel, viscosity="balsara"), _sim(scene, 2, kernel=kernel, viscosity="balsara"))
+
+
+def test_threaded_individual_steps_equal_serial_and_repeat_bit_for_bit():
+    """A blast with individual time steps (masked pair lists, the limiter's pair minima,
+    the selection of active pairs, all threaded): threaded runs agree with the serial run
+    to round-off growth and with each other bit for bit."""
+    scene = scenes.get_scene("sedov", n=16, dim=2, t_end=0.02)
+    runs = {}
+    for label, threads in (("serial", 1), ("a", 2), ("b", 2)):
+        cfg = runner.make_config(scene, backend="numba", threads=threads, timesteps="individual")
+        runs[label] = runner.run_scene(scene, cfg)
+    s, a, b = (runs[k].state for k in ("serial", "a", "b"))
+    assert runs["serial"].steps == runs["a"].steps
+    for name in ("x", "v", "rho", "h", "A"):
+        assert np.array_equal(getattr(a, name), getattr(b, name)), name
+        ref = getattr(s, name)
+        assert np.max(np.abs(getattr(a, name) - ref)) < 1e-10 * np.max(np.abs(ref)), name
+
+
+def test_a_lost_slice_is_caught(monkeypatch):
+    """Negative control: a threaded density that drops the last thread's slice of pairs
+    (a reduction bug) fails the comparison with the serial sums."""
+    real = fast._density_threads
+
+    def lossy(i_arr, j_arr, r_arr, sel, n_sel, *rest):
+        keep = (i_arr.shape[0] * 3) // 4
+        return real(i_arr[:keep], j_arr[:keep], r_arr[:keep], sel, n_sel, *rest)
+
+    monkeypatch.setattr(fast, "_density_threads", lossy)
+    scene = scenes.get_scene("sedov", n=10, dim=2)
+    with pytest.raises(AssertionError):
+        assert_same(_sim(scene, 1), _sim(scene, 2))
+
+
+def test_thread_count_is_checked_and_the_numpy_reference_stays_serial():
+    with pytest.raises(ValueError, match="threads"):
+        Config(threads=0)
+    with pytest.raises(ValueError, match="threads"):
+        Config(threads=1.5)
+    scene = scenes.get_scene("sod", n=50)
+    ic = scene.initial_conditions()
+    sim = Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, Config(backend="numpy", threads=2), A=ic.A)
+    assert sim.threads == 1
+    assert fast.set_threads(None) == min(fast.available_cores(), fast._nb.config.NUMBA_NUM_THREADS)
