@@ -30,7 +30,7 @@ BACKENDS = ("auto", "numpy", "numba")
 # threads costs more than they save (measured: ~1e4 pairs per thread to break even)
 THREADED_MIN_PARTICLES = 2000
 _THREADS = {"n": 1}  # the thread count of the loops: set_threads()
-CELL_FRACTION = 0.5  # cell side over the median search radius (measured fastest of 1, 0.5, 0.34)
+CELL_FRACTION = 1.0  # cell side over the median search radius (measured fastest of 0.5, 0.75, 1: Sedov 3-D 32^3)
 _PAIRS_PER_PARTICLE = {}  # per dimension, from the last search: the next one's buffer size
 _NOTICE = {"shown": False}
 
@@ -400,27 +400,27 @@ if _nb is not None:
         return cell
 
     @_jit
-    def _cell_pairs(xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r):
-        """The pairs of every particle (:func:`_cell_pairs_range` over all of them)."""
-        return _cell_pairs_range(0, xs.shape[0], xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b,
-                                 out_x, out_r, 0, out_a.shape[0])
+    def _cell_pairs(xs, rs, rcell, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r):
+        """The pairs of every cell (:func:`_cell_pairs_range` over all of them)."""
+        return _cell_pairs_range(0, start.shape[0] - 1, xs, rs, rcell, periodic, size, ncell, start, order, out_a,
+                                 out_b, out_x, out_r, 0, out_a.shape[0])
 
     @_pjit
-    def _cell_pairs_threads(xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r, bounds,
+    def _cell_pairs_threads(xs, rs, rcell, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r, bounds,
                             offsets, caps):
-        """:func:`_cell_pairs_range` for the particle slices ``bounds[t]:bounds[t + 1]``, each
+        """:func:`_cell_pairs_range` for the cell ranges ``bounds[t]:bounds[t + 1]``, each
         into its own part ``offsets[t]``, ``caps[t]`` long, of the buffers (in parallel);
-        the pairs found per slice."""
+        the pairs found per range."""
         T = bounds.shape[0] - 1
         found = np.zeros(T, np.int64)
         for t in _nb.prange(T):
-            found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, periodic, lo, size, ncell, start, order,
+            found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, rcell, periodic, size, ncell, start, order,
                                          out_a, out_b, out_x, out_r, offsets[t], caps[t])
         return found
 
     @_pjit
     def _gather_parts(src_a, src_b, offsets, found, out_a, out_b):
-        """The slices' pairs, each moved (in parallel) to follow the previous ones."""
+        """The ranges' pairs, each moved (in parallel) to follow the previous ones."""
         T = offsets.shape[0]
         dst = np.zeros(T + 1, np.int64)
         for t in range(T):
@@ -432,97 +432,102 @@ if _nb is not None:
                 out_b[d0 + k] = src_b[o + k]
 
     @_jit
-    def _cell_pairs_range(a0, a1, xs, rs, periodic, lo, size, ncell, start, order, out_a, out_b, out_x, out_r,
+    def _cell_pairs_range(A0, A1, xs, rs, rcell, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
                           offset, cap):
         """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
-        3-D) with ``r_ab < max(r_a, r_b)``: each particle scans the cells within its own
-        radius (skipping those whose box is farther), each cell with the periodic image
-        shift of its block; a pair both ends find is emitted by the lower index only.
-        Written as the original indices ``order[a]``, ``order[b]``, lower first, with their
-        separation ``x_i - x_j`` (minimum image) and distance, grouped by ``a``, for the
-        particles ``a0 <= a < a1``, from ``offset`` on; returns the number found (written
-        only while fewer than ``cap``)."""
+        3-D) with ``r_ab < max(r_a, r_b)``, cell by cell for the cells ``A0 <= A < A1``:
+        each cell ``A`` visits the cells within its largest radius ``rcell[A]`` (those whose
+        box is nearer than the larger of the two cells' largest radii), and a pair of
+        cells is searched once, by the cell of the larger largest radius (the lower index
+        on a tie; a cell with itself, its pairs ``a < b``), with the periodic image shift of
+        the visited cell (the minimum image per pair where the reach covers the whole
+        periodic box). Written as the original indices ``order[a]``, ``order[b]``, lower
+        first, with their separation ``x_i - x_j`` and distance, from ``offset`` on;
+        returns the number found (written only while fewer than ``cap``)."""
         dim = out_x.shape[0]
         geometry = out_r.shape[0] > 0  # else the indices only
+        n1, n2 = ncell[1], ncell[2]
+        k = np.empty(3, np.int64)
         lo_c = np.empty(3, np.int64)
         hi_c = np.empty(3, np.int64)
         full = np.zeros(3, np.bool_)
+        L = periodic
         P = 0
-        for a in range(a0, a1):
-            ra = rs[a]
-            ra2 = ra * ra
-            xa0, xa1, xa2 = xs[a, 0], xs[a, 1], xs[a, 2]
+        for A in range(A0, A1):
+            a_lo, a_hi = start[A], start[A + 1]
+            if a_lo == a_hi:
+                continue
+            RA = rcell[A]
+            k[0], k[1], k[2] = A // (n1 * n2), (A // n2) % n1, A % n2
             for d in range(3):
-                k = int((xs[a, d] - lo[d]) / size[d])
-                k = min(max(k, 0), ncell[d] - 1)
-                reach = int(np.ceil(ra / size[d]))
-                full[d] = periodic[d] > 0 and 2 * reach + 1 >= ncell[d]
-                if full[d]:  # the reach covers the whole periodic dimension: each cell once,
-                    lo_c[d] = 0  # with the minimum image per pair
-                    hi_c[d] = ncell[d] - 1
+                reach = int(np.ceil(RA / size[d]))
+                full[d] = L[d] > 0 and 2 * reach + 1 >= ncell[d]
+                if full[d]:  # each cell once, the minimum image per pair
+                    lo_c[d], hi_c[d] = 0, ncell[d] - 1
                 else:
-                    lo_c[d] = k - reach
-                    hi_c[d] = k + reach
-                    if periodic[d] <= 0:
-                        lo_c[d] = max(lo_c[d], 0)
-                        hi_c[d] = min(hi_c[d], ncell[d] - 1)
-            L0, L1, L2 = periodic[0], periodic[1], periodic[2]
+                    lo_c[d], hi_c[d] = k[d] - reach, k[d] + reach
+                    if L[d] <= 0:
+                        lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
             for c0 in range(lo_c[0], hi_c[0] + 1):
-                g0, s0 = _cell_gap(xa0, c0, lo[0], size[0], ncell[0], L0, full[0])
-                if g0 >= ra2:
-                    continue
-                k0 = c0 % ncell[0]
+                g0 = 0.0 if full[0] else max(abs(c0 - k[0]) - 1, 0) * size[0]
+                s0 = 0.0 if full[0] or L[0] <= 0 else (c0 // ncell[0]) * L[0]
                 for c1 in range(lo_c[1], hi_c[1] + 1):
-                    g1, s1 = _cell_gap(xa1, c1, lo[1], size[1], ncell[1], L1, full[1])
-                    if g0 + g1 >= ra2:
-                        continue
-                    k01 = k0 * ncell[1] + c1 % ncell[1]
+                    g1 = 0.0 if full[1] else max(abs(c1 - k[1]) - 1, 0) * size[1]
+                    s1 = 0.0 if full[1] or L[1] <= 0 else (c1 // ncell[1]) * L[1]
                     for c2 in range(lo_c[2], hi_c[2] + 1):
-                        g2, s2 = _cell_gap(xa2, c2, lo[2], size[2], ncell[2], L2, full[2])
-                        if g0 + g1 + g2 >= ra2:
+                        g2 = 0.0 if full[2] else max(abs(c2 - k[2]) - 1, 0) * size[2]
+                        s2 = 0.0 if full[2] or L[2] <= 0 else (c2 // ncell[2]) * L[2]
+                        B = ((c0 % ncell[0]) * n1 + c1 % n1) * n2 + c2 % n2
+                        b_lo, b_hi = start[B], start[B + 1]
+                        if b_lo == b_hi:
                             continue
-                        c = k01 * ncell[2] + c2 % ncell[2]
-                        for b in range(start[c], start[c + 1]):
-                            d0 = xa0 - xs[b, 0] - s0
-                            d1 = xa1 - xs[b, 1] - s1
-                            d2 = xa2 - xs[b, 2] - s2
-                            if full[0]:
-                                d0 = d0 - L0 if d0 > 0.5 * L0 else (d0 + L0 if d0 < -0.5 * L0 else d0)
-                            if full[1]:
-                                d1 = d1 - L1 if d1 > 0.5 * L1 else (d1 + L1 if d1 < -0.5 * L1 else d1)
-                            if full[2]:
-                                d2 = d2 - L2 if d2 > 0.5 * L2 else (d2 + L2 if d2 < -0.5 * L2 else d2)
-                            r2 = d0 * d0 + d1 * d1 + d2 * d2
-                            if r2 >= ra2 or b == a:
-                                continue
-                            rb = rs[b]
-                            if b < a and r2 < rb * rb:
-                                continue  # b finds a too, and b is the lower index: emitted there
-                            if P < cap:
-                                oa, ob = order[a], order[b]
-                                sign = 1.0 if oa < ob else -1.0
-                                w = offset + P
-                                out_a[w] = min(oa, ob)
-                                out_b[w] = max(oa, ob)
-                                if geometry:
-                                    out_x[0, w] = sign * d0
-                                    if dim > 1:
-                                        out_x[1, w] = sign * d1
-                                    if dim > 2:
-                                        out_x[2, w] = sign * d2
-                                    out_r[w] = np.sqrt(r2)
-                            P += 1
+                        RB = rcell[B]
+                        if RB > RA or (RB == RA and B < A):
+                            continue  # searched by B
+                        if g0 * g0 + g1 * g1 + g2 * g2 >= RA * RA:
+                            continue  # farther than either cell's largest radius (RA >= RB here)
+                        for a in range(a_lo, a_hi):
+                            xa0, xa1, xa2 = xs[a, 0] - s0, xs[a, 1] - s1, xs[a, 2] - s2
+                            ra = rs[a]
+                            for b in range(a + 1 if B == A else b_lo, b_hi):
+                                d0 = xa0 - xs[b, 0]
+                                d1 = xa1 - xs[b, 1]
+                                d2 = xa2 - xs[b, 2]
+                                if full[0]:
+                                    d0 = d0 - L[0] if d0 > 0.5 * L[0] else (d0 + L[0] if d0 < -0.5 * L[0] else d0)
+                                if full[1]:
+                                    d1 = d1 - L[1] if d1 > 0.5 * L[1] else (d1 + L[1] if d1 < -0.5 * L[1] else d1)
+                                if full[2]:
+                                    d2 = d2 - L[2] if d2 > 0.5 * L[2] else (d2 + L[2] if d2 < -0.5 * L[2] else d2)
+                                r2 = d0 * d0 + d1 * d1 + d2 * d2
+                                rr = max(ra, rs[b])
+                                if r2 >= rr * rr:
+                                    continue
+                                if P < cap:
+                                    oa, ob = order[a], order[b]
+                                    w = offset + P
+                                    out_a[w] = min(oa, ob)
+                                    out_b[w] = max(oa, ob)
+                                    if geometry:
+                                        sign = 1.0 if oa < ob else -1.0
+                                        out_x[0, w] = sign * d0
+                                        if dim > 1:
+                                            out_x[1, w] = sign * d1
+                                        if dim > 2:
+                                            out_x[2, w] = sign * d2
+                                        out_r[w] = np.sqrt(r2)
+                                P += 1
         return P
 
-    @_nb.njit(inline="always")
-    def _cell_gap(xa, c, lo, size, ncell, L, full):
-        """Squared distance from ``xa`` to the box of (unwrapped) cell ``c`` along one
-        dimension, and the periodic shift of that cell's image (0 when ``full``)."""
-        if full:
-            return 0.0, 0.0
-        left = lo + c * size
-        g = left - xa if xa < left else (xa - left - size if xa > left + size else 0.0)
-        return g * g, (c // ncell) * L if L > 0 else 0.0
+    @_jit
+    def _cell_max(rs, start):
+        """The largest radius in each cell (0 for an empty one)."""
+        out = np.zeros(start.shape[0] - 1)
+        for c in range(out.shape[0]):
+            for a in range(start[c], start[c + 1]):
+                if rs[a] > out[c]:
+                    out[c] = rs[a]
+        return out
 
     @_jit
     def _separations(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r):
@@ -568,9 +573,9 @@ def find_pairs(x, radius, periodic):
     if n == 0:
         empty = np.empty(0, _index_dtype(0))
         return Pairs(empty, empty, np.empty((dim, 0)), np.empty(0))
-    # cells of about the median radius: each particle scans the cells within its own
+    # cells of about the median radius: each cell visits the cells within its own largest
     # radius, so a few large smoothing lengths (a blast's hot centre) do not make every
-    # particle scan a large volume
+    # cell visit a large volume
     cell_r = max(CELL_FRACTION * float(np.median(radius)), 1e-300)
     lo = np.where(periodic > 0, 0.0, x.min(axis=0))
     extent = np.where(periodic > 0, periodic, x.max(axis=0) - lo)
@@ -590,6 +595,7 @@ def find_pairs(x, radius, periodic):
     order = np.argsort(cell, kind="stable")
     start = np.searchsorted(cell[order], np.arange(int(np.prod(ncell3)) + 1)).astype(np.int64)
     xs, rs = np.ascontiguousarray(xw[order]), radius[order]
+    rcell = _cell_max(rs, start)
     # one pass into buffers sized from the last search's pairs per particle (a second
     # pass only when they do not fit)
     if dim in _PAIRS_PER_PARTICLE:
@@ -604,25 +610,26 @@ def find_pairs(x, radius, periodic):
         cap = int(per * 1.25 * n) + 16
         while True:
             i, j, x_ij, r_ij = np.empty(cap, itype), np.empty(cap, itype), np.empty((dim, cap)), np.empty(cap)
-            P = _cell_pairs(xs, rs, per3, lo3, size3, ncell3, start, order, i, j, x_ij, r_ij)
+            P = _cell_pairs(xs, rs, rcell, per3, size3, ncell3, start, order, i, j, x_ij, r_ij)
             if P <= cap:
                 break
             cap = P
         _PAIRS_PER_PARTICLE[dim] = P / n
         # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
         return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
-    # threaded: each thread searches for an equal slice of the cell-sorted particles into
-    # its own part of the index buffers; the parts are then moved together in slice order,
-    # so the list is the serial search's, pair for pair, and its geometry is computed in
-    # place (threaded; equal to the search's own to round-off)
-    bounds = ((np.arange(T + 1) * n) // T).astype(np.int64)
-    caps = (per * 1.25 * np.diff(bounds)).astype(np.int64) + 16
+    # threaded: each thread searches for a range of cells holding an equal share of the
+    # particles, into its own part of the index buffers; the parts are then moved together
+    # in order, so the list is the serial search's, pair for pair, and its geometry is
+    # computed in place (threaded; equal to the search's own to round-off)
+    bounds = np.searchsorted(start, (np.arange(T + 1) * n) // T).astype(np.int64)
+    bounds[0], bounds[-1] = 0, start.shape[0] - 1
+    caps = (per * 1.25 * np.diff(start[bounds])).astype(np.int64) + 16
     none = np.empty((dim, 0)), np.empty(0)
     while True:
         offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
         tot = int(caps.sum())
         bi, bj = np.empty(tot, itype), np.empty(tot, itype)
-        found = _cell_pairs_threads(xs, rs, per3, lo3, size3, ncell3, start, order, bi, bj, *none, bounds,
+        found = _cell_pairs_threads(xs, rs, rcell, per3, size3, ncell3, start, order, bi, bj, *none, bounds,
                                     offsets, caps)
         if np.all(found <= caps):
             break
@@ -696,48 +703,52 @@ def touching(pairs, on):
 
 if _nb is not None:
     @_jit
-    def _pair_min(i_arr, j_arr, sel, n_sel, parent, values, src, out):
+    def _pair_min(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, h):
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _pair_min_range(0, K, i_arr, j_arr, sel, masked, parent, values, src, out)
+        _pair_min_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, h)
 
     @_pjit
-    def _pair_min_threads(i_arr, j_arr, sel, n_sel, parent, values, src, out, threads):
+    def _pair_min_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, h, threads):
         """Each slice's minima apart, then the least of them (the serial result exactly)."""
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         parts = np.empty((threads, out.shape[0]), out.dtype)
         for t in _nb.prange(threads):
             parts[t] = out
-            _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, sel, masked, parent, values, src,
-                            parts[t])
+            _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, values,
+                            src, parts[t], h)
         for p in _nb.prange(out.shape[0]):
             for t in range(threads):
                 if parts[t, p] < out[p]:
                     out[p] = parts[t, p]
 
     @_jit
-    def _pair_min_range(k0, k1, i_arr, j_arr, sel, masked, parent, values, src, out):
+    def _pair_min_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, h):
         for kk in range(k0, k1):
             k = sel[kk] if masked else kk
             i = i_arr[k]
             j = j_arr[k]
             pi = parent[i]
             pj = parent[j]
+            if r_arr[k] >= max(h[pi], h[pj]):
+                continue  # a skin pair: not a neighbour
             if src[pj] and values[pj] < out[pi]:
                 out[pi] = values[pj]
             if src[pi] and values[pi] < out[pj]:
                 out[pj] = values[pi]
 
 
-def pair_min(pairs, parent, values, src, out):
+def pair_min(pairs, parent, values, src, out, h):
     """``out[i] = min(out[i], values[j])`` over the pairs' neighbours ``j`` with ``src[j]``
-    (real-particle arrays; ``parent`` maps extended indices), in place."""
+    and ``r_ij < max(h_i, h_j)`` (real-particle arrays; ``parent`` maps extended
+    indices), in place."""
+    h = np.ascontiguousarray(h, float)
     T = _threads(_count(pairs))
     if T == 1:
-        _pair_min(pairs.i, pairs.j, *_sel(pairs), parent, values, src, out)
+        _pair_min(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, h)
     else:
-        _pair_min_threads(pairs.i, pairs.j, *_sel(pairs), parent, values, src, out, T)
+        _pair_min_threads(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, h, T)
     return out
 
 
@@ -804,6 +815,6 @@ def warm_up() -> float:
     force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,
                conduction=1.0, u=ones, P=ones)
     gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
-    pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64))
+    pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64), ones * 0.3)
     separations(x, pairs.i, pairs.j, np.zeros(1), pairs.x_ij, pairs.r_ij, sel=touching(pairs, np.ones(8, bool)))
     return time.perf_counter() - t0

@@ -194,6 +194,7 @@ class Simulation:
         self._h_rate_prev = None  # (d ln h/dt, dt) of the last step, for the second-order h guess
         self.div_v = self.curl_v = self.shear2_v = self.R_cd = None  # the switches' gradients
         self._pairs = None  # the pairs the last density pass summed
+        self._built_at, self._list_life = None, 0.0  # when the neighbour list was built, how long the last one lived
         zeros = np.zeros(n)
         self.state = State(t=float(t), x=x, v=np.array(v, dtype=float), m=m, h=np.asarray(h, float).copy(),
                            A=zeros.copy(), u=zeros.copy(), rho=zeros.copy(), P=zeros.copy(), c=zeros.copy(),
@@ -231,9 +232,12 @@ class Simulation:
         self._use_threads()
         res = compute_density(self.kernel, self.domain, s.x, s.v, s.m, s.h, eta=cfg.eta, fixed_h=cfg.fixed_h,
                               tol=cfg.h_tolerance, max_iter=cfg.h_max_iter, skin=self.skin, cache=self._cache,
-                              backend=self.backend, active=active)
+                              backend=self.backend, active=active, lookahead=self._list_life)
         if res.cache is not self._cache:
             self.neighbour_builds += 1
+            if self._built_at is not None:
+                self._list_life = s.t - self._built_at
+            self._built_at = s.t
         self._cache = res.cache
         self.h_iterations += res.iterations
         self.unconverged_ids = s.ids[res.unconverged]
@@ -323,6 +327,8 @@ class Simulation:
         prev = self._h_rate_prev
         if prev is not None:
             out["aux/_h_rate"], out["aux/_h_rate_dt"] = np.asarray(prev[0]), np.asarray(prev[1])
+        if self._built_at is not None:  # the next neighbour list's widening (NeighbourCache.build)
+            out["aux/_built_at"], out["aux/_list_life"] = np.asarray(self._built_at), np.asarray(self._list_life)
         return out
 
     def restore(self, arrays: dict):
@@ -339,6 +345,8 @@ class Simulation:
         self._dt_prev = float(dt_prev) if dt_prev is not None and dt_prev.ndim == 0 else dt_prev
         self._h_rate_prev = ((np.array(arrays["aux/_h_rate"]), float(arrays["aux/_h_rate_dt"]))
                              if "aux/_h_rate" in arrays else None)
+        if "aux/_built_at" in arrays:
+            self._built_at, self._list_life = float(arrays["aux/_built_at"]), float(arrays["aux/_list_life"])
         self._cache = None
 
     # -- time integration ------------------------------------------------------------

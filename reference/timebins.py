@@ -18,7 +18,7 @@ current time from their last kick: ``v = v_half + a (t - t_mid)``, ``Q`` alike, 
 ``h ∝ rho^(-1/nu)``).
 
 The limiter (Saitoh & Makino 2009): no particle's step more than ``2^LIMIT_BINS = 4``
-times a neighbour's (within the search radius). They found a factor 4 indistinguishable
+times a neighbour's (a particle it interacts with, ``r_ij < max(h_i, h_j)``). They found a factor 4 indistinguishable
 from shared steps in a Sedov blast into cold gas, and larger factors wrong: a sleeping
 particle ahead of the shock keeps its long step, is hit between its kicks and its late,
 huge kick breaks energy conservation. At a step's start the bin obeys the limit against
@@ -101,15 +101,20 @@ class Timeline:
 
     def _neighbour_min(self, pairs, values, src=None, empty=MAX_BIN + LIMIT_BINS):
         """``min`` of ``values`` over each particle's neighbours in ``pairs`` (those in
-        ``src`` only, when given; ``empty`` where there are none)."""
+        ``src`` only, when given; ``empty`` where there are none). Neighbours are the pairs
+        that interact, ``r_ij < max(h_i, h_j)``, not every pair of the list: its skin depends
+        on when and how the list was built, which must not change the steps."""
         parent = self.sim._cache.ext.parent
+        h = self.sim.state.h
         out = np.full(values.shape[0], empty, np.int64)
         src = np.ones(values.shape[0], bool) if src is None else src
         if self.sim.backend == "numba":
             from . import fast
 
-            return fast.pair_min(pairs, parent, values, src, out)
+            return fast.pair_min(pairs, parent, values, src, out, h)
         pairs = pairs.compact()
+        near = pairs.r_ij < np.maximum(h[parent[pairs.i]], h[parent[pairs.j]])
+        pairs = pairs.subset(near)
         pi, pj = parent[pairs.i], parent[pairs.j]
         np.minimum.at(out, pi[src[pj]], values[pj][src[pj]])
         np.minimum.at(out, pj[src[pi]], values[pi][src[pi]])

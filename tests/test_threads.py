@@ -33,8 +33,17 @@ def test_threaded_evaluation_equals_serial_to_round_off(case):
     threaded = _sim(scene, 2, viscosity=switch, form=form)
     assert serial.threads == 1 and threaded.threads == 2
     assert_same(serial, threaded)
-    p1, p2 = serial.neighbour_cache().pairs, threaded.neighbour_cache().pairs
+    # the threaded search returns the serial one's list pair for pair (its inputs here are
+    # the serial run's own; the runs' lists may be built from h differing at round-off)
+    c = serial.neighbour_cache()
+    L = scene.initial_conditions().domain.periodic_lengths
+    lists = []
+    for threads in (1, 2):
+        fast.set_threads(threads)
+        lists.append(fast.find_pairs(c.ext.x, c.reach[c.ext.parent], L))
+    p1, p2 = lists
     assert np.array_equal(p1.i, p2.i) and np.array_equal(p1.j, p2.j)  # the same list, in the same order
+    np.testing.assert_allclose(p2.x_ij, p1.x_ij, rtol=0, atol=1e-15)
     np.testing.assert_allclose(p2.r_ij, p1.r_ij, rtol=1e-14, atol=1e-15)
 
 
@@ -66,8 +75,8 @@ def test_a_lost_slice_is_caught(monkeypatch):
     (a reduction bug) fails the comparison with the serial sums."""
     real = fast._density_threads
 
-    def lossy(i_arr, j_arr, r_arr, sel, n_sel, *rest):
-        keep = (i_arr.shape[0] * 3) // 4
+    def lossy(i_arr, j_arr, r_arr, sel, n_sel, *rest):  # the last thread's slice short by 1% of the pairs
+        keep = i_arr.shape[0] - i_arr.shape[0] // 100
         return real(i_arr[:keep], j_arr[:keep], r_arr[:keep], sel, n_sel, *rest)
 
     monkeypatch.setattr(fast, "_density_threads", lossy)

@@ -76,8 +76,9 @@ class Sampler:
 class LimiterWatch:
     """The time-step limiter watched through a reference run with individual steps: after
     every sub-step, :func:`verification.checks.timesteps.limiter_ratio` of the particles
-    that just started a step, over the pairs the sub-step summed (those touching the
-    active particles, so the watch costs what the sub-step's own work does)."""
+    that just started a step, over the interacting pairs (``r < max(h_i, h_j)``) the
+    sub-step summed (those touching the active particles, so the watch costs what the
+    sub-step's own work does)."""
 
     def __init__(self):
         self.worst, self.substeps = 0.0, 0
@@ -89,8 +90,10 @@ class LimiterWatch:
         if line is None or sim._pairs is None or line.done:
             return
         self.substeps += 1
-        pairs, parent = sim._pairs.compact(), sim._cache.ext.parent
-        self.worst = max(self.worst, limiter_ratio(line.T, line.t0, line.t1, parent[pairs.i], parent[pairs.j]))
+        pairs, parent, h = sim._pairs.compact(), sim._cache.ext.parent, sim.state.h
+        i, j = parent[pairs.i], parent[pairs.j]
+        near = pairs.r_ij < np.maximum(h[i], h[j])  # neighbours: the pairs that interact
+        self.worst = max(self.worst, limiter_ratio(line.T, line.t0, line.t1, i[near], j[near]))
 
     def result(self) -> dict:
         return {"limiter_ratio": self.worst} if self.substeps else {}
