@@ -2,6 +2,7 @@
 ``bench_work_precision.py``: run by hand where a SWIFT build is found.
 
     SWIFT_BUILD=/path/to/builds python benchmarks/swift_side_by_side.py --sedov 24,32,48 --threads 1,2
+    (SWIFT_REVISION=<commit> records the source's commit when the build cannot tell it)
 
 SWIFT (SPHENIX, ``$SWIFT_BUILD/swift-3d/swift``) runs its SedovBlast_3D example's
 parameters (``resolution_eta`` 1.2348, CFL 0.1, ``--hydro --limiter``) from a lattice
@@ -159,14 +160,13 @@ def run_ours(n, threads):
 
 
 def swift_commit(swift) -> str:
+    """SWIFT's version and configuration as its banner prints them (``--help`` shows it)."""
     try:
-        out = subprocess.run([swift, "--version"], capture_output=True, text=True, timeout=30).stdout
+        out = subprocess.run([swift, "--help"], capture_output=True, text=True, timeout=30).stdout
     except (OSError, subprocess.SubprocessError):
         return "unknown"
-    for line in out.splitlines():
-        if "Git revision" in line or "Revision" in line:
-            return line.split(":", 1)[-1].strip()
-    return out.strip().splitlines()[0] if out.strip() else "unknown"
+    keep = [line.strip() for line in out.splitlines() if line.strip().startswith(("Version", "Revision", "Config."))]
+    return "; ".join(keep) or "unknown"
 
 
 def main(argv=None):
@@ -194,7 +194,9 @@ def main(argv=None):
                 rows.append({"code": code, **r})
                 print(f"{code:10s} n {n:3d}^3 threads {threads}: CPU {r['cpu_s']:7.2f} s  wall {r['wall_s']:7.2f} s  "
                       f"L1 rho {r['l1']:.4f}", flush=True)
-    doc = {"measured": time.strftime("%Y-%m-%d %H:%M"), "machine": machine(), "swift": swift_commit(swift),
+    source = os.environ.get("SWIFT_REVISION")  # a build from `git archive` knows no revision: say it here
+    doc = {"measured": time.strftime("%Y-%m-%d %H:%M"), "machine": machine(),
+           "swift": swift_commit(swift) + (f"; source {source}" if source else ""),
            "problem": "Sedov 3-D, SWIFT's SedovBlast_3D parameters on a lattice, t = 0.05, binned L1 of rho",
            "runs": rows}
     tmp = args.out + ".tmp"

@@ -248,6 +248,7 @@ class DensityResult:
     unconverged: np.ndarray = field(default_factory=lambda: np.empty(0, int))
     cache: NeighbourCache | None = None
     pairs: Pairs | None = None  # the pairs summed (all of the cache's, or those touching ``active``)
+    pair_sums: int = 0  # pairs visited by the density sums, all passes (the benchmarks' throughput)
 
 
 class DensityError(ArithmeticError):
@@ -278,6 +279,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     lo = np.zeros(n)
     hi = np.full(n, np.inf)
     iterations = 0
+    visited = 0
     unconverged = np.empty(0, int)
     subset = active is not None
     active = np.ones(n, bool) if active is None else np.array(active, bool)  # still iterating
@@ -302,6 +304,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         for it in range(max_iter):
             iterations += 1
             rho, drho = density_sums(kernel, pairs, m[p], h[p], n, backend=backend)
+            visited += _visited(pairs)
             F = rho * h**nu - target
             lo = np.where(F < 0, np.maximum(lo, h), lo)
             hi = np.where(F > 0, np.minimum(hi, h), hi)
@@ -336,12 +339,18 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
                            "particles have lost their neighbours", grown)
     if final is None:
         rho, drho = density_sums(kernel, pairs, m[p], h[p], n, mode=mode, backend=backend)
+        visited += _visited(pairs)
     else:
         rho, drho = final
     with np.errstate(divide="ignore"):  # a subset's inactive particles may hold only their self term
         f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)
     return DensityResult(rho=rho, h=h, drho_dh=drho, f=f, iterations=iterations,
-                         unconverged=unconverged, cache=cache, pairs=pairs)
+                         unconverged=unconverged, cache=cache, pairs=pairs, pair_sums=visited)
+
+
+def _visited(pairs: Pairs) -> int:
+    """The pairs a sum over ``pairs`` visits (its selection, when it has one)."""
+    return len(pairs) if pairs.sel is None else int(pairs.sel.shape[0])
 
 
 def interpolate(kernel: Kernel, domain: Domain, x, m, rho, h, field_values, points):

@@ -190,6 +190,7 @@ class Simulation:
         self.h_iterations = 0
         self.neighbour_builds = 0
         self.particle_updates = 0  # particle steps completed (N per global step)
+        self.pair_sums = {"density": 0, "forces": 0}  # pairs the sums visited (the benchmarks' throughput)
         self.timeline = None  # individual steps: the current output interval's reference.timebins.Timeline
         self._h_rate_prev = None  # (d ln h/dt, dt) of the last step, for the second-order h guess
         self.div_v = self.curl_v = self.shear2_v = self.R_cd = None  # the switches' gradients
@@ -240,6 +241,7 @@ class Simulation:
             self._built_at = s.t
         self._cache = res.cache
         self.h_iterations += res.iterations
+        self.pair_sums["density"] += res.pair_sums
         self.unconverged_ids = s.ids[res.unconverged]
         if self.unconverged_ids.size:
             self.unconverged_seen = np.union1d(getattr(self, "unconverged_seen", np.empty(0, np.uint64)),
@@ -279,6 +281,7 @@ class Simulation:
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)
         else:
             self.div_v = self.curl_v = self.shear2_v = self.R_cd = None
+        self.pair_sums["forces"] += len(cache.pairs) if cache.pairs.sel is None else int(cache.pairs.sel.shape[0])
         new = compute_derivatives(self.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
                                   antisymmetric=self.config.antisymmetric,
