@@ -301,30 +301,39 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         # the pair list holds every pair closer than max(h_i, h_j) while h_i <= safe_i
         safe = cache.safe_radius(domain, x)
         regrow = False
-        for it in range(max_iter):
+        # Newton on F(h) = rho h^nu - m eta^nu, safeguarded by the bracket [lo, hi], for
+        # the particles still iterating only (``it``: their indices; with individual steps
+        # a few per cent of them)
+        it = np.flatnonzero(active)
+        for _ in range(max_iter):
             iterations += 1
             rho, drho = density_sums(kernel, pairs, m[p], h[p], n, backend=backend)
             visited += _visited(pairs)
-            F = rho * h**nu - target
-            lo = np.where(F < 0, np.maximum(lo, h), lo)
-            hi = np.where(F > 0, np.minimum(hi, h), hi)
-            beyond = active & (lo >= safe * (1.0 - 1e-12))  # root past the search radius
-            if np.any(beyond):
-                h = np.where(beyond, 1.25 * safe, h)
+            hk, rk = h[it], rho[it]
+            F = rk * hk**nu - target[it]
+            lo[it] = np.where(F < 0, np.maximum(lo[it], hk), lo[it])
+            hi[it] = np.where(F > 0, np.minimum(hi[it], hk), hi[it])
+            lo_k, hi_k, safe_k = lo[it], hi[it], safe[it]
+            out = lo_k >= safe_k * (1.0 - 1e-12)  # root past the search radius
+            if np.any(out):
+                beyond = np.zeros(n, bool)
+                beyond[it[out]] = True
+                h[it[out]] = 1.25 * safe_k[out]
                 regrow = True
                 break
-            dF = drho * h**nu + nu * rho * h ** (nu - 1)
+            dF = drho[it] * hk**nu + nu * rk * hk ** (nu - 1)
             with np.errstate(divide="ignore", invalid="ignore"):
-                h_new = h - F / dF
-            outside = ~((h_new >= lo) & (h_new <= hi)) | ~np.isfinite(h_new)
-            bisect = np.where(np.isfinite(hi), 0.5 * (lo + hi), 1.5 * h)
+                h_new = hk - F / dF
+            outside = ~((h_new >= lo_k) & (h_new <= hi_k)) | ~np.isfinite(h_new)
+            bisect = np.where(np.isfinite(hi_k), 0.5 * (lo_k + hi_k), 1.5 * hk)
             h_new = np.where(outside, bisect, h_new)
-            h_new = np.minimum(h_new, safe)  # F is exact only inside the searched radius
-            done = (np.abs(h_new - h) <= tol * h) | (np.abs(F) <= 4 * np.finfo(float).eps * target)
+            h_new = np.minimum(h_new, safe_k)  # F is exact only inside the searched radius
+            done = (np.abs(h_new - hk) <= tol * hk) | (np.abs(F) <= 4 * np.finfo(float).eps * target[it])
             # a converged h is kept as it is, so this evaluation's rho belongs to it exactly
-            h = np.where(active & ~done, h_new, h)
-            active &= ~done
-            if not np.any(active):
+            h[it[~done]] = h_new[~done]
+            active[it[done]] = False
+            it = it[~done]
+            if it.size == 0:
                 final = (rho, drho)
                 break
         else:
