@@ -672,33 +672,11 @@ if _nb is not None:
         return out[:n_sel]
 
 
-    @_pjit
-    def _touching_threads(i_arr, j_arr, on, threads):
-        """:func:`_touching` by slices: counted, then written at their offsets (the same list)."""
-        K = i_arr.shape[0]
-        count = np.zeros(threads + 1, np.int64)
-        for t in _nb.prange(threads):
-            c = 0
-            for k in range(K * t // threads, K * (t + 1) // threads):
-                if on[i_arr[k]] or on[j_arr[k]]:
-                    c += 1
-            count[t + 1] = c
-        for t in range(threads):
-            count[t + 1] += count[t]
-        out = np.empty(count[threads], np.int64)
-        for t in _nb.prange(threads):
-            w = count[t]
-            for k in range(K * t // threads, K * (t + 1) // threads):
-                if on[i_arr[k]] or on[j_arr[k]]:
-                    out[w] = k
-                    w += 1
-        return out
-
-
 def touching(pairs, on):
-    """Indices of the pairs with an end where ``on`` (bool per extended particle) is set."""
-    T = _threads(len(pairs))
-    return _touching(pairs.i, pairs.j, on) if T == 1 else _touching_threads(pairs.i, pairs.j, on, T)
+    """Indices of the pairs with an end where ``on`` (bool per extended particle) is set
+    (serial at any thread count: a threaded count-then-write scan reads the list twice and
+    was measured slower, 4.1 against 3.2 ms for 1.3e6 pairs on 2 cores)."""
+    return _touching(pairs.i, pairs.j, on)
 
 
 if _nb is not None:
