@@ -44,6 +44,7 @@ class NeighbourCache:
     offset: np.ndarray  # ghost position = parent position * flip + offset
 
     backend: str = "numpy"
+    owners: tuple | None = None  # compiled backend: each particle's pairs (fast.owners), for touching()
 
     @classmethod
     def build(cls, domain: Domain, x, v, h, skin: float, backend: str = "numpy", lookahead: float = 0.0
@@ -102,7 +103,9 @@ class NeighbourCache:
         if self.backend == "numba":
             from . import fast
 
-            return replace(self.pairs, sel=fast.touching(self.pairs, on))
+            if self.owners is None:  # built at the first selection: global steps never pay for it
+                self.owners = fast.owners(self.pairs, on.shape[0])
+            return replace(self.pairs, sel=fast.touching(self.pairs, on, self.owners))
         return self.pairs.subset(on[self.pairs.i] | on[self.pairs.j])
 
     def update(self, domain: Domain, x, v, pairs: Pairs | None = None):
@@ -286,8 +289,10 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     solve = active.copy()
     final = None
     for attempt in range(20):
-        if cache is None or not cache.covers(domain, x, h):
+        safe = None if cache is None else cache.safe_radius(domain, x)
+        if cache is None or not np.all(h <= safe):  # (cache.covers, with safe kept for below)
             cache = NeighbourCache.build(domain, x, v, h, skin, backend=backend, lookahead=lookahead)
+            safe = None
             pairs = cache.touching(solve) if subset else cache.pairs
         elif subset and cache.backend == "numba":  # the selection first, then its geometry only
             pairs = cache.touching(solve)
@@ -299,7 +304,8 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         if fixed_h or mode == "scatter":
             break
         # the pair list holds every pair closer than max(h_i, h_j) while h_i <= safe_i
-        safe = cache.safe_radius(domain, x)
+        if safe is None:
+            safe = cache.safe_radius(domain, x)
         regrow = False
         # Newton on F(h) = rho h^nu - m eta^nu, safeguarded by the bracket [lo, hi], for
         # the particles still iterating only (``it``: their indices; with individual steps

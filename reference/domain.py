@@ -65,12 +65,16 @@ class Domain:
         return float(np.prod(self.length))
 
     def wrap(self, x):
-        """Wrap positions into ``[lower, upper)`` along periodic dimensions, in place."""
+        """Wrap positions into ``[lower, upper)`` along periodic dimensions, in place (only
+        those outside are touched: a position inside stays exactly as it is)."""
         lo = np.asarray(self.lower, float)
         L = self.length
         for d, kind in enumerate(self.boundary):
             if kind == "periodic":
-                x[:, d] = lo[d] + np.mod(x[:, d] - lo[d], L[d])
+                col = x[:, d]
+                out = np.flatnonzero((col < lo[d]) | (col >= lo[d] + L[d]))
+                if out.size:
+                    x[out, d] = lo[d] + np.mod(col[out] - lo[d], L[d])
         return x
 
     def reflect(self, x, v, *more):
