@@ -44,7 +44,6 @@ class NeighbourCache:
     offset: np.ndarray  # ghost position = parent position * flip + offset
 
     backend: str = "numpy"
-    owners: tuple | None = None  # compiled backend: each particle's pairs (fast.owners), for touching()
 
     @classmethod
     def build(cls, domain: Domain, x, v, h, skin: float, backend: str = "numpy", lookahead: float = 0.0
@@ -103,9 +102,7 @@ class NeighbourCache:
         if self.backend == "numba":
             from . import fast
 
-            if self.owners is None:  # built at the first selection: global steps never pay for it
-                self.owners = fast.owners(self.pairs, on.shape[0])
-            return replace(self.pairs, sel=fast.touching(self.pairs, on, self.owners))
+            return replace(self.pairs, sel=fast.touching(self.pairs, on))
         return self.pairs.subset(on[self.pairs.i] | on[self.pairs.j])
 
     def update(self, domain: Domain, x, v, pairs: Pairs | None = None):

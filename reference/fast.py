@@ -672,68 +672,13 @@ if _nb is not None:
         return out[:n_sel]
 
 
-    @_jit
-    def _owners(i_arr, j_arr, n_ext):
-        """Each particle's pairs: ``idx[ptr[p]:ptr[p + 1]]`` the indices of those with an end
-        at ``p`` (both ends listed), ascending."""
-        P = i_arr.shape[0]
-        ptr = np.zeros(n_ext + 1, np.int64)
-        for k in range(P):
-            ptr[i_arr[k] + 1] += 1
-            ptr[j_arr[k] + 1] += 1
-        for p in range(n_ext):
-            ptr[p + 1] += ptr[p]
-        fill = ptr[:-1].copy()
-        idx = np.empty(2 * P, np.int64)
-        for k in range(P):
-            idx[fill[i_arr[k]]] = k
-            fill[i_arr[k]] += 1
-            idx[fill[j_arr[k]]] = k
-            fill[j_arr[k]] += 1
-        return ptr, idx
-
-    @_jit
-    def _touching_owned(i_arr, j_arr, ptr, idx, on, mark):
-        """:func:`_touching` from the active particles' own pairs when they are few (a
-        sorted, deduplicated gather: the same list), else by the scan."""
-        total = 0
-        for p in range(on.shape[0]):
-            if on[p]:
-                total += ptr[p + 1] - ptr[p]
-        if 8 * total > i_arr.shape[0]:
-            return _touching(i_arr, j_arr, on)
-        out = np.empty(total, np.int64)
-        n_sel = 0
-        for p in range(on.shape[0]):
-            if on[p]:
-                for e in range(ptr[p], ptr[p + 1]):
-                    k = idx[e]
-                    if not mark[k]:
-                        mark[k] = True
-                        out[n_sel] = k
-                        n_sel += 1
-        for q in range(n_sel):
-            mark[out[q]] = False
-        return np.sort(out[:n_sel])
-
-
-def touching(pairs, on, owners=None):
+def touching(pairs, on):
     """Indices of the pairs with an end where ``on`` (bool per extended particle) is set,
-    ascending. With ``owners`` (:func:`owners` of the same list), a few active particles'
-    pairs are gathered from it instead of scanning the whole list (Sedov 3-D 48^3 with
-    individual steps: the scan was 9% of the run). Serial at any thread count: a threaded
+    ascending, by one scan of the list. Serial at any thread count: a threaded
     count-then-write scan reads the list twice and was measured slower (4.1 against 3.2 ms
-    for 1.3e6 pairs on 2 cores)."""
-    if owners is None:
-        return _touching(pairs.i, pairs.j, on)
-    ptr, idx, mark = owners
-    return _touching_owned(pairs.i, pairs.j, ptr, idx, on, mark)
-
-
-def owners(pairs, n_ext):
-    """The index of each particle's pairs for :func:`touching` (and its scratch marks)."""
-    ptr, idx = _owners(pairs.i, pairs.j, n_ext)
-    return ptr, idx, np.zeros(len(pairs), np.bool_)
+    for 1.3e6 pairs on 2 cores); so was gathering the active particles' own pairs from a
+    per-particle index (Sedov 3-D 48^3: building the index cost more than the scans saved)."""
+    return _touching(pairs.i, pairs.j, on)
 
 
 if _nb is not None:
@@ -852,5 +797,4 @@ def warm_up() -> float:
     gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
     pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64), ones * 0.3)
     separations(x, pairs.i, pairs.j, np.zeros(1), pairs.x_ij, pairs.r_ij, sel=touching(pairs, np.ones(8, bool)))
-    touching(pairs, np.eye(1, 8, 0, bool)[0], owners(pairs, 8))
     return time.perf_counter() - t0
