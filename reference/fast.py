@@ -486,6 +486,7 @@ if _nb is not None:
                             continue  # searched by B
                         if g0 * g0 + g1 * g1 + g2 * g2 >= RA * RA:
                             continue  # farther than either cell's largest radius (RA >= RB here)
+                        any_full = full[0] or full[1] or full[2]
                         for a in range(a_lo, a_hi):
                             xa0, xa1, xa2 = xs[a, 0] - s0, xs[a, 1] - s1, xs[a, 2] - s2
                             ra = rs[a]
@@ -493,12 +494,13 @@ if _nb is not None:
                                 d0 = xa0 - xs[b, 0]
                                 d1 = xa1 - xs[b, 1]
                                 d2 = xa2 - xs[b, 2]
-                                if full[0]:
-                                    d0 = d0 - L[0] if d0 > 0.5 * L[0] else (d0 + L[0] if d0 < -0.5 * L[0] else d0)
-                                if full[1]:
-                                    d1 = d1 - L[1] if d1 > 0.5 * L[1] else (d1 + L[1] if d1 < -0.5 * L[1] else d1)
-                                if full[2]:
-                                    d2 = d2 - L[2] if d2 > 0.5 * L[2] else (d2 + L[2] if d2 < -0.5 * L[2] else d2)
+                                if any_full:  # a box the reach spans: the minimum image per pair
+                                    if full[0]:
+                                        d0 = d0 - L[0] if d0 > 0.5 * L[0] else (d0 + L[0] if d0 < -0.5 * L[0] else d0)
+                                    if full[1]:
+                                        d1 = d1 - L[1] if d1 > 0.5 * L[1] else (d1 + L[1] if d1 < -0.5 * L[1] else d1)
+                                    if full[2]:
+                                        d2 = d2 - L[2] if d2 > 0.5 * L[2] else (d2 + L[2] if d2 < -0.5 * L[2] else d2)
                                 r2 = d0 * d0 + d1 * d1 + d2 * d2
                                 rr = max(ra, rs[b])
                                 if r2 >= rr * rr:
