@@ -74,8 +74,9 @@ def machine() -> dict:
 
 
 def write_lattice_ic(path, n, gamma=5.0 / 3.0, p0=1e-6, energy=1.0):
-    """SWIFT's SedovBlast_3D set-up on an ``n^3`` lattice (its makeIC.py reads a glass)."""
-    import h5py
+    """SWIFT's SedovBlast_3D set-up on an ``n^3`` lattice (its makeIC.py reads a glass),
+    written by the harness's own SWIFT IC writer (:mod:`verification.codes.ic`)."""
+    from verification.codes.ic import _write_hdf5
 
     g = (np.arange(n) + 0.5) / n
     x = np.stack(np.meshgrid(g, g, g, indexing="ij"), -1).reshape(-1, 3)
@@ -85,28 +86,9 @@ def write_lattice_ic(path, n, gamma=5.0 / 3.0, p0=1e-6, energy=1.0):
     r = np.linalg.norm(x - 0.5, axis=1)
     hot = np.argsort(r, kind="stable")[:8]
     u[hot] = energy / (8 * m[0])
-    with h5py.File(path, "w") as f:
-        h = f.create_group("Header")
-        h.attrs["BoxSize"] = [1.0, 1.0, 1.0]
-        h.attrs["NumPart_Total"] = [N, 0, 0, 0, 0, 0]
-        h.attrs["NumPart_Total_HighWord"] = [0] * 6
-        h.attrs["NumPart_ThisFile"] = [N, 0, 0, 0, 0, 0]
-        h.attrs["Time"] = 0.0
-        h.attrs["NumFilesPerSnapshot"] = 1
-        h.attrs["MassTable"] = [0.0] * 6
-        h.attrs["Flag_Entropy_ICs"] = 0
-        h.attrs["Dimension"] = 3
-        units = f.create_group("Units")
-        for k in ("Unit length in cgs (U_L)", "Unit mass in cgs (U_M)", "Unit time in cgs (U_t)",
-                  "Unit current in cgs (U_I)", "Unit temperature in cgs (U_T)"):
-            units.attrs[k] = 1.0
-        p = f.create_group("PartType0")
-        p["Coordinates"] = x
-        p["Velocities"] = np.zeros_like(x)
-        p["Masses"] = m
-        p["SmoothingLength"] = np.full(N, 1.2348 * 1.825742 / n)  # SWIFT solves h; a start near it
-        p["InternalEnergy"] = u
-        p["ParticleIDs"] = np.arange(1, N + 1, dtype=np.uint64)
+    h = np.full(N, 1.2348 * 1.825742 / n)  # SWIFT solves h; a start near it
+    _write_hdf5(path, "swift", x, np.zeros_like(x), m, u, h, np.ones(N), np.arange(1, N + 1, dtype=np.uint64),
+                np.ones(3), 3)
 
 
 def sedov_l1(n, x, rho, m, t):
