@@ -91,6 +91,7 @@ def plot_work_precision(name, labels, path, key="l1_rho", ylabel=None):
             ax.loglog([r["wall_s"] for r in ok], [r["errors"][key] for r in ok], marker="o", color=f"C{k % 10}",
                       ls="-" if k < 10 else "--", label=label)
     ax.set_xlabel("wall time (s)")
+    ax.tick_params(axis="x", which="minor", labelsize=7)  # within a decade the minor labels crowd
     ax.set_ylabel(ylabel or QUANTITY_NAMES.get(key, key))
     ax.set_title(f"work-precision: {name}", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)

@@ -18,7 +18,7 @@ import json
 import os
 import sys
 import time
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -237,8 +237,14 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
         params["gamma"] = fixed_gamma
     scene = scenes.get_scene(run.scene, **params)
     # one thread per run: the suite runs its runs side by side (``--jobs``), so threads
-    # within a run would only compete for the same cores
+    # within a run would only compete for the same cores; and one backend for all runs
+    # (``auto``'s NumPy choice for short runs pays off only in a process of its own, and
+    # a ladder's timings would mix backends)
     cfg = runner.make_config(scene, **{"threads": 1, **dict(run.config)})
+    if cfg.backend == "auto":
+        from reference import fast
+
+        cfg = replace(cfg, backend=fast.resolve("auto"))
     tag = code.tag if code is not None else adapter
     out = {"spec": asdict(run), "key": run.key(tag), "problem": run.problem,
            "label": run.label if code is None else f"{run.label}@{code.description.name}",
