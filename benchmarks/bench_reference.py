@@ -2,6 +2,7 @@
 
     python benchmarks/bench_reference.py            # 1e4, 1e5 in 3-D; 1-D, 2-D; Sod table
     python benchmarks/bench_reference.py --big      # N = 1e6 in 3-D (numba) alone, and its peak memory
+    python benchmarks/bench_reference.py --big --threads 1   # the same on the serial loops
 
 Prints, per case: neighbour search, density (h iteration) and force times, pair
 interactions per second per pass, and the Sod table (400, 800, 1600 per unit length).
@@ -94,10 +95,12 @@ def stage_skipping():
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--big", action="store_true", help="only N = 1e6 in 3-D (compiled backend) and its peak memory")
+    ap.add_argument("--threads", type=int, default=None, help="threads of the compiled loops (default: every core)")
     args = ap.parse_args()
     from reference import fast
 
     fast.warm_up()
+    print(f"compiled loops on {fast.set_threads(args.threads)} thread(s)")
     if args.big:  # alone, so that the peak memory is this case's
         one_pass(1_000_000, 3, backend="numba")
         print(f"peak RSS {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20:.2f} GiB")
