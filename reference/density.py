@@ -311,7 +311,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         for _ in range(max_iter):
             iterations += 1
             rho, drho = density_sums(kernel, pairs, m[p], h[p], n, backend=backend)
-            visited += _visited(pairs)
+            visited += pairs.visited
             hk, rk = h[it], rho[it]
             F = rk * hk**nu - target[it]
             lo[it] = np.where(F < 0, np.maximum(lo[it], hk), lo[it])
@@ -351,18 +351,13 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
                            "particles have lost their neighbours", grown)
     if final is None:
         rho, drho = density_sums(kernel, pairs, m[p], h[p], n, mode=mode, backend=backend)
-        visited += _visited(pairs)
+        visited += pairs.visited
     else:
         rho, drho = final
     with np.errstate(divide="ignore"):  # a subset's inactive particles may hold only their self term
         f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)
     return DensityResult(rho=rho, h=h, drho_dh=drho, f=f, iterations=iterations,
                          unconverged=unconverged, cache=cache, pairs=pairs, pair_sums=visited)
-
-
-def _visited(pairs: Pairs) -> int:
-    """The pairs a sum over ``pairs`` visits (its selection, when it has one)."""
-    return len(pairs) if pairs.sel is None else int(pairs.sel.shape[0])
 
 
 def interpolate(kernel: Kernel, domain: Domain, x, m, rho, h, field_values, points):

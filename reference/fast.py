@@ -78,10 +78,10 @@ def set_threads(n: int | None) -> int:
     n = available_cores() if n is None else int(n)
     if n < 1:
         raise ValueError(f"threads must be at least 1, got {n}")
-    if _nb is not None and n > 1:
+    if _nb is not None:
         n = min(n, _nb.config.NUMBA_NUM_THREADS)  # numba's pool is sized at start-up
-        _nb.set_num_threads(n)
-    _THREADS["n"] = n
+    _THREADS["n"] = 0  # so that use_threads sets numba's count as well
+    use_threads(n)
     return n
 
 
@@ -468,6 +468,7 @@ if _nb is not None:
                     lo_c[d], hi_c[d] = k[d] - reach, k[d] + reach
                     if L[d] <= 0:
                         lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
+            any_full = full[0] or full[1] or full[2]
             for c0 in range(lo_c[0], hi_c[0] + 1):
                 g0 = 0.0 if full[0] else max(abs(c0 - k[0]) - 1, 0) * size[0]
                 s0 = 0.0 if full[0] or L[0] <= 0 else (c0 // ncell[0]) * L[0]
@@ -486,7 +487,6 @@ if _nb is not None:
                             continue  # searched by B
                         if g0 * g0 + g1 * g1 + g2 * g2 >= RA * RA:
                             continue  # farther than either cell's largest radius (RA >= RB here)
-                        any_full = full[0] or full[1] or full[2]
                         for a in range(a_lo, a_hi):
                             xa0, xa1, xa2 = xs[a, 0] - s0, xs[a, 1] - s1, xs[a, 2] - s2
                             ra = rs[a]
@@ -726,16 +726,12 @@ def pair_min(pairs, parent, values, src, out, h):
     and ``r_ij < max(h_i, h_j)`` (real-particle arrays; ``parent`` maps extended
     indices), in place."""
     h = np.ascontiguousarray(h, float)
-    T = _threads(_count(pairs))
+    T = _threads(pairs.visited)
     if T == 1:
         _pair_min(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, h)
     else:
         _pair_min_threads(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, h, T)
     return out
-
-
-def _count(pairs) -> int:
-    return len(pairs) if pairs.sel is None else int(pairs.sel.shape[0])
 
 
 def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
@@ -745,7 +741,7 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
             np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
             _is_m4(kernel), b, n, coef)
-    T = _threads(_count(pairs))
+    T = _threads(pairs.visited)
     return _density(*args) if T == 1 else _density_threads(*args, T)
 
 
@@ -765,7 +761,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
             float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
             empty if not conduction else np.ascontiguousarray(P, float),
             _is_m4(kernel), b, n, coef)
-    T = _threads(_count(pairs))
+    T = _threads(pairs.visited)
     return _forces(*args) if T == 1 else _forces_threads(*args, T)
 
 
@@ -773,7 +769,7 @@ def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef = kernel_table(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
             m, h, float(kernel.sigma), int(kernel.dim), _is_m4(kernel), b, n, coef)
-    T = _threads(_count(pairs))
+    T = _threads(pairs.visited)
     return _gradients(*args) if T == 1 else _gradients_threads(*args, T)
 
 

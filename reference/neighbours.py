@@ -50,6 +50,16 @@ class Pairs:
         """The pairs that count (see ``sel``) as a list of their own."""
         return self if self.sel is None else self.subset(self.sel)
 
+    @property
+    def visited(self) -> int:
+        """How many pairs a sum over this list visits (its selection's, when it has one)."""
+        return len(self) if self.sel is None else int(self.sel.shape[0])
+
+    def interacting(self, h) -> "Pairs":
+        """The pairs that interact, ``r_ij < max(h_i, h_j)`` (``h`` indexed as the pairs'
+        ends), not the list's skin pairs: the neighbours of the time-step limiter."""
+        return self.subset(self.r_ij < np.maximum(h[self.i], h[self.j]))
+
     def refresh(self, x, periodic):
         """Recompute the geometry of the same pairs at new positions ``x`` (in place)."""
         separations(x, self.i, self.j, periodic, out_x=self.x_ij, out_r=self.r_ij)

@@ -67,14 +67,15 @@ NUMBA_LOAD_SECONDS = 0.65
 NUMPY_MAX_PARTICLES = 1000
 
 
-def estimated_updates(scene, config: Config) -> float:
+def estimated_updates(scene, config: Config, ic=None) -> float:
     """A run's particle updates before it starts, from each particle's initial step
     ``cfl h / v_sig`` (``v_sig ~ 2 c + |v|``, the density from the masses and smoothing
     lengths): global steps update every particle at the smallest step, individual steps
-    each particle at its own. Shocks shorten the steps later: a lower estimate."""
+    each particle at its own. Shocks shorten the steps later: a lower estimate. ``ic``:
+    the scene's initial conditions, when the caller has them already."""
     from .kernels import get_kernel
 
-    ic = scene.initial_conditions()
+    ic = scene.initial_conditions() if ic is None else ic
     dim = ic.x.shape[1]
     eta = config.eta or get_kernel(config.kernel, dim).eta
     rho = ic.rho if ic.rho is not None else ic.m * (eta / ic.h) ** dim
@@ -85,7 +86,7 @@ def estimated_updates(scene, config: Config) -> float:
     return float(updates)
 
 
-def resolve_backend(scene, config: Config) -> Config:
+def resolve_backend(scene, config: Config, ic=None) -> Config:
     """``config`` with ``backend="auto"`` made concrete for ``scene``: the NumPy pair sums
     for a small system (:data:`NUMPY_MAX_PARTICLES`) whose run is too short for the
     compiled ones to pay for loading numba (:data:`NUMBA_LOAD_SECONDS`, against the time
@@ -95,8 +96,9 @@ def resolve_backend(scene, config: Config) -> Config:
         return config
     dim = scene.dim
     saved = 1.0 / UPDATES_PER_SECOND["numpy"][dim] - 1.0 / UPDATES_PER_SECOND["numba"][dim]
-    small = scene.initial_conditions().x.shape[0] <= NUMPY_MAX_PARTICLES
-    if small and estimated_updates(scene, config) * saved < NUMBA_LOAD_SECONDS:
+    ic = scene.initial_conditions() if ic is None else ic
+    small = ic.x.shape[0] <= NUMPY_MAX_PARTICLES
+    if small and estimated_updates(scene, config, ic) * saved < NUMBA_LOAD_SECONDS:
         return replace(config, backend="numpy")  # and numba is not even imported
     from . import fast
 
@@ -105,7 +107,7 @@ def resolve_backend(scene, config: Config) -> Config:
 
 def make_simulation(scene, config: Config) -> Simulation:
     ic = scene.initial_conditions()
-    return Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, resolve_backend(scene, config), A=ic.A)
+    return Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, resolve_backend(scene, config, ic), A=ic.A)
 
 
 def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, progress=None, resume=False,

@@ -281,7 +281,7 @@ class Simulation:
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)
         else:
             self.div_v = self.curl_v = self.shear2_v = self.R_cd = None
-        self.pair_sums["forces"] += len(cache.pairs) if cache.pairs.sel is None else int(cache.pairs.sel.shape[0])
+        self.pair_sums["forces"] += cache.pairs.visited
         new = compute_derivatives(self.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, self.gamma, visc,
                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
                                   antisymmetric=self.config.antisymmetric,

@@ -112,9 +112,7 @@ class Timeline:
             from . import fast
 
             return fast.pair_min(pairs, parent, values, src, out, h)
-        pairs = pairs.compact()
-        near = pairs.r_ij < np.maximum(h[parent[pairs.i]], h[parent[pairs.j]])
-        pairs = pairs.subset(near)
+        pairs = pairs.compact().interacting(h[parent])
         pi, pj = parent[pairs.i], parent[pairs.j]
         np.minimum.at(out, pi[src[pj]], values[pj][src[pj]])
         np.minimum.at(out, pj[src[pi]], values[pi][src[pi]])

@@ -232,8 +232,9 @@ def estimated_seconds(scene, config):
     (:func:`reference.runner.estimated_updates`), at the measured throughput of one core."""
     from reference import runner
 
-    updates = runner.estimated_updates(scene, config)
-    backend = runner.resolve_backend(scene, config).backend
+    ic = scene.initial_conditions()
+    updates = runner.estimated_updates(scene, config, ic)
+    backend = runner.resolve_backend(scene, config, ic).backend
     return updates / runner.UPDATES_PER_SECOND[backend][scene.dim], updates
 
 

@@ -90,10 +90,9 @@ class LimiterWatch:
         if line is None or sim._pairs is None or line.done:
             return
         self.substeps += 1
-        pairs, parent, h = sim._pairs.compact(), sim._cache.ext.parent, sim.state.h
-        i, j = parent[pairs.i], parent[pairs.j]
-        near = pairs.r_ij < np.maximum(h[i], h[j])  # neighbours: the pairs that interact
-        self.worst = max(self.worst, limiter_ratio(line.T, line.t0, line.t1, i[near], j[near]))
+        parent = sim._cache.ext.parent
+        pairs = sim._pairs.compact().interacting(sim.state.h[parent])  # the limiter's neighbours
+        self.worst = max(self.worst, limiter_ratio(line.T, line.t0, line.t1, parent[pairs.i], parent[pairs.j]))
 
     def result(self) -> dict:
         return {"limiter_ratio": self.worst} if self.substeps else {}
