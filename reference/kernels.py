@@ -59,6 +59,8 @@ class Kernel:
         Default ``h = eta (m/rho)^(1/nu)`` in our (support radius) convention.
     sigma : float
         Normalisation, ``int W dV = 1``.
+    W0 : float
+        ``W(0, h) h^nu``: the self contribution's coefficient.
     """
 
     name: str
@@ -67,6 +69,7 @@ class Kernel:
     smoothness: int
     eta: float
     sigma: float = field(init=False)
+    W0: float = field(init=False)
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):
@@ -78,6 +81,8 @@ class Kernel:
             q = 0.5 * b * (nodes + 1.0)
             total += 0.5 * b * np.sum(weights * (b - q) ** n * P.polyval(q, poly) * q ** (self.dim - 1))
         object.__setattr__(self, "sigma", 1.0 / (SURFACE[self.dim] * total))
+        # W(0, h) h^nu, the self contribution's coefficient (read at every density sum)
+        object.__setattr__(self, "W0", float(self.sigma * self.w(np.array([0.0]))[0]))
 
     # -- the shape and its derivative in q ---------------------------------------
     def w(self, q):
@@ -162,11 +167,6 @@ class Kernel:
             second += 0.5 * b * np.sum(weights * (b - q) ** n * P.polyval(q, poly) * q ** (self.dim + 1))
         variance = SURFACE[self.dim] * self.sigma * second / self.dim
         return 1.0 / (2.0 * math.sqrt(variance))
-
-    @property
-    def W0(self) -> float:
-        """``W(0, h) h^nu``: the self contribution's coefficient."""
-        return float(self.sigma * self.w(np.array([0.0]))[0])
 
     def neighbours(self, eta: float | None = None) -> float:
         """Mean neighbour number (particles inside the support) for ``eta``."""

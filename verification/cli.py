@@ -6,8 +6,14 @@ from __future__ import annotations
 import argparse
 import importlib
 import math
+import os
 import re
 import sys
+
+# The solver makes no BLAS call worth a thread, yet OpenBLAS starts a pool at NumPy's
+# import whose threads spin on every core: 0.07 s of CPU at each start-up, and contention
+# with the solver's own threads and the suite's parallel runs. A user's setting wins.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 COMMANDS = ("exact", "run", "ic", "check", "converge", "conserve", "suite", "properties", "stress")
 
