@@ -30,7 +30,6 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
-import mpmath
 import numpy as np
 
 from ._validate import check_gamma, parse_state
@@ -67,30 +66,36 @@ class _FloatMath:
 
 
 class _MPMath:
-    """mpmath arithmetic at the working precision; arrays are numpy object arrays."""
+    """mpmath arithmetic at the working precision; arrays are numpy object arrays.
+    mpmath is imported only here, when a precision is asked for: float64 solutions (the
+    error of every solver run) never load it."""
 
     def __init__(self, digits: int):
+        import mpmath
+
         self.precision = int(digits)
         self.eps = mpmath.mpf(10) ** (-self.precision)
         self.nan = mpmath.mpf("nan")
 
     @staticmethod
     def num(x):
+        import mpmath
+
         return mpmath.mpf(x)
 
     @staticmethod
     def sqrt(x):
+        import mpmath
+
         return mpmath.sqrt(x)
 
-    @staticmethod
-    def array(x):
-        flat = [mpmath.mpf(v) for v in np.ravel(np.asarray(x, dtype=object))]
+    @classmethod
+    def array(cls, x):
+        flat = [cls.num(v) for v in np.ravel(np.asarray(x, dtype=object))]
         return np.array(flat, dtype=object).reshape(np.shape(x))
 
-    _vsqrt = np.frompyfunc(mpmath.sqrt, 1, 1)
-
     def asqrt(self, a):
-        return self._vsqrt(a)
+        return np.frompyfunc(self.sqrt, 1, 1)(a)
 
 
 class FloatRangeError(ValueError):
@@ -157,6 +162,8 @@ class RiemannSolution:
             except ArithmeticError:
                 raise FloatRangeError("the sampled state overflows float64 (for example p / rho beyond "
                                       "1e308): solve with precision=30") from None
+        import mpmath
+
         with mpmath.workdps(self.precision + _GUARD_DIGITS):
             return _sample(self, m, m.array(x), m.num(t), m.num(x0))
 
@@ -285,6 +292,8 @@ def solve(left, right, gamma=1.4, precision: int | None = None) -> RiemannSoluti
         return sol
     if int(precision) < 15:
         raise ValueError(f"precision must be at least 15 digits, got {precision}")
+    import mpmath
+
     with mpmath.workdps(int(precision) + _GUARD_DIGITS):
         m = _MPMath(precision)
         return _solve(m, tuple(map(_to_mpf, left)), tuple(map(_to_mpf, right)), _to_mpf(gamma))
@@ -292,6 +301,8 @@ def solve(left, right, gamma=1.4, precision: int | None = None) -> RiemannSoluti
 
 def _to_mpf(v):
     """A float is read as the decimal it prints as (0.1 means one tenth)."""
+    import mpmath
+
     return mpmath.mpf(repr(v)) if isinstance(v, float) else mpmath.mpf(v)
 
 

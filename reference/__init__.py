@@ -7,3 +7,5 @@ integration (:mod:`.integrate`), boundaries (:mod:`.boundaries`), scenes
 (:mod:`.scenes`) and SWIFT-layout snapshots (:mod:`.snapshots`). :mod:`.dense` is the
 O(N^2) all-pairs oracle the fast path is tested against.
 """
+
+__version__ = "0.1.0"  # the distribution's version (pyproject.toml reads it here)

@@ -105,6 +105,16 @@ class NeighbourCache:
             return replace(self.pairs, sel=fast.touching(self.pairs, on))
         return self.pairs.subset(on[self.pairs.i] | on[self.pairs.j])
 
+    def narrow(self, pairs: Pairs, active) -> Pairs:
+        """The pairs of ``pairs`` (this list, or one of its selections) with an end in
+        ``active`` (bool per real particle), in the list's order."""
+        on = active[self.ext.parent]
+        if self.backend == "numba":
+            from . import fast
+
+            return replace(self.pairs, sel=fast.touching(pairs, on))
+        return pairs.subset(on[pairs.i] | on[pairs.j])
+
     def update(self, domain: Domain, x, v, pairs: Pairs | None = None):
         """Move ghosts with their parents and recompute pair geometry at ``x`` (the compiled
         backend: only that of ``pairs``, a selection from :meth:`touching`, when given)."""
@@ -120,10 +130,11 @@ class NeighbourCache:
             self.pairs.refresh(ext.x, domain.periodic_lengths)
 
 
-def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather", backend="numpy"):
+def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather", backend="numpy", rows=None):
     """``rho`` and ``d rho / d h`` over the pair list, self terms included.
 
-    m_ext, h_ext : ndarray, shape (N_ext,); results have shape (n_out,) (the real ones).
+    m_ext, h_ext : ndarray, shape (N_ext,); results have shape (n_out,) (the real ones),
+    or those of ``rows`` only (indices of real particles: each needs only its own pairs).
     ``mode="gather"`` uses ``W(r_ij, h_i)`` for particle i; ``"scatter"`` ``W(r_ij, h_j)``
     (then ``d rho/d h`` is not defined and returned as zeros).
 
@@ -137,7 +148,7 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
         from . import fast
 
         rho, drho_dh = fast.density_sums(kernel, pairs, m_ext, h_ext, gather)
-        return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather)
+        return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
     pairs = pairs.compact()
     inv_h = 1.0 / h_ext
     norm = kernel.sigma * inv_h**nu                       # W = norm w(q)
@@ -162,18 +173,19 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
         else:
             scatter_add(rho, Ii, Pj[2] * Pj[1] * w_j)
             scatter_add(rho, Ij, Pi[2] * Pi[1] * w_i)
-    return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather)
+    return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
 
 
-def _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather):
-    """The real particles' sums with their self terms ``m_i W(0, h_i)``."""
+def _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows=None):
+    """The real particles' sums (those of ``rows``) with their self terms ``m_i W(0, h_i)``."""
     nu = kernel.dim
-    h = h_ext[:n_out]
-    rho = rho[:n_out] + m_ext[:n_out] * kernel.W0 / h**nu
+    rows = slice(0, n_out) if rows is None else rows
+    h, m = h_ext[rows], m_ext[rows]
+    rho = rho[rows] + m * kernel.W0 / h**nu
     if gather:
-        drho_dh = -drho_dh[:n_out] - m_ext[:n_out] * nu * kernel.W0 / h ** (nu + 1)
+        drho_dh = -drho_dh[rows] - m * nu * kernel.W0 / h ** (nu + 1)
     else:
-        drho_dh = np.zeros(n_out)
+        drho_dh = np.zeros(rho.shape[0])
     return rho, drho_dh
 
 
@@ -306,13 +318,18 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         regrow = False
         # Newton on F(h) = rho h^nu - m eta^nu, safeguarded by the bracket [lo, hi], for
         # the particles still iterating only (``it``: their indices; with individual steps
-        # a few per cent of them)
+        # a few per cent of them). A particle's sums read only its own pairs and its own h:
+        # once most have converged, the passes sum only the pairs of the rest (``summed``),
+        # in the list's order, so each particle's sums are those of the whole list
+        rho, drho = np.zeros(n), np.zeros(n)  # each particle's, at its h, kept as it converges
         it = np.flatnonzero(active)
+        summed, width = pairs, it.size
         for _ in range(max_iter):
             iterations += 1
-            rho, drho = density_sums(kernel, pairs, m[p], h[p], n, backend=backend)
-            visited += pairs.visited
-            hk, rk = h[it], rho[it]
+            rk, drk = density_sums(kernel, summed, m[p], h[p], n, backend=backend, rows=it)
+            visited += summed.visited
+            rho[it], drho[it] = rk, drk
+            hk = h[it]
             F = rk * hk**nu - target[it]
             lo[it] = np.where(F < 0, np.maximum(lo[it], hk), lo[it])
             hi[it] = np.where(F > 0, np.minimum(hi[it], hk), hi[it])
@@ -324,7 +341,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
                 h[it[out]] = 1.25 * safe_k[out]
                 regrow = True
                 break
-            dF = drho[it] * hk**nu + nu * rk * hk ** (nu - 1)
+            dF = drk * hk**nu + nu * rk * hk ** (nu - 1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 h_new = hk - F / dF
             outside = ~((h_new >= lo_k) & (h_new <= hi_k)) | ~np.isfinite(h_new)
@@ -339,6 +356,8 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
             if it.size == 0:
                 final = (rho, drho)
                 break
+            if 2 * it.size <= width:
+                summed, width = cache.narrow(summed, active), it.size
         else:
             unconverged = np.flatnonzero(active)
         if not regrow:
@@ -354,7 +373,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         visited += pairs.visited
     else:
         rho, drho = final
-    with np.errstate(divide="ignore"):  # a subset's inactive particles may hold only their self term
+    with np.errstate(divide="ignore", invalid="ignore"):  # a subset's inactive particles: not summed
         f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)
     return DensityResult(rho=rho, h=h, drho_dh=drho, f=f, iterations=iterations,
                          unconverged=unconverged, cache=cache, pairs=pairs, pair_sums=visited)

@@ -664,23 +664,27 @@ def separations(x, i, j, periodic, out_x, out_r, sel=None):
 
 if _nb is not None:
     @_jit
-    def _touching(i_arr, j_arr, on):
-        out = np.empty(i_arr.shape[0], np.int64)
-        n_sel = 0
-        for k in range(i_arr.shape[0]):
+    def _touching(i_arr, j_arr, sel, n_sel, on):
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        out = np.empty(K, np.int64)
+        count = 0
+        for s in range(K):
+            k = sel[s] if masked else s
             if on[i_arr[k]] or on[j_arr[k]]:
-                out[n_sel] = k
-                n_sel += 1
-        return out[:n_sel]
+                out[count] = k
+                count += 1
+        return out[:count]
 
 
 def touching(pairs, on):
     """Indices of the pairs with an end where ``on`` (bool per extended particle) is set,
-    ascending, by one scan of the list. Serial at any thread count: a threaded
-    count-then-write scan reads the list twice and was measured slower (4.1 against 3.2 ms
-    for 1.3e6 pairs on 2 cores); so was gathering the active particles' own pairs from a
-    per-particle index (Sedov 3-D 48^3: building the index cost more than the scans saved)."""
-    return _touching(pairs.i, pairs.j, on)
+    ascending, by one scan of the list (of its selection, when ``pairs`` has one). Serial at
+    any thread count: a threaded count-then-write scan reads the list twice and was measured
+    slower (4.1 against 3.2 ms for 1.3e6 pairs on 2 cores); so was gathering the active
+    particles' own pairs from a per-particle index (Sedov 3-D 48^3: building the index cost
+    more than the scans saved)."""
+    return _touching(pairs.i, pairs.j, *_sel(pairs), on)
 
 
 if _nb is not None:

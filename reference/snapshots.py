@@ -34,6 +34,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from . import __version__
 from .simulation import State
 
 __all__ = ["SnapshotWriter", "write_snapshot", "write_conserved", "publish"]
@@ -171,7 +172,7 @@ def write_snapshot(path, state: State, domain, *, gamma, kernel, params: dict | 
             policy.attrs[k] = np.array([0], dtype=np.int32)
         code = f.create_group("Code")
         code.attrs["Code"] = b"sphverify"
-        code.attrs["Code Version"] = _version().encode()
+        code.attrs["Code Version"] = __version__.encode()
         if restart:
             rg = f.create_group("RestartState")
             for k, v in restart.items():
@@ -200,15 +201,6 @@ def publish(path, data: bytes) -> None:
         except OSError:
             pass
         raise OSError(exc.errno, f"cannot write ({exc.strerror or exc})", str(path)) from None
-
-
-def _version() -> str:
-    try:
-        from importlib.metadata import version
-
-        return version("sphverify")
-    except Exception:  # not installed (running from a source tree)
-        return "unknown"
 
 
 def run_params(scene, config) -> dict:

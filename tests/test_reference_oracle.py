@@ -1,9 +1,11 @@
 """The fast pair-list path against the O(N^2) oracle, and conservation per evaluation."""
+from dataclasses import replace
+
 import numpy as np
 import pytest
 from numpy.testing import assert_allclose
 
-from reference.dense import dense_derivatives, dense_solve_h
+from reference.dense import dense_density, dense_derivatives, dense_solve_h
 from reference.domain import Domain
 from reference.simulation import Config, Simulation
 from reference.viscosity import Viscosity
@@ -148,3 +150,51 @@ def test_pair_search_finds_exactly_the_pairs_of_all_separations(dim, periodic, s
             d -= np.rint(d)
         assert_allclose(p.x_ij.T, d, atol=1e-15)
         assert_allclose(p.r_ij, np.sqrt((d**2).sum(1)), atol=1e-15)
+
+
+@pytest.mark.parametrize("backend", ["numpy", "numba"])
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, dim, monkeypatch):
+    """Once most particles have converged, the h iteration sums only the pairs of the rest
+    (NeighbourCache.narrow): every particle's rho, h and f are still those of the whole
+    list - the O(N^2) oracle's to round-off, and bit for bit those of an iteration that
+    never narrows. Guesses mixed on purpose: most nearly right, a few far off."""
+    from reference import fast
+    from reference.density import NeighbourCache, compute_density
+    from reference.kernels import get_kernel
+
+    if backend == "numba" and not fast.available():
+        pytest.skip("numba not installed")
+    dom, x, v, m, A = system(dim, {1: 60, 2: 14, 3: 7}[dim], True, seed=7 + dim)
+    kernel = get_kernel("cubic", dim)
+    L = dom.periodic_lengths
+    h_true = dense_solve_h(kernel, x, m, kernel.eta, L)
+    rng = np.random.default_rng(dim)
+    guess = h_true * np.where(rng.random(len(m)) < 0.2, rng.uniform(0.7, 1.4, len(m)), 1 + 1e-7)
+
+    def solve():
+        return compute_density(kernel, dom, x, v, m, guess, tol=1e-13, backend=backend)
+
+    res = solve()
+    assert res.pair_sums < res.iterations * len(res.cache.pairs)  # later passes did narrow
+    rho, drho = dense_density(kernel, x, m, res.h, L)
+    assert_allclose(res.h, h_true, rtol=1e-11)
+    assert_allclose(res.rho, rho, rtol=1e-12)
+    assert_allclose(res.f, 1.0 / (1.0 + res.h / (dim * rho) * drho), rtol=1e-11)
+    with monkeypatch.context() as mp:
+        mp.setattr(NeighbourCache, "narrow", lambda self, pairs, active: pairs)
+        whole = solve()
+    for name in ("rho", "h", "f", "drho_dh"):
+        assert np.array_equal(getattr(res, name), getattr(whole, name)), name
+    # negative control: narrowed to the pairs with both ends still iterating (a particle
+    # loses its pairs with converged neighbours) - the oracle comparison fails
+    with monkeypatch.context() as mp:
+        def both_ends(self, pairs, active):
+            on = active[self.ext.parent]
+            keep = on[pairs.i] & on[pairs.j]
+            if pairs.sel is not None:
+                return replace(pairs, sel=pairs.sel[keep[pairs.sel]])
+            return replace(pairs, sel=np.flatnonzero(keep)) if backend == "numba" else pairs.subset(keep)
+        mp.setattr(NeighbourCache, "narrow", both_ends)
+        broken = solve()
+    assert not np.allclose(broken.rho, dense_density(kernel, x, m, broken.h, L)[0], rtol=1e-6)
