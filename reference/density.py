@@ -297,6 +297,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     active = np.ones(n, bool) if active is None else np.array(active, bool)  # still iterating
     solve = active.copy()
     final = None
+    rho, drho = np.zeros(n), np.zeros(n)  # each particle's sums at its h, kept as it converges
     for attempt in range(20):
         safe = None if cache is None else cache.safe_radius(domain, x)
         if cache is None or not np.all(h <= safe):  # (cache.covers, with safe kept for below)
@@ -321,7 +322,6 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         # a few per cent of them). A particle's sums read only its own pairs and its own h:
         # once most have converged, the passes sum only the pairs of the rest (``summed``),
         # in the list's order, so each particle's sums are those of the whole list
-        rho, drho = np.zeros(n), np.zeros(n)  # each particle's, at its h, kept as it converges
         it = np.flatnonzero(active)
         summed, width = pairs, it.size
         for _ in range(max_iter):

@@ -59,8 +59,8 @@ class Kernel:
         Default ``h = eta (m/rho)^(1/nu)`` in our (support radius) convention.
     sigma : float
         Normalisation, ``int W dV = 1``.
-    W0 : float
-        ``W(0, h) h^nu``: the self contribution's coefficient.
+    w0 : float
+        The shape at ``q = 0``.
     """
 
     name: str
@@ -69,7 +69,7 @@ class Kernel:
     smoothness: int
     eta: float
     sigma: float = field(init=False)
-    W0: float = field(init=False)
+    w0: float = field(init=False)
 
     def __post_init__(self):
         if self.dim not in (1, 2, 3):
@@ -81,8 +81,7 @@ class Kernel:
             q = 0.5 * b * (nodes + 1.0)
             total += 0.5 * b * np.sum(weights * (b - q) ** n * P.polyval(q, poly) * q ** (self.dim - 1))
         object.__setattr__(self, "sigma", 1.0 / (SURFACE[self.dim] * total))
-        # W(0, h) h^nu, the self contribution's coefficient (read at every density sum)
-        object.__setattr__(self, "W0", float(self.sigma * self.w(np.array([0.0]))[0]))
+        object.__setattr__(self, "w0", float(self.w(np.array([0.0]))[0]))  # read at every density sum
 
     # -- the shape and its derivative in q ---------------------------------------
     def w(self, q):
@@ -154,6 +153,11 @@ class Kernel:
         w, dw = self.w_and_dw(q)
         inv = self.sigma / h**self.dim
         return inv * w, inv / h * dw, -inv / h * (self.dim * w + q * dw)
+
+    @property
+    def W0(self) -> float:
+        """``W(0, h) h^nu``: the self contribution's coefficient."""
+        return self.sigma * self.w0
 
     @property
     def swift_gamma(self) -> float:

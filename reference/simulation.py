@@ -125,16 +125,22 @@ def conserved(state: State, domain: Domain) -> dict:
     """Totals of a state: mass, momentum, angular momentum (about the box centre;
     z-component in 2-D, vector in 3-D, zero in 1-D), kinetic, thermal and total energy."""
     m, v, x = state.m, state.v, state.x
-    mom = (m[:, None] * v).sum(axis=0)
-    centre = 0.5 * (np.asarray(domain.lower) + np.asarray(domain.upper))
-    r = x - centre
+    # component by component, each a pairwise sum over one contiguous column (recorded at
+    # every step: np.cross and column sums of (N, dim) products were 6% of a 3-D run)
+    vT = np.ascontiguousarray(v.T)
+    rT = x.T - (0.5 * (np.asarray(domain.lower, float) + np.asarray(domain.upper, float)))[:, None]
+    mom = np.array([np.sum(m * vT[d]) for d in range(state.dim)])
+
+    def moment(a, b):  # sum m (r_a v_b - r_b v_a)
+        return np.sum(m * (rT[a] * vT[b] - rT[b] * vT[a]))
+
     if state.dim == 2:
-        L = np.array([0.0, 0.0, np.sum(m * (r[:, 0] * v[:, 1] - r[:, 1] * v[:, 0]))])
+        L = np.array([0.0, 0.0, moment(0, 1)])
     elif state.dim == 3:
-        L = (m[:, None] * np.cross(r, v)).sum(axis=0)
+        L = np.array([moment(1, 2), moment(2, 0), moment(0, 1)])
     else:
         L = np.zeros(3)
-    ekin = 0.5 * np.sum(m * np.einsum("nd,nd->n", v, v))
+    ekin = 0.5 * np.sum(m * np.einsum("dn,dn->n", vT, vT))
     eth = np.sum(m * state.u)
     p3 = np.zeros(3)
     p3[: state.dim] = mom
@@ -255,7 +261,19 @@ class Simulation:
                 getattr(s, name)[active] = value[active]
             self.drho_dh[active] = res.drho_dh[active]
 
-    def _eos(self, s: State):
+    def _eos(self, s: State, rows=None):
+        """``u`` (or ``A``), ``P`` and ``c`` from ``rho`` and ``A`` (or ``u``): of every
+        particle, or in place of ``rows`` only (bool (N,): individual steps, whose kicks
+        change the active particles' ``A`` alone)."""
+        if rows is not None:
+            A, u, rho = s.A[rows], s.u[rows], s.rho[rows]
+            if self.config.formulation == "entropy":
+                u = s.u[rows] = eos.energy_from_entropy(A, rho, self.gamma)
+            else:
+                A = s.A[rows] = eos.entropy_from_energy(u, rho, self.gamma)
+            P = s.P[rows] = eos.pressure_from_entropy(A, rho, self.gamma)
+            s.c[rows] = eos.sound_speed(P, rho, self.gamma)
+            return
         if self.config.formulation == "entropy":
             s.u = eos.energy_from_entropy(s.A, s.rho, self.gamma)
         else:

@@ -208,8 +208,8 @@ class Timeline:
         # the active neighbours' forces (energy error order 1.4 in dt; 2.1 with f predicted)
         s.f = np.where(act, s.f, self.f0 * np.exp(np.clip(since * self.lnf_rate, -0.5, 0.5)))
         self._set_Q(s, Q)
-        sim._eos(s)
-        # the active particles: density, forces, the step's last half-kick
+        # the active particles: density (which reads no thermodynamics), forces, the step's
+        # last half-kick; the EOS of everybody once their density is known
         sim._density(s, act)
         sim._eos(s)
         new = sim._derivatives(s, act)
@@ -218,7 +218,7 @@ class Timeline:
         Q = self._Q(s).copy()
         Q[act] = self.Q_half[act] + 0.5 * L * self._dQ(new)[act]
         self._set_Q(s, Q)
-        sim._eos(s)
+        sim._eos(s, act)  # only their A (or u) changed
         visc = sim.viscosity
         if visc is not None and visc.time_dependent:
             def now(a):

@@ -154,11 +154,14 @@ def test_pair_search_finds_exactly_the_pairs_of_all_separations(dim, periodic, s
 
 @pytest.mark.parametrize("backend", ["numpy", "numba"])
 @pytest.mark.parametrize("dim", [1, 2, 3])
-def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, dim, monkeypatch):
+@pytest.mark.parametrize("regrow", [False, True])
+def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, dim, regrow, monkeypatch):
     """Once most particles have converged, the h iteration sums only the pairs of the rest
     (NeighbourCache.narrow): every particle's rho, h and f are still those of the whole
     list - the O(N^2) oracle's to round-off, and bit for bit those of an iteration that
-    never narrows. Guesses mixed on purpose: most nearly right, a few far off."""
+    never narrows. Guesses mixed on purpose: most nearly right, a few far off; with
+    ``regrow`` those few far too small, so their roots lie past the search radius and the
+    list is rebuilt after the others have converged (who keep their sums)."""
     from reference import fast
     from reference.density import NeighbourCache, compute_density
     from reference.kernels import get_kernel
@@ -170,7 +173,8 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
     L = dom.periodic_lengths
     h_true = dense_solve_h(kernel, x, m, kernel.eta, L)
     rng = np.random.default_rng(dim)
-    guess = h_true * np.where(rng.random(len(m)) < 0.2, rng.uniform(0.7, 1.4, len(m)), 1 + 1e-7)
+    few = rng.random(len(m)) < 0.2
+    guess = h_true * (np.where(few, 0.4, 1.0) if regrow else np.where(few, rng.uniform(0.7, 1.4, len(m)), 1 + 1e-7))
 
     def solve():
         return compute_density(kernel, dom, x, v, m, guess, tol=1e-13, backend=backend)
@@ -186,6 +190,8 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
         whole = solve()
     for name in ("rho", "h", "f", "drho_dh"):
         assert np.array_equal(getattr(res, name), getattr(whole, name)), name
+    if regrow:
+        return
     # negative control: narrowed to the pairs with both ends still iterating (a particle
     # loses its pairs with converged neighbours) - the oracle comparison fails
     with monkeypatch.context() as mp:
