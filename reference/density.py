@@ -138,8 +138,9 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
     ``mode="gather"`` uses ``W(r_ij, h_i)`` for particle i; ``"scatter"`` ``W(r_ij, h_j)``
     (then ``d rho/d h`` is not defined and returned as zeros).
 
-    Per particle ``1/h`` and ``sigma/h^nu`` are computed once and gathered with the
-    mass as one row per pair end, so each pair costs two kernel-shape evaluations.
+    Each pair is seen from both of its ends, ``a`` (``i`` then ``j``) with ``b`` the other:
+    its kernel at ``h_a``, ``W = sigma/h_a^nu w(r/h_a)``, is one shape evaluation over the
+    doubled list, and ``1/h``, ``sigma/h^nu`` are computed once per particle.
     """
     n_ext = m_ext.shape[0]
     nu = kernel.dim
@@ -152,27 +153,22 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
     pairs = pairs.compact()
     inv_h = 1.0 / h_ext
     norm = kernel.sigma * inv_h**nu                       # W = norm w(q)
-    props = np.vstack([inv_h, norm, m_ext])  # (3, N_ext), gathered once per pair end
     rho = np.zeros(n_ext)
     drho_dh = np.zeros(n_ext)
-    i_all, j_all, r_all = pairs.i, pairs.j, pairs.r_ij
     for s in chunks(len(pairs)):
-        i, j, r = i_all[s], j_all[s], r_all[s]
-        Ii, Ij = Index(i), Index(j)
-        Pi, Pj = props[:, i], props[:, j]
-        q_i = r * Pi[0]
-        q_j = r * Pj[0]
-        w_i, dw_i = kernel.w_and_dw(q_i)
-        w_j, dw_j = kernel.w_and_dw(q_j)
+        i, j, r = pairs.i[s], pairs.j[s], pairs.r_ij[s]
+        a, b = np.concatenate([i, j]), np.concatenate([j, i])   # each end, and the other end
+        inv_h_a = inv_h[a]
+        q = np.concatenate([r, r]) * inv_h_a
+        w, dw = kernel.w_and_dw(q)
         if gather:
-            # m_j W(r, h_i) to i and m_i W(r, h_j) to j; dW/dh = -norm/h (nu w + q dw)
-            scatter_add(rho, Ii, Pj[2] * Pi[1] * w_i)
-            scatter_add(rho, Ij, Pi[2] * Pj[1] * w_j)
-            scatter_add(drho_dh, Ii, Pj[2] * Pi[1] * Pi[0] * (nu * w_i + q_i * dw_i))
-            scatter_add(drho_dh, Ij, Pi[2] * Pj[1] * Pj[0] * (nu * w_j + q_j * dw_j))
+            # m_b W(r, h_a) to a; dW/dh = -norm/h (nu w + q dw)
+            Ia, mN = Index(a), m_ext[b] * norm[a]
+            scatter_add(rho, Ia, mN * w)
+            scatter_add(drho_dh, Ia, mN * inv_h_a * (nu * w + q * dw))
         else:
-            scatter_add(rho, Ii, Pj[2] * Pj[1] * w_j)
-            scatter_add(rho, Ij, Pi[2] * Pi[1] * w_i)
+            # m_a W(r, h_a) to b
+            scatter_add(rho, Index(b), m_ext[a] * norm[a] * w)
     return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
 
 
