@@ -174,10 +174,12 @@ def _within(x, i, j, radius, periodic) -> Pairs:
 
 
 def _sorted_pairs_1d(x, radius, periodic) -> Pairs:
-    """:func:`find_pairs` in 1-D by sorting: after ``argsort`` every particle's candidates
-    are the next ones up to ``x + max(radius)`` (``searchsorted``), and in a periodic box
-    also the first ones of the sorted list shifted by the box length (the pairs across
-    the boundary; with the support below half the box no pair is found both ways)."""
+    """:func:`find_pairs` in 1-D by sorting: every particle's candidates are the next ones
+    up to ``x + radius`` (``searchsorted``), and those down to ``x - radius`` (the same
+    search on the mirrored line), so a pair is found by whichever end has the larger radius
+    (a search up to the largest radius made seven candidates a pair in a Sod tube, whose
+    smoothing lengths differ eightfold). In a periodic box the search also runs across the
+    boundary (with the support below half the box no pair is found both ways round)."""
     n = x.shape[0]
     itype = _index_dtype(n)
     L = float(periodic[0])
@@ -191,19 +193,30 @@ def _sorted_pairs_1d(x, radius, periodic) -> Pairs:
     if n == 0:
         empty = np.empty(0, itype)
         return Pairs(empty, empty, np.empty((1, 0)), np.empty(0))
+    up = _upward_1d(xt, radius, L)
+    down = _upward_1d((L if L > 0 else 0.0) - xt, radius, L)
+    lo = np.concatenate([np.minimum(*up), np.minimum(*down)]).astype(np.int64)
+    hi = np.concatenate([np.maximum(*up), np.maximum(*down)]).astype(np.int64)
+    key = np.sort(lo * n + hi)
+    key = key[np.concatenate([[True], key[1:] != key[:-1]])]  # a pair within both radii is found both ways
+    return _within(x, (key // n).astype(itype), (key % n).astype(itype), radius, periodic)
+
+
+def _upward_1d(xt, radius, L):
+    """The candidate pairs ``(a, b)`` with ``b`` at most ``radius_a`` above ``a`` (and across
+    the boundary one box up when ``L > 0``), a particle never paired with itself."""
+    n = xt.shape[0]
     order = np.argsort(xt, kind="stable")
-    xs = xt[order]
-    rmax = float(radius.max())
-    if L > 0:  # the images one box up of the particles within rmax of the lower boundary
-        wrap = int(np.searchsorted(xs, rmax, "left"))
+    xs, rs = xt[order], radius[order]
+    if L > 0:  # the images one box up of the particles within the largest radius of the lower boundary
+        wrap = int(np.searchsorted(xs, float(radius.max()), "left"))
         xs = np.concatenate([xs, xs[:wrap] + L])
         order = np.concatenate([order, order[:wrap]])
     a = np.arange(n)
-    hi = np.searchsorted(xs, xs[:n] + rmax, "left")
-    count = np.maximum(hi - a - 1, 0)
+    top = np.searchsorted(xs, xs[:n] + rs * (1.0 + 1e-12), "left")  # a hair wider: round-off cannot lose a pair
+    count = np.maximum(top - a - 1, 0)
     first = np.repeat(a, count)
     second = first + 1 + (np.arange(first.size) - np.repeat(np.cumsum(count) - count, count))
     oa, ob = order[first], order[second]
-    keep = oa != ob  # a particle and its own image (a box no wider than rmax: refused above)
-    oa, ob = oa[keep], ob[keep]
-    return _within(x, np.minimum(oa, ob).astype(itype), np.maximum(oa, ob).astype(itype), radius, periodic)
+    keep = oa != ob  # a particle and its own image (a box no wider than the radius: refused above)
+    return oa[keep], ob[keep]
