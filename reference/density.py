@@ -31,6 +31,8 @@ from .pairsum import Index, chunks, scatter_add, scatter_add_vec
 
 __all__ = ["NeighbourCache", "DensityResult", "DensityError", "compute_density", "density_sums", "interpolate"]
 
+_ROUND_OFF = 4 * np.finfo(float).eps  # |F| this small relative to m eta^nu: converged at any step size
+
 
 @dataclass
 class NeighbourCache:
@@ -344,7 +346,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
             bisect = np.where(np.isfinite(hi_k), 0.5 * (lo_k + hi_k), 1.5 * hk)
             h_new = np.where(outside, bisect, h_new)
             h_new = np.minimum(h_new, safe_k)  # F is exact only inside the searched radius
-            done = (np.abs(h_new - hk) <= tol * hk) | (np.abs(F) <= 4 * np.finfo(float).eps * target[it])
+            done = (np.abs(h_new - hk) <= tol * hk) | (np.abs(F) <= _ROUND_OFF * target[it])
             # a converged h is kept as it is, so this evaluation's rho belongs to it exactly
             h[it[~done]] = h_new[~done]
             active[it[done]] = False
