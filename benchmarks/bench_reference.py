@@ -11,10 +11,13 @@ Stage-skipping savings are printed as ratios.
 from __future__ import annotations
 
 import argparse
+import os
 import resource
 import time
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the sphverify command sets it (verification/cli.py)
+
+import numpy as np  # noqa: E402
 
 from reference import runner, scenes
 from reference.density import NeighbourCache, compute_density

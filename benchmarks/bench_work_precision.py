@@ -37,7 +37,9 @@ import tempfile
 import time
 from dataclasses import dataclass
 
-import numpy as np
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")  # as the sphverify command sets it (verification/cli.py)
+
+import numpy as np  # noqa: E402
 
 # issue 11, measured beside each other on this machine: (N, CPU s, L1 rho); Sedov's are
 # replaced by benchmarks/measured_swift.json where swift_side_by_side.py has written it
