@@ -100,12 +100,7 @@ class NeighbourCache:
         """The pairs with at least one end in ``active`` (bool per real particle): all
         that the sums of the active particles read (individual time steps). The compiled
         loops take the whole list with the mask and skip the other pairs in place."""
-        on = active[self.ext.parent]
-        if self.backend == "numba":
-            from . import fast
-
-            return replace(self.pairs, sel=fast.touching(self.pairs, on))
-        return self.pairs.subset(on[self.pairs.i] | on[self.pairs.j])
+        return self.narrow(self.pairs, active)
 
     def narrow(self, pairs: Pairs, active) -> Pairs:
         """The pairs of ``pairs`` (this list, or one of its selections) with an end in
@@ -294,7 +289,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     subset = active is not None
     active = np.ones(n, bool) if active is None else np.array(active, bool)  # still iterating
     solve = active.copy()
-    final = None
+    converged = False
     rho, drho = np.zeros(n), np.zeros(n)  # each particle's sums at its h, kept as it converges
     for attempt in range(20):
         safe = None if cache is None else cache.safe_radius(domain, x)
@@ -352,7 +347,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
             active[it[done]] = False
             it = it[~done]
             if it.size == 0:
-                final = (rho, drho)
+                converged = True
                 break
             if 2 * it.size <= width:
                 summed, width = cache.narrow(summed, active), it.size
@@ -366,11 +361,9 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         raise DensityError(f"the smoothing lengths of {grown.size} particles kept growing past the "
                            f"neighbour search radius (20 searches, h up to {h.max():.3g}): these "
                            "particles have lost their neighbours", grown)
-    if final is None:
+    if not converged:  # fixed h, scatter, or particles left unconverged: the sums at the final h
         rho, drho = density_sums(kernel, pairs, m[p], h[p], n, mode=mode, backend=backend)
         visited += pairs.visited
-    else:
-        rho, drho = final
     with np.errstate(divide="ignore", invalid="ignore"):  # a subset's inactive particles: not summed
         f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)
     return DensityResult(rho=rho, h=h, drho_dh=drho, f=f, iterations=iterations,

@@ -265,21 +265,21 @@ class Simulation:
         """``u`` (or ``A``), ``P`` and ``c`` from ``rho`` and ``A`` (or ``u``): of every
         particle, or in place of ``rows`` only (bool (N,): individual steps, whose kicks
         change the active particles' ``A`` alone)."""
-        if rows is not None:
-            A, u, rho = s.A[rows], s.u[rows], s.rho[rows]
-            if self.config.formulation == "entropy":
-                u = s.u[rows] = eos.energy_from_entropy(A, rho, self.gamma)
-            else:
-                A = s.A[rows] = eos.entropy_from_energy(u, rho, self.gamma)
-            P = s.P[rows] = eos.pressure_from_entropy(A, rho, self.gamma)
-            s.c[rows] = eos.sound_speed(P, rho, self.gamma)
-            return
+        at = slice(None) if rows is None else rows
+        rho = s.rho[at]
         if self.config.formulation == "entropy":
-            s.u = eos.energy_from_entropy(s.A, s.rho, self.gamma)
+            A = s.A[at]
+            derived = {"u": eos.energy_from_entropy(A, rho, self.gamma)}
         else:
-            s.A = eos.entropy_from_energy(s.u, s.rho, self.gamma)
-        s.P = eos.pressure_from_entropy(s.A, s.rho, self.gamma)
-        s.c = eos.sound_speed(s.P, s.rho, self.gamma)
+            A = eos.entropy_from_energy(s.u[at], rho, self.gamma)
+            derived = {"A": A}
+        P = eos.pressure_from_entropy(A, rho, self.gamma)
+        derived.update(P=P, c=eos.sound_speed(P, rho, self.gamma))
+        for name, value in derived.items():
+            if rows is None:
+                setattr(s, name, value)
+            else:
+                getattr(s, name)[rows] = value
 
     def _derivatives(self, s: State, active=None):
         """The derivatives of every particle, or (``active``, bool (N,)) those of the active
