@@ -27,7 +27,7 @@ import numpy as np
 from .domain import Domain, Extended
 from .kernels import Kernel
 from .neighbours import Pairs, find_pairs
-from .pairsum import Index, chunks, scatter_add, scatter_add_vec
+from .pairsum import CHUNK, Index, chunks, scatter_add, scatter_add_vec
 
 __all__ = ["NeighbourCache", "DensityResult", "DensityError", "compute_density", "density_sums", "interpolate"]
 
@@ -149,23 +149,26 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
         return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
     pairs = pairs.compact()
     inv_h = 1.0 / h_ext
-    norm = kernel.sigma * inv_h**nu                       # W = norm w(q)
     rho = np.zeros(n_ext)
     drho_dh = np.zeros(n_ext)
-    for s in chunks(len(pairs)):
-        i, j, r = pairs.i[s], pairs.j[s], pairs.r_ij[s]
-        a, b = np.concatenate([i, j]), np.concatenate([j, i])   # each end, and the other end
-        inv_h_a = inv_h[a]
-        q = np.concatenate([r, r]) * inv_h_a
-        w, dw = kernel.w_and_dw(q)
+    for s, a, b, Ia in pairs.ends(CHUNK):
+        r = pairs.r_ij[s]
         if gather:
-            # m_b W(r, h_a) to a; dW/dh = -norm/h (nu w + q dw)
-            Ia, mN = Index(a), m_ext[b] * norm[a]
-            scatter_add(rho, Ia, mN * w)
-            scatter_add(drho_dh, Ia, mN * inv_h_a * (nu * w + q * dw))
+            # sum_b m_b w(q_ab) to a, with q_ab = r/h_a; W = sigma/h_a^nu w and
+            # dW/dh = -sigma/h_a^(nu+1) (nu w + q dw): the factors of h_a once, at the end
+            q = np.concatenate([r, r]) * inv_h[a]
+            w, dw = kernel.w_and_dw(q)
+            m_b = m_ext[b]
+            scatter_add(rho, Ia, m_b * w)
+            scatter_add(drho_dh, Ia, m_b * (nu * w + q * dw))
         else:
             # m_a W(r, h_a) to b
-            scatter_add(rho, Index(b), m_ext[a] * norm[a] * w)
+            q = np.concatenate([r, r]) * inv_h[a]
+            scatter_add(rho, Index(b), m_ext[a] * (kernel.sigma * inv_h[a] ** nu) * kernel.w(q))
+    if gather:
+        norm = kernel.sigma * inv_h**nu
+        rho *= norm
+        drho_dh *= norm * inv_h
     return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
 
 
@@ -293,7 +296,7 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     rho, drho = np.zeros(n), np.zeros(n)  # each particle's sums at its h, kept as it converges
     for attempt in range(20):
         safe = None if cache is None else cache.safe_radius(domain, x)
-        if cache is None or not np.all(h <= safe):  # (cache.covers, with safe kept for below)
+        if cache is None or not (h <= safe).all():  # (cache.covers, with safe kept for below)
             cache = NeighbourCache.build(domain, x, v, h, skin, backend=backend, lookahead=lookahead)
             safe = None
             pairs = cache.touching(solve) if subset else cache.pairs
@@ -317,31 +320,33 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         # in the list's order, so each particle's sums are those of the whole list
         it = np.flatnonzero(active)
         summed, width = pairs, it.size
+        ghosts = cache.ext.n_ghost > 0
+        m_ext = m[p] if ghosts else m
         for _ in range(max_iter):
             iterations += 1
-            rk, drk = density_sums(kernel, summed, m[p], h[p], n, backend=backend, rows=it)
+            rk, drk = density_sums(kernel, summed, m_ext, h[p] if ghosts else h, n, backend=backend, rows=it)
             visited += summed.visited
             rho[it], drho[it] = rk, drk
-            hk = h[it]
-            F = rk * hk**nu - target[it]
-            lo[it] = np.where(F < 0, np.maximum(lo[it], hk), lo[it])
-            hi[it] = np.where(F > 0, np.minimum(hi[it], hk), hi[it])
-            lo_k, hi_k, safe_k = lo[it], hi[it], safe[it]
+            hk, hk_nu, target_k = h[it], h[it] ** nu, target[it]
+            F = rk * hk_nu - target_k
+            lo_k = np.where(F < 0, np.maximum(lo[it], hk), lo[it])
+            hi_k = np.where(F > 0, np.minimum(hi[it], hk), hi[it])
+            lo[it], hi[it] = lo_k, hi_k
+            safe_k = safe[it]
             out = lo_k >= safe_k * (1.0 - 1e-12)  # root past the search radius
-            if np.any(out):
+            if out.any():
                 beyond = np.zeros(n, bool)
                 beyond[it[out]] = True
                 h[it[out]] = 1.25 * safe_k[out]
                 regrow = True
                 break
-            dF = drk * hk**nu + nu * rk * hk ** (nu - 1)
+            dF = drk * hk_nu + nu * rk * hk ** (nu - 1)
             with np.errstate(divide="ignore", invalid="ignore"):
                 h_new = hk - F / dF
-            outside = ~((h_new >= lo_k) & (h_new <= hi_k)) | ~np.isfinite(h_new)
+            outside = ~((h_new >= lo_k) & (h_new <= hi_k) & np.isfinite(h_new))
             bisect = np.where(np.isfinite(hi_k), 0.5 * (lo_k + hi_k), 1.5 * hk)
-            h_new = np.where(outside, bisect, h_new)
-            h_new = np.minimum(h_new, safe_k)  # F is exact only inside the searched radius
-            done = (np.abs(h_new - hk) <= tol * hk) | (np.abs(F) <= _ROUND_OFF * target[it])
+            h_new = np.minimum(np.where(outside, bisect, h_new), safe_k)  # F is exact only inside the searched radius
+            done = (np.abs(h_new - hk) <= tol * hk) | (np.abs(F) <= _ROUND_OFF * target_k)
             # a converged h is kept as it is, so this evaluation's rho belongs to it exactly
             h[it[~done]] = h_new[~done]
             active[it[done]] = False

@@ -117,10 +117,13 @@ class Kernel:
         for b, n, poly in self.pieces:
             s = np.maximum(b - q, 0.0)
             sn1 = _int_power(s, n - 1)
-            if len(poly) == 1:
+            if len(poly) == 1:  # c s^n and -n c s^(n-1), in place (the density passes' hottest line)
                 c = poly[0]
-                w += c * sn1 * s
-                dw -= (c * n) * sn1
+                term = c * sn1
+                term *= s
+                w += term
+                sn1 *= c * n
+                dw -= sn1
             else:
                 Pq = _horner(q, poly)
                 dP = _horner(q, [k * a for k, a in enumerate(poly)][1:])

@@ -7,7 +7,7 @@ pair) and the symmetric force need. Periodic dimensions use the tree's ``boxsize
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -38,6 +38,7 @@ class Pairs:
     x_ij: np.ndarray
     r_ij: np.ndarray
     sel: np.ndarray | None = None
+    _ends: list | None = field(default=None, repr=False, compare=False)
 
     def __len__(self):
         return int(self.i.size)
@@ -49,6 +50,21 @@ class Pairs:
     def compact(self) -> "Pairs":
         """The pairs that count (see ``sel``) as a list of their own."""
         return self if self.sel is None else self.subset(self.sel)
+
+    def ends(self, size: int):
+        """Each pair seen from both ends, per chunk of ``size`` pairs: ``(s, a, b, Index(a))``
+        with ``s`` the chunk's slice, ``a`` its ``i`` then its ``j`` and ``b`` the other end.
+        Made once per list (indices only: the geometry may be refreshed): the h iteration
+        sums the same list several times."""
+        if self._ends is None or self._ends[0] != size:
+            from .pairsum import Index, chunks
+
+            per = []
+            for s in chunks(len(self), size):
+                a = np.concatenate([self.i[s], self.j[s]])
+                per.append((s, a, np.concatenate([self.j[s], self.i[s]]), Index(a)))
+            self._ends = [size, per]
+        return self._ends[1]
 
     @property
     def visited(self) -> int:

@@ -129,10 +129,10 @@ def conserved(state: State, domain: Domain) -> dict:
     # every step: np.cross and column sums of (N, dim) products were 6% of a 3-D run)
     vT = np.ascontiguousarray(v.T)
     rT = x.T - (0.5 * (np.asarray(domain.lower, float) + np.asarray(domain.upper, float)))[:, None]
-    mom = np.array([np.sum(m * vT[d]) for d in range(state.dim)])
+    mom = np.array([(m * vT[d]).sum() for d in range(state.dim)])
 
     def moment(a, b):  # sum m (r_a v_b - r_b v_a)
-        return np.sum(m * (rT[a] * vT[b] - rT[b] * vT[a]))
+        return (m * (rT[a] * vT[b] - rT[b] * vT[a])).sum()
 
     if state.dim == 2:
         L = np.array([0.0, 0.0, moment(0, 1)])
@@ -140,8 +140,8 @@ def conserved(state: State, domain: Domain) -> dict:
         L = np.array([moment(1, 2), moment(2, 0), moment(0, 1)])
     else:
         L = np.zeros(3)
-    ekin = 0.5 * np.sum(m * np.einsum("dn,dn->n", vT, vT))
-    eth = np.sum(m * state.u)
+    ekin = 0.5 * (m * np.einsum("dn,dn->n", vT, vT)).sum()
+    eth = (m * state.u).sum()
     p3 = np.zeros(3)
     p3[: state.dim] = mom
     return {"mass": float(m.sum()), "px": p3[0], "py": p3[1], "pz": p3[2],
@@ -482,8 +482,8 @@ class Simulation:
                 break
             steps += 1
             s = self.state
-            if not (np.all(np.isfinite(s.x)) and np.all(np.isfinite(s.v)) and np.all(np.isfinite(s.u))
-                    and np.all(s.rho > 0)):
+            if not (np.isfinite(s.x).all() and np.isfinite(s.v).all() and np.isfinite(s.u).all()
+                    and (s.rho > 0).all()):
                 stopped = f"non-finite or non-positive state at t = {s.t:.6g} (step {steps})"
                 break
             self._record(record, steps, dt)
