@@ -35,9 +35,62 @@ _ROUND_OFF = 4 * np.finfo(float).eps  # |F| this small relative to m eta^nu: con
 
 
 @dataclass
+class Fences:
+    """In 1-D, each real particle's nearest particles beyond its search radius at the build,
+    above and below (``up``, ``down``: indices on the extended line, ``-1`` where there is
+    none; ``*_shift``: the periodic image, in box lengths), and the line's order then
+    (``order``). While no two particles have swapped places, every particle beyond a fence is
+    at least as far as the fence: the distance to the nearer fence is then the largest
+    ``h_i`` the list serves, exactly, however far the particles have gone."""
+
+    order: np.ndarray
+    up: np.ndarray
+    up_shift: np.ndarray
+    down: np.ndarray
+    down_shift: np.ndarray
+    beyond_end: float  # the distance where a particle has no fence: inf past an open end;
+    #                    -inf (no bound) past a wall, whose ghosts are made at each build
+
+    @classmethod
+    def build(cls, xe, reach, n_real, L, walls=False) -> "Fences":
+        """``xe``: the extended line's positions; ``reach``: the real particles' radii; ``L``:
+        the box length if periodic (no ghosts then), else 0; ``walls``: whether the line ends
+        at reflecting walls."""
+        order = np.argsort(xe, kind="stable")
+        idx, shift, line = order, np.zeros(order.size), xe[order]
+        if L > 0:  # the line one box down and one up (every radius is below half the box)
+            idx = np.concatenate([order, order, order])
+            shift = np.repeat([-1.0, 0.0, 1.0], order.size)
+            line = xe[idx] + shift * L
+        # a hair inside the radius, so that every particle short of a fence is in the list
+        # whatever the rounding of r_ij = |x_i - x_j| against x_i + reach
+        r = reach * (1.0 - 1e-12)
+        x = xe[:n_real]
+        up = np.searchsorted(line, x + r, "left")
+        down = np.searchsorted(line, x - r, "right") - 1
+        has_up, has_down = up < line.size, down >= 0
+        up, down = np.minimum(up, line.size - 1), np.maximum(down, 0)
+        return cls(order, np.where(has_up, idx[up], -1), shift[up], np.where(has_down, idx[down], -1),
+                   shift[down], -np.inf if walls else np.inf)
+
+    def safe_radius(self, xe, n_real, L) -> np.ndarray | None:
+        """The distance to the nearer fence at the line's current positions ``xe`` (periodic:
+        unwrapped since the build), or None if two particles have swapped places."""
+        line = xe[self.order]
+        if np.any(line[1:] < line[:-1]) or (L > 0 and line[-1] > line[0] + L):
+            return None
+        x = xe[:n_real]
+        gap_up = np.where(self.up >= 0, xe[self.up] + self.up_shift * L - x, self.beyond_end)
+        gap_down = np.where(self.down >= 0, x - xe[self.down] - self.down_shift * L, self.beyond_end)
+        return np.minimum(gap_up, gap_down)
+
+
+@dataclass
 class NeighbourCache:
     """Pairs of real and ghost particles found at search radius ``reach`` (per real
-    particle). Valid while ``h_i + |dx_i| + max|dx| <= reach_i`` for all i (:meth:`safe_radius`)."""
+    particle). Valid while ``h_i + |dx_i| + max|dx| <= reach_i`` for all i, and in 1-D while
+    ``h_i`` is below the distance to the nearest particle not in the list (:class:`Fences`),
+    which is exact (:meth:`safe_radius`)."""
 
     ext: Extended
     pairs: Pairs
@@ -46,6 +99,7 @@ class NeighbourCache:
     offset: np.ndarray  # ghost position = parent position * flip + offset
 
     backend: str = "numpy"
+    fences: Fences | None = None
 
     @classmethod
     def build(cls, domain: Domain, x, v, h, skin: float, backend: str = "numpy", lookahead: float = 0.0
@@ -76,22 +130,40 @@ class NeighbourCache:
         if not np.all(real):
             pairs = Pairs(pairs.i[real], pairs.j[real], pairs.x_ij[:, real], pairs.r_ij[real])
         offset = ext.x - x[ext.parent] * ext.flip
-        return cls(ext, pairs, reach, x.copy(), offset, backend=backend)
+        fences = None
+        if domain.dim == 1:
+            fences = Fences.build(ext.x[:, 0], reach, ext.n_real, float(L[0]), walls=domain.any_wall)
+        return cls(ext, pairs, reach, x.copy(), offset, backend=backend, fences=fences)
 
     def displacements(self, domain: Domain, x) -> np.ndarray:
-        """Each real particle's distance from where it was at the build (minimum image)."""
+        """Each real particle's displacement since the build (minimum image), (N, dim)."""
         dx = x - self.x_built
         L = domain.periodic_lengths
         for d in range(dx.shape[1]):
             if L[d] > 0:
                 dx[:, d] -= L[d] * np.rint(dx[:, d] / L[d])
-        return np.sqrt(np.einsum("nd,nd->n", dx, dx))
+        return dx
 
     def safe_radius(self, domain: Domain, x) -> np.ndarray:
         """The largest ``h_i`` the list still serves: a pair missing from it was at least
-        ``reach_i`` apart and has closed by at most ``d_i + d_j <= d_i + max d``."""
-        d = self.displacements(domain, x)
-        return self.reach - d - (float(d.max()) if d.size else 0.0)
+        ``reach_i`` apart and has closed by at most ``d_i + d_j <= d_i + max d``; in 1-D,
+        also the distance to the nearest particle not in the list (:class:`Fences`; a tube
+        whose gas moves as a whole keeps its list)."""
+        dx = self.displacements(domain, x)
+        L = domain.periodic_lengths
+        d = np.sqrt(np.einsum("nd,nd->n", dx, dx))
+        safe = self.reach - d - (float(d.max()) if d.size else 0.0)
+        if self.fences is not None:
+            ext = self.ext
+            if L[0] > 0:  # no ghosts: the positions unwrapped since the build
+                xe = self.x_built[:, 0] + dx[:, 0]
+            else:
+                xe = x[ext.parent, 0] * ext.flip[:, 0] + self.offset[:, 0]
+            exact = self.fences.safe_radius(xe, ext.n_real, float(L[0]))
+            if exact is not None:  # at most twice the search radius: an h that must grow more
+                #                    searches again, and one that keeps growing is lost (DensityError)
+                safe = np.maximum(safe, np.minimum(exact, 2.0 * self.reach))
+        return safe
 
     def covers(self, domain: Domain, x, h) -> bool:
         return bool(np.all(h <= self.safe_radius(domain, x)))
@@ -137,7 +209,8 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
 
     Each pair is seen from both of its ends, ``a`` (``i`` then ``j``) with ``b`` the other:
     its kernel at ``h_a``, ``W = sigma/h_a^nu w(r/h_a)``, is one shape evaluation over the
-    doubled list, and ``1/h``, ``sigma/h^nu`` are computed once per particle.
+    doubled list; the sums are of ``m_b w``, and ``sigma/h_a^nu`` multiplies each particle's
+    total once.
     """
     n_ext = m_ext.shape[0]
     nu = kernel.dim
@@ -149,31 +222,31 @@ def density_sums(kernel: Kernel, pairs: Pairs, m_ext, h_ext, n_out, mode="gather
         return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
     pairs = pairs.compact()
     inv_h = 1.0 / h_ext
-    rho = np.zeros(n_ext)
-    drho_dh = np.zeros(n_ext)
+    sums = np.zeros(n_ext)     # gather: sum_b m_b w(q_ab), q_ab = r/h_a; scatter: rho itself
+    dsums = np.zeros(n_ext)    # gather: sum_b m_b (nu w + q dw)
     for s, a, b, Ia in pairs.ends(CHUNK):
         r = pairs.r_ij[s]
+        q = np.concatenate([r, r]) * inv_h[a]
         if gather:
-            # sum_b m_b w(q_ab) to a, with q_ab = r/h_a; W = sigma/h_a^nu w and
-            # dW/dh = -sigma/h_a^(nu+1) (nu w + q dw): the factors of h_a once, at the end
-            q = np.concatenate([r, r]) * inv_h[a]
             w, dw = kernel.w_and_dw(q)
             m_b = m_ext[b]
-            scatter_add(rho, Ia, m_b * w)
-            scatter_add(drho_dh, Ia, m_b * (nu * w + q * dw))
-        else:
-            # m_a W(r, h_a) to b
-            q = np.concatenate([r, r]) * inv_h[a]
-            scatter_add(rho, Index(b), m_ext[a] * (kernel.sigma * inv_h[a] ** nu) * kernel.w(q))
-    if gather:
-        norm = kernel.sigma * inv_h**nu
-        rho *= norm
-        drho_dh *= norm * inv_h
-    return _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows)
+            scatter_add(sums, Ia, m_b * w)
+            scatter_add(dsums, Ia, m_b * (nu * w + q * dw))
+        else:  # m_a W(r, h_a) to b
+            scatter_add(sums, Index(b), m_ext[a] * (kernel.sigma * inv_h[a] ** nu) * kernel.w(q))
+    if not gather:
+        return _with_self_terms(kernel, sums, dsums, m_ext, h_ext, n_out, gather, rows)
+    # W = sigma/h^nu w and dW/dh = -sigma/h^(nu+1) (nu w + q dw): with the self term
+    # m_a w(0) (q = 0), the factors of h_a once per particle, of the rows asked for only
+    rows = slice(0, n_out) if rows is None else rows
+    h, m_w0 = h_ext[rows], m_ext[rows] * kernel.w0
+    norm = kernel.sigma / h**nu
+    return norm * (sums[rows] + m_w0), -(norm / h) * (dsums[rows] + nu * m_w0)
 
 
 def _with_self_terms(kernel, rho, drho_dh, m_ext, h_ext, n_out, gather, rows=None):
-    """The real particles' sums (those of ``rows``) with their self terms ``m_i W(0, h_i)``."""
+    """The real particles' sums (those of ``rows``) with their self terms ``m_i W(0, h_i)``
+    (the compiled sums, and the scatter form)."""
     nu = kernel.dim
     rows = slice(0, n_out) if rows is None else rows
     h, m = h_ext[rows], m_ext[rows]

@@ -9,6 +9,7 @@ three walls are covered by reflecting the ghosts of one wall through the next.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -43,14 +44,15 @@ class Domain:
     def dim(self) -> int:
         return len(self.lower)
 
-    @property
+    @cached_property
     def length(self) -> np.ndarray:
-        return np.asarray(self.upper, float) - np.asarray(self.lower, float)
+        """Box length per dimension (read-only: computed once, read at every step)."""
+        return _frozen(np.asarray(self.upper, float) - np.asarray(self.lower, float))
 
-    @property
+    @cached_property
     def periodic_lengths(self) -> np.ndarray:
         """Box length in periodic dimensions, 0 elsewhere (for the tree and minimum image)."""
-        return np.where(np.array(self.boundary) == "periodic", self.length, 0.0)
+        return _frozen(np.where(np.array(self.boundary) == "periodic", self.length, 0.0))
 
     @property
     def any_periodic(self) -> bool:
@@ -115,6 +117,11 @@ class Domain:
             flip = np.concatenate([flip] + new_f)
         vs = v[parent] * flip
         return Extended(n_real=n, x=xs, v=vs, parent=parent, flip=flip)
+
+
+def _frozen(a):
+    a.setflags(write=False)
+    return a
 
 
 @dataclass

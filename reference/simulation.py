@@ -128,8 +128,9 @@ def conserved(state: State, domain: Domain) -> dict:
     # component by component, each a pairwise sum over one contiguous column (recorded at
     # every step: np.cross and column sums of (N, dim) products were 6% of a 3-D run)
     vT = np.ascontiguousarray(v.T)
-    rT = x.T - (0.5 * (np.asarray(domain.lower, float) + np.asarray(domain.upper, float)))[:, None]
     mom = np.array([(m * vT[d]).sum() for d in range(state.dim)])
+    if state.dim > 1:
+        rT = x.T - (0.5 * (np.asarray(domain.lower, float) + np.asarray(domain.upper, float)))[:, None]
 
     def moment(a, b):  # sum m (r_a v_b - r_b v_a)
         return (m * (rT[a] * vT[b] - rT[b] * vT[a])).sum()
@@ -437,7 +438,7 @@ class Simulation:
         if prev is not None and prev[0].shape == rate.shape and prev[1] > 0:
             step += 0.5 * dt * dt * (rate - prev[0]) / prev[1]  # second order, from the last step's rate
         self._h_rate_prev = (rate, dt)
-        return s.h * np.exp(np.clip(step, -0.5, 0.5))  # a guess: never more than a factor e^0.5
+        return s.h * np.exp(np.minimum(np.maximum(step, -0.5), 0.5))  # a guess: never more than a factor e^0.5
 
     def run(self, t_end: float, *, output_times=(), on_output=None, progress=None,
             max_steps: int = 10_000_000) -> RunResult:
