@@ -374,7 +374,7 @@ class Simulation:
     # -- time integration ------------------------------------------------------------
     def timestep(self) -> float:
         """The global step: the smallest of :meth:`particle_timesteps`."""
-        return float(np.min(self.particle_timesteps()))
+        return float(self.particle_timesteps().min())
 
     def particle_timesteps(self) -> np.ndarray:
         """Each particle's ``dt_i = cfl h_i / v_sig_i``, and ``0.5 sqrt(h_i / |a_i|)`` for
@@ -383,7 +383,7 @@ class Simulation:
         dt = self.config.cfl * (s.h / np.maximum(d.v_sig, 1e-300))
         amax = np.sqrt(np.einsum("nd,nd->n", d.a, d.a))
         with np.errstate(divide="ignore"):
-            dt = np.minimum(dt, np.where(amax > 0, 0.5 * np.sqrt(s.h / np.where(amax > 0, amax, 1.0)), np.inf))
+            dt = np.minimum(dt, 0.5 * np.sqrt(s.h / amax))  # (a = 0: no limit, h/0 = inf)
             if self.config.formulation == "energy":
                 cooling = d.du_dt < 0
                 dt = np.where(cooling, np.minimum(dt, 0.5 * s.u / np.where(cooling, -d.du_dt, 1.0)), dt)
