@@ -400,13 +400,13 @@ if _nb is not None:
         return cell
 
     @_jit
-    def _cell_pairs(xs, rs, rcell, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r):
+    def _cell_pairs(xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r):
         """The pairs of every cell (:func:`_cell_pairs_range` over all of them)."""
-        return _cell_pairs_range(0, start.shape[0] - 1, xs, rs, rcell, periodic, size, ncell, start, order, out_a,
+        return _cell_pairs_range(0, start.shape[0] - 1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a,
                                  out_b, out_x, out_r, 0, out_a.shape[0])
 
     @_pjit
-    def _cell_pairs_threads(xs, rs, rcell, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r, bounds,
+    def _cell_pairs_threads(xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r, bounds,
                             offsets, caps):
         """:func:`_cell_pairs_range` for the cell ranges ``bounds[t]:bounds[t + 1]``, each
         into its own part ``offsets[t]``, ``caps[t]`` long, of the buffers (in parallel);
@@ -414,7 +414,7 @@ if _nb is not None:
         T = bounds.shape[0] - 1
         found = np.zeros(T, np.int64)
         for t in _nb.prange(T):
-            found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, rcell, periodic, size, ncell, start, order,
+            found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, rcell, lo, periodic, size, ncell, start, order,
                                          out_a, out_b, out_x, out_r, offsets[t], caps[t])
         return found
 
@@ -432,7 +432,7 @@ if _nb is not None:
                 out_b[d0 + k] = src_b[o + k]
 
     @_jit
-    def _cell_pairs_range(A0, A1, xs, rs, rcell, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
+    def _cell_pairs_range(A0, A1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
                           offset, cap):
         """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
         3-D) with ``r_ab < max(r_a, r_b)``, cell by cell for the cells ``A0 <= A < A1``:
@@ -450,6 +450,10 @@ if _nb is not None:
         k = np.empty(3, np.int64)
         lo_c = np.empty(3, np.int64)
         hi_c = np.empty(3, np.int64)
+        most = 0  # the fullest cell: the candidates of one particle in one cell
+        for c in range(start.shape[0] - 1):
+            most = max(most, start[c + 1] - start[c])
+        hits = np.empty(most, np.int64)
         full = np.zeros(3, np.bool_)
         L = periodic
         P = 0
@@ -487,10 +491,57 @@ if _nb is not None:
                             continue  # searched by B
                         if g0 * g0 + g1 * g1 + g2 * g2 >= RA * RA:
                             continue  # farther than either cell's largest radius (RA >= RB here)
+                        # the visited cell's box (a hair wider: a particle's cell is
+                        # rounded from its position), in the coordinates of its image
+                        bl0 = lo[0] + (c0 % ncell[0]) * size[0] - 1e-9 * size[0]
+                        bl1 = lo[1] + (c1 % n1) * size[1] - 1e-9 * size[1]
+                        bl2 = lo[2] + (c2 % n2) * size[2] - 1e-9 * size[2]
+                        bh0, bh1, bh2 = bl0 + 1.000000002 * size[0], bl1 + 1.000000002 * size[1], bl2 + 1.000000002 * size[2]
                         for a in range(a_lo, a_hi):
                             xa0, xa1, xa2 = xs[a, 0] - s0, xs[a, 1] - s1, xs[a, 2] - s2
                             ra = rs[a]
-                            for b in range(a + 1 if B == A else b_lo, b_hi):
+                            b0 = a + 1 if B == A else b_lo
+                            if not any_full:
+                                # the particle's distance to the visited cell's box: none
+                                # of its particles is a neighbour if that exceeds both radii
+                                e0 = max(bl0 - xa0, xa0 - bh0, 0.0)
+                                e1 = max(bl1 - xa1, xa1 - bh1, 0.0)
+                                e2 = max(bl2 - xa2, xa2 - bh2, 0.0)
+                                far = max(ra, RB)
+                                if e0 * e0 + e1 * e1 + e2 * e2 >= far * far:
+                                    continue
+                                # the candidates' distances without a branch (most are
+                                # misses, unpredictably): each index is written and kept
+                                # by advancing the count on a hit; then the hits' pairs
+                                m = 0
+                                for b in range(b0, b_hi):
+                                    d0 = xa0 - xs[b, 0]
+                                    d1 = xa1 - xs[b, 1]
+                                    d2 = xa2 - xs[b, 2]
+                                    rr = max(ra, rs[b])
+                                    hits[m] = b
+                                    m += d0 * d0 + d1 * d1 + d2 * d2 < rr * rr
+                                for q in range(m):
+                                    b = hits[q]
+                                    if P < cap:
+                                        d0 = xa0 - xs[b, 0]
+                                        d1 = xa1 - xs[b, 1]
+                                        d2 = xa2 - xs[b, 2]
+                                        oa, ob = order[a], order[b]
+                                        w = offset + P
+                                        out_a[w] = min(oa, ob)
+                                        out_b[w] = max(oa, ob)
+                                        if geometry:
+                                            sign = 1.0 if oa < ob else -1.0
+                                            out_x[0, w] = sign * d0
+                                            if dim > 1:
+                                                out_x[1, w] = sign * d1
+                                            if dim > 2:
+                                                out_x[2, w] = sign * d2
+                                            out_r[w] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                                    P += 1
+                                continue
+                            for b in range(b0, b_hi):
                                 d0 = xa0 - xs[b, 0]
                                 d1 = xa1 - xs[b, 1]
                                 d2 = xa2 - xs[b, 2]
@@ -612,7 +663,7 @@ def find_pairs(x, radius, periodic):
         cap = int(per * 1.25 * n) + 16
         while True:
             i, j, x_ij, r_ij = np.empty(cap, itype), np.empty(cap, itype), np.empty((dim, cap)), np.empty(cap)
-            P = _cell_pairs(xs, rs, rcell, per3, size3, ncell3, start, order, i, j, x_ij, r_ij)
+            P = _cell_pairs(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij)
             if P <= cap:
                 break
             cap = P
@@ -631,7 +682,7 @@ def find_pairs(x, radius, periodic):
         offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
         tot = int(caps.sum())
         bi, bj = np.empty(tot, itype), np.empty(tot, itype)
-        found = _cell_pairs_threads(xs, rs, rcell, per3, size3, ncell3, start, order, bi, bj, *none, bounds,
+        found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, bi, bj, *none, bounds,
                                     offsets, caps)
         if np.all(found <= caps):
             break
