@@ -11,6 +11,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .pairsum import Index, chunks
+
 __all__ = ["Pairs", "find_pairs", "separations"]
 
 
@@ -38,7 +40,7 @@ class Pairs:
     x_ij: np.ndarray
     r_ij: np.ndarray
     sel: np.ndarray | None = None
-    _ends: list | None = field(default=None, repr=False, compare=False)
+    _ends: tuple | None = field(default=None, repr=False, compare=False)
 
     def __len__(self):
         return int(self.i.size)
@@ -54,16 +56,17 @@ class Pairs:
     def ends(self, size: int):
         """Each pair seen from both ends, per chunk of ``size`` pairs: ``(s, a, b, Index(a))``
         with ``s`` the chunk's slice, ``a`` its ``i`` then its ``j`` and ``b`` the other end.
-        Made once per list (indices only: the geometry may be refreshed): the h iteration
-        sums the same list several times."""
-        if self._ends is None or self._ends[0] != size:
-            from .pairsum import Index, chunks
+        A list of one chunk keeps them (indices only: the geometry may be refreshed), as the
+        h iteration sums it several times; a longer list makes them chunk by chunk, so that
+        no list-sized arrays are added (at 1e6 particles in 3-D they would be ~1 GB)."""
+        def chunk(s):
+            a = np.concatenate([self.i[s], self.j[s]])
+            return s, a, np.concatenate([self.j[s], self.i[s]]), Index(a)
 
-            per = []
-            for s in chunks(len(self), size):
-                a = np.concatenate([self.i[s], self.j[s]])
-                per.append((s, a, np.concatenate([self.j[s], self.i[s]]), Index(a)))
-            self._ends = [size, per]
+        if len(self) > size:
+            return (chunk(s) for s in chunks(len(self), size))
+        if self._ends is None or self._ends[0] != size:
+            self._ends = (size, [chunk(slice(0, len(self)))])
         return self._ends[1]
 
     @property

@@ -204,3 +204,26 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
         mp.setattr(NeighbourCache, "narrow", both_ends)
         broken = solve()
     assert not np.allclose(broken.rho, dense_density(kernel, x, m, broken.h, L)[0], rtol=1e-6)
+
+
+def test_pair_ends_see_each_pair_from_both_ends_and_keep_only_small_lists():
+    """Pairs.ends: every pair twice, as (i, j) and (j, i), chunk by chunk; kept for a list
+    of one chunk (the h iteration's repeated passes), never for a longer one (memory)."""
+    from reference.neighbours import Pairs
+
+    rng = np.random.default_rng(5)
+    for n_pairs, size, kept in ((500, 1024, True), (2500, 1024, False)):
+        i = np.sort(rng.integers(0, 300, n_pairs)).astype(np.int32)
+        j = (i + 1 + rng.integers(0, 50, n_pairs)).astype(np.int32)
+        p = Pairs(i, j, np.zeros((1, n_pairs)), np.zeros(n_pairs))
+        ends = list(p.ends(size))
+        a = np.concatenate([e[1] for e in ends])
+        b = np.concatenate([e[2] for e in ends])
+        seen = sorted(zip(a.tolist(), b.tolist()))
+        assert seen == sorted(list(zip(i.tolist(), j.tolist())) + list(zip(j.tolist(), i.tolist())))
+        for s, aa, bb, idx in ends:  # each chunk's index is its own a, shifted
+            assert np.array_equal(idx.local + idx.lo, aa)
+            assert np.array_equal(np.sort(np.concatenate([p.i[s], p.j[s]])), np.sort(aa))
+        assert (p._ends is not None) == kept
+        if kept:
+            assert p.ends(size) is p.ends(size)
