@@ -473,6 +473,8 @@ if _nb is not None:
                     if L[d] <= 0:
                         lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
             any_full = full[0] or full[1] or full[2]
+            f0, f1, f2 = full[0], full[1], full[2]
+            L0, L1, L2 = L[0], L[1], L[2]
             for c0 in range(lo_c[0], hi_c[0] + 1):
                 g0 = 0.0 if full[0] else max(abs(c0 - k[0]) - 1, 0) * size[0]
                 s0 = 0.0 if full[0] or L[0] <= 0 else (c0 // ncell[0]) * L[0]
@@ -500,7 +502,6 @@ if _nb is not None:
                         for a in range(a_lo, a_hi):
                             xa0, xa1, xa2 = xs[a, 0] - s0, xs[a, 1] - s1, xs[a, 2] - s2
                             ra = rs[a]
-                            b0 = a + 1 if B == A else b_lo
                             if not any_full:
                                 # the particle's distance to the visited cell's box: none
                                 # of its particles is a neighbour if that exceeds both radii
@@ -510,53 +511,29 @@ if _nb is not None:
                                 far = max(ra, RB)
                                 if e0 * e0 + e1 * e1 + e2 * e2 >= far * far:
                                     continue
-                                # the candidates' distances without a branch (most are
-                                # misses, unpredictably): each index is written and kept
-                                # by advancing the count on a hit; then the hits' pairs
-                                m = 0
+                            # the candidates' distances without a branch (most are misses,
+                            # unpredictably): each index is written and kept by advancing
+                            # the count on a hit; then the hits' pairs
+                            m = 0
+                            b0 = a + 1 if B == A else b_lo
+                            if any_full:
                                 for b in range(b0, b_hi):
-                                    d0 = xa0 - xs[b, 0]
-                                    d1 = xa1 - xs[b, 1]
-                                    d2 = xa2 - xs[b, 2]
-                                    rr = max(ra, rs[b])
+                                    d0 = _nearest(xa0 - xs[b, 0], L0, f0)
+                                    d1 = _nearest(xa1 - xs[b, 1], L1, f1)
+                                    d2 = _nearest(xa2 - xs[b, 2], L2, f2)
                                     hits[m] = b
-                                    m += d0 * d0 + d1 * d1 + d2 * d2 < rr * rr
-                                for q in range(m):
-                                    b = hits[q]
-                                    if P < cap:
-                                        d0 = xa0 - xs[b, 0]
-                                        d1 = xa1 - xs[b, 1]
-                                        d2 = xa2 - xs[b, 2]
-                                        oa, ob = order[a], order[b]
-                                        w = offset + P
-                                        out_a[w] = min(oa, ob)
-                                        out_b[w] = max(oa, ob)
-                                        if geometry:
-                                            sign = 1.0 if oa < ob else -1.0
-                                            out_x[0, w] = sign * d0
-                                            if dim > 1:
-                                                out_x[1, w] = sign * d1
-                                            if dim > 2:
-                                                out_x[2, w] = sign * d2
-                                            out_r[w] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
-                                    P += 1
-                                continue
-                            for b in range(b0, b_hi):
-                                d0 = xa0 - xs[b, 0]
-                                d1 = xa1 - xs[b, 1]
-                                d2 = xa2 - xs[b, 2]
-                                if any_full:  # a box the reach spans: the minimum image per pair
-                                    if full[0]:
-                                        d0 = d0 - L[0] if d0 > 0.5 * L[0] else (d0 + L[0] if d0 < -0.5 * L[0] else d0)
-                                    if full[1]:
-                                        d1 = d1 - L[1] if d1 > 0.5 * L[1] else (d1 + L[1] if d1 < -0.5 * L[1] else d1)
-                                    if full[2]:
-                                        d2 = d2 - L[2] if d2 > 0.5 * L[2] else (d2 + L[2] if d2 < -0.5 * L[2] else d2)
-                                r2 = d0 * d0 + d1 * d1 + d2 * d2
-                                rr = max(ra, rs[b])
-                                if r2 >= rr * rr:
-                                    continue
+                                    m += d0 * d0 + d1 * d1 + d2 * d2 < max(ra, rs[b]) ** 2
+                            else:  # (the common case: a loop the compiler vectorises)
+                                for b in range(b0, b_hi):
+                                    d0, d1, d2 = xa0 - xs[b, 0], xa1 - xs[b, 1], xa2 - xs[b, 2]
+                                    hits[m] = b
+                                    m += d0 * d0 + d1 * d1 + d2 * d2 < max(ra, rs[b]) ** 2
+                            for q in range(m):
                                 if P < cap:
+                                    b = hits[q]
+                                    d0 = _nearest(xa0 - xs[b, 0], L0, f0)
+                                    d1 = _nearest(xa1 - xs[b, 1], L1, f1)
+                                    d2 = _nearest(xa2 - xs[b, 2], L2, f2)
                                     oa, ob = order[a], order[b]
                                     w = offset + P
                                     out_a[w] = min(oa, ob)
@@ -568,9 +545,20 @@ if _nb is not None:
                                             out_x[1, w] = sign * d1
                                         if dim > 2:
                                             out_x[2, w] = sign * d2
-                                        out_r[w] = np.sqrt(r2)
+                                        out_r[w] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
                                 P += 1
         return P
+
+    @_jit
+    def _nearest(d, L, full):
+        """``d`` or its image nearer zero where the reach spans the periodic box ``L``
+        (``full``: then every cell is visited once, and the minimum image taken per pair)."""
+        if full:
+            if d > 0.5 * L:
+                return d - L
+            if d < -0.5 * L:
+                return d + L
+        return d
 
     @_jit
     def _cell_max(rs, start):
