@@ -379,7 +379,6 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         else:
             cache.update(domain, x, v)
             pairs = cache.touching(solve) if subset else cache.pairs
-        p = cache.ext.parent
         if fixed_h or mode == "scatter":
             break
         # the pair list holds every pair closer than max(h_i, h_j) while h_i <= safe_i
@@ -393,11 +392,10 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         # in the list's order, so each particle's sums are those of the whole list
         it = np.flatnonzero(active)
         summed, width = pairs, it.size
-        ghosts = cache.ext.n_ghost > 0
-        m_ext = m[p] if ghosts else m
+        m_ext = cache.ext.of_parents(m)
         for _ in range(max_iter):
             iterations += 1
-            rk, drk = density_sums(kernel, summed, m_ext, h[p] if ghosts else h, n, backend=backend, rows=it)
+            rk, drk = density_sums(kernel, summed, m_ext, cache.ext.of_parents(h), n, backend=backend, rows=it)
             visited += summed.visited
             rho[it], drho[it] = rk, drk
             hk, hk_nu, target_k = h[it], h[it] ** nu, target[it]
@@ -440,7 +438,8 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
                            f"neighbour search radius (20 searches, h up to {h.max():.3g}): these "
                            "particles have lost their neighbours", grown)
     if not converged:  # fixed h, scatter, or particles left unconverged: the sums at the final h
-        rho, drho = density_sums(kernel, pairs, m[p], h[p], n, mode=mode, backend=backend)
+        rho, drho = density_sums(kernel, pairs, cache.ext.of_parents(m), cache.ext.of_parents(h), n, mode=mode,
+                                 backend=backend)
         visited += pairs.visited
     with np.errstate(divide="ignore", invalid="ignore"):  # a subset's inactive particles: not summed
         f = 1.0 / (1.0 + h / (nu * rho) * drho) if mode == "gather" else np.ones(n)

@@ -137,3 +137,8 @@ class Extended:
     @property
     def n_ghost(self) -> int:
         return self.x.shape[0] - self.n_real
+
+    def of_parents(self, values):
+        """Per-real-particle ``values`` (last axis) for every extended particle, a ghost taking
+        its parent's: ``values[..., parent]``, or ``values`` itself when there are no ghosts."""
+        return values[..., self.parent] if self.n_ghost else values

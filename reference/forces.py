@@ -106,9 +106,7 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
     pairs = pairs.compact()
     K = {name: k for k, name in enumerate(rows)}
-    props = np.vstack(list(rows.values()))
-    if ext.n_ghost:
-        props = props[:, p]
+    props = ext.of_parents(np.vstack(list(rows.values())))
     a = np.zeros((n_ext, dim))
     du = np.zeros(n_ext)
     duv = np.zeros(n_ext)
