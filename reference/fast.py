@@ -34,6 +34,49 @@ CELL_FRACTION = 1.0  # cell side over the median search radius (measured fastest
 _PAIRS_PER_PARTICLE = {}  # per dimension, from the last search: the next one's buffer size
 _NOTICE = {"shown": False}
 
+
+class _Recycled:
+    """The search's large buffers, kept for the next searches and reused once nothing refers
+    to them any more (no view of them is alive: their reference count is that of a buffer
+    held here alone, measured at import in the same way).
+
+    Memory new from the system is given page by page on first touch; on this project's
+    machine that made a rebuild of a 32^3 list take 100-200 ms instead of 25 ms while its
+    buffers (~60 MB, beyond ``malloc``'s reuse limit of 32 MB) were fresh. Two buffers of a
+    kind are kept, as a list is built while the one it replaces is still in use; each is an
+    eighth longer than asked for, as a list grows from build to build. A buffer is reused
+    only for a request of at least half its size, so one large run's buffers are let go by
+    the next smaller one."""
+
+    KEEP = 2
+
+    def __init__(self):
+        self._held: dict[tuple, list[np.ndarray]] = {}
+        self._free = self._references([np.empty(1)], 0)  # those of a buffer nothing else refers to
+
+    @staticmethod
+    def _references(held, k):
+        return sys.getrefcount(held[k])
+
+    def empty(self, kind: str, size: int, dtype) -> np.ndarray:
+        """A 1-D buffer of at least ``size`` elements (its whole length: take a view)."""
+        held = self._held.setdefault((kind, np.dtype(dtype)), [])
+        size = int(size)
+        for k in range(len(held)):
+            if self._references(held, k) == self._free and size <= held[k].shape[0] <= 2 * size + 2048:
+                held.append(held.pop(k))  # the most recently used last
+                return held[-1]
+        buf = np.empty(size + size // 8 + 1024, dtype)  # room for a list that grows
+        held.append(buf)
+        del held[:-self.KEEP]
+        return buf
+
+    def clear(self):
+        self._held.clear()
+
+
+_RECYCLED = _Recycled()
+
 try:  # numba is a core dependency; a platform without wheels falls back to NumPy
     import numba as _nb
 except ImportError:  # pragma: no cover - exercised only where numba cannot be installed
@@ -647,10 +690,13 @@ def find_pairs(x, radius, periodic):
     itype = _index_dtype(n)
     order = order.astype(itype)
     T = _THREADS["n"] if n >= THREADED_MIN_PARTICLES else 1
+    buf = _RECYCLED.empty
     if T == 1:
         cap = int(per * 1.25 * n) + 16
         while True:
-            i, j, x_ij, r_ij = np.empty(cap, itype), np.empty(cap, itype), np.empty((dim, cap)), np.empty(cap)
+            i, j, r_ij = buf("i", cap, itype), buf("j", cap, itype), buf("r", cap, float)
+            cap = min(i.shape[0], j.shape[0], r_ij.shape[0])
+            x_ij = buf("x", dim * cap, float)[:dim * cap].reshape(dim, cap)
             P = _cell_pairs(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij)
             if P <= cap:
                 break
@@ -669,7 +715,7 @@ def find_pairs(x, radius, periodic):
     while True:
         offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
         tot = int(caps.sum())
-        bi, bj = np.empty(tot, itype), np.empty(tot, itype)
+        bi, bj = buf("parts i", tot, itype)[:tot], buf("parts j", tot, itype)[:tot]
         found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, bi, bj, *none, bounds,
                                     offsets, caps)
         if np.all(found <= caps):
@@ -677,9 +723,9 @@ def find_pairs(x, radius, periodic):
         caps = np.maximum(caps, found)
     P = int(found.sum())
     _PAIRS_PER_PARTICLE[dim] = P / n
-    i, j = np.empty(P, itype), np.empty(P, itype)
+    i, j = buf("i", P, itype)[:P], buf("j", P, itype)[:P]
     _gather_parts(bi, bj, offsets, found, i, j)
-    x_ij, r_ij = np.empty((dim, P)), np.empty(P)
+    x_ij, r_ij = buf("x", dim * P, float)[:dim * P].reshape(dim, P), buf("r", P, float)[:P]
     _separations_threads(x, i, j, _ALL, -1, periodic, x_ij, r_ij, T)
     return Pairs(i, j, x_ij, r_ij)
 
@@ -707,23 +753,48 @@ if _nb is not None:
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         out = np.empty(K, np.int64)
+        return out[:_touching_range(0, K, i_arr, j_arr, sel, masked, on, out)]
+
+    @_pjit
+    def _touching_threads(i_arr, j_arr, sel, n_sel, on, threads):
+        """Each slice's hits into its own part of the output (one read of the list), then
+        the parts moved together in order: the serial result."""
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        out = np.empty(K, np.int64)
+        found = np.empty(threads, np.int64)
+        for t in _nb.prange(threads):
+            k0 = K * t // threads
+            found[t] = _touching_range(k0, K * (t + 1) // threads, i_arr, j_arr, sel, masked, on, out[k0:])
+        count = found[0]
+        for t in range(1, threads):  # moved down, front first (its target starts at or before it)
+            k0 = K * t // threads
+            for q in range(found[t]):
+                out[count + q] = out[k0 + q]
+            count += found[t]
+        return out[:count]
+
+    @_jit
+    def _touching_range(k0, k1, i_arr, j_arr, sel, masked, on, out):
         count = 0
-        for s in range(K):
+        for s in range(k0, k1):
             k = sel[s] if masked else s
             if on[i_arr[k]] or on[j_arr[k]]:
                 out[count] = k
                 count += 1
-        return out[:count]
+        return count
 
 
 def touching(pairs, on):
     """Indices of the pairs with an end where ``on`` (bool per extended particle) is set,
-    ascending, by one scan of the list (of its selection, when ``pairs`` has one). Serial at
-    any thread count: a threaded count-then-write scan reads the list twice and was measured
-    slower (4.1 against 3.2 ms for 1.3e6 pairs on 2 cores); so was gathering the active
-    particles' own pairs from a per-particle index (Sedov 3-D 48^3: building the index cost
-    more than the scans saved)."""
-    return _touching(pairs.i, pairs.j, *_sel(pairs), on)
+    ascending, by one scan of the list (of its selection, when ``pairs`` has one); threaded,
+    each thread scans a slice into its own part of the output, and the parts are moved
+    together (a count-then-write scan, reading the list twice, was measured slower than the
+    serial scan: 4.1 against 3.2 ms for 1.3e6 pairs on 2 cores; so was gathering the active
+    particles' own pairs from a per-particle index, Sedov 3-D 48^3)."""
+    args = (pairs.i, pairs.j, *_sel(pairs), on)
+    T = _threads(pairs.visited)
+    return _touching(*args) if T == 1 else _touching_threads(*args, T)
 
 
 if _nb is not None:

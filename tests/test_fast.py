@@ -137,3 +137,60 @@ def test_cell_list_finds_the_same_pairs_as_the_tree(dim, n, periodic, spread):
     kb = dict(zip(zip(b.i.tolist(), b.j.tolist()), b.r_ij))
     assert ka.keys() == kb.keys()
     assert max(abs(ka[k] - kb[k]) for k in ka) < 1e-15
+
+
+
+def _lists(n=3000, seed=0):
+    rng = np.random.default_rng(seed)
+    x1, x2 = rng.random((n, 3)), rng.random((n, 3))
+    return x1, x2, np.full(n, 2.2 * n ** (-1 / 3)), np.ones(3)
+
+
+def _search(x, rad, L, threads):
+    fast.set_threads(threads)
+    try:
+        return fast.find_pairs(x, rad, L)
+    finally:
+        fast.set_threads(1)
+
+
+def _kept_list_survives(threads):
+    """Keep a list while three more searches run (each replacing the last, so the recycled
+    buffers go round): is the kept list unchanged?"""
+    x1, x2, rad, L = _lists()
+    kept = _search(x1, rad, L, threads)
+    copy = [a.copy() for a in (kept.i, kept.j, kept.x_ij, kept.r_ij)]
+    other = None
+    for k in range(3):
+        other = _search(x2 if k % 2 else x1[::-1], rad, L, threads)
+    return all(np.array_equal(a, b) for a, b in zip(copy, (kept.i, kept.j, kept.x_ij, kept.r_ij)))
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_search_buffers_are_reused_only_when_no_list_holds_them(threads):
+    """The search's recycled buffers: a list that is alive is never written over, and a list
+    that is gone gives its memory to the next search (no fresh pages)."""
+    import weakref
+
+    fast._RECYCLED.clear()
+    assert _kept_list_survives(threads)
+    fast._RECYCLED.clear()
+    x1, x2, rad, L = _lists()
+    first = _search(x1, rad, L, threads)
+    second = _search(x2, rad, L, threads)  # the first is alive: fresh buffers
+    assert not np.shares_memory(first.r_ij, second.r_ij)
+    gone = weakref.ref(first.r_ij.base)
+    del first
+    assert gone() is not None  # held for reuse
+    third = _search(x1, rad, L, threads)
+    assert third.r_ij.base is gone() and third.i.base is not None
+    assert not np.shares_memory(third.r_ij, second.r_ij)
+
+
+def test_reuse_that_ignores_live_lists_is_caught(monkeypatch):
+    """Negative control: a recycler that takes every held buffer for free writes over the
+    kept list, and the check above sees it."""
+    fast._RECYCLED.clear()
+    monkeypatch.setattr(fast._Recycled, "_references", staticmethod(lambda held, k: fast._RECYCLED._free))
+    assert not _kept_list_survives(1)
+    fast._RECYCLED.clear()

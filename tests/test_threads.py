@@ -95,3 +95,29 @@ def test_thread_count_is_checked_and_the_numpy_reference_stays_serial():
     sim = Simulation(ic.domain, ic.x, ic.v, ic.m, ic.h, ic.gamma, Config(backend="numpy", threads=2), A=ic.A)
     assert sim.threads == 1
     assert fast.set_threads(None) == min(fast.available_cores(), fast._nb.config.NUMBA_NUM_THREADS)
+
+
+@pytest.mark.parametrize("threads", [2, 3, 7])
+def test_threaded_selection_of_touching_pairs_is_the_serial_one(threads):
+    """The active pairs' indices, scanned in slices and moved together, are those of one
+    serial scan: ascending, none lost or doubled, of the whole list or of a selection; no
+    hits, every pair a hit, fewer pairs than threads."""
+    from reference.neighbours import Pairs
+
+    rng = np.random.default_rng(threads)
+    n, P = 500, 20000
+    i, j = np.sort(rng.integers(0, n, P)), rng.integers(0, n, P)
+    for frac in (0.0, 0.02, 0.5, 1.0):
+        on = rng.random(n) < frac
+        hits = np.flatnonzero(on[i] | on[j])
+        sel = np.sort(rng.choice(P, P // 3, replace=False))
+        for s, want in ((fast._ALL, hits), (sel, sel[(on[i] | on[j])[sel]])):
+            n_sel = -1 if s is fast._ALL else s.shape[0]
+            got = fast._touching_threads(i, j, s, n_sel, on, threads)
+            assert np.array_equal(got, want) and np.array_equal(fast._touching(i, j, s, n_sel, on), want)
+    few = fast._touching_threads(i[:2], j[:2], fast._ALL, -1, np.ones(n, bool), threads)
+    assert np.array_equal(few, [0, 1])
+    pairs = Pairs(i, j, np.zeros((1, P)), np.ones(P))
+    fast.set_threads(2)
+    on = rng.random(n) < 0.1
+    assert np.array_equal(fast.touching(pairs, on), np.flatnonzero(on[i] | on[j]))
