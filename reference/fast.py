@@ -462,17 +462,32 @@ if _nb is not None:
         return found
 
     @_pjit
-    def _gather_parts(src_a, src_b, offsets, found, out_a, out_b):
-        """The ranges' pairs, each moved (in parallel) to follow the previous ones."""
-        T = offsets.shape[0]
-        dst = np.zeros(T + 1, np.int64)
-        for t in range(T):
-            dst[t + 1] = dst[t] + found[t]
-        for t in _nb.prange(T):
-            o, d0 = offsets[t], dst[t]
-            for k in range(found[t]):
-                out_a[d0 + k] = src_a[o + k]
-                out_b[d0 + k] = src_b[o + k]
+    def _close_parts(offsets, found, out_a, out_b, out_x, out_r):
+        """The parts (``found[t]`` pairs from ``offsets[t]``) moved down, in place, to follow
+        each other. Part by part, in rounds of at most the gap between a part and its
+        target, so that a round (copied in parallel) reads nothing another writes; a part
+        whose gap is under an eighth of it is copied serially, front first."""
+        dim = out_x.shape[0]
+        dst = found[0]
+        for t in range(1, offsets.shape[0]):
+            src, count = offsets[t], found[t]
+            gap = src - dst
+            if gap > 0 and 8 * gap < count:
+                for q in range(count):
+                    out_a[dst + q] = out_a[src + q]
+                    out_b[dst + q] = out_b[src + q]
+                    out_r[dst + q] = out_r[src + q]
+                    for d in range(dim):
+                        out_x[d, dst + q] = out_x[d, src + q]
+            elif gap > 0:
+                for first in range(0, count, gap):
+                    for q in _nb.prange(first, min(first + gap, count)):
+                        out_a[dst + q] = out_a[src + q]
+                        out_b[dst + q] = out_b[src + q]
+                        out_r[dst + q] = out_r[src + q]
+                        for d in range(dim):
+                            out_x[d, dst + q] = out_x[d, src + q]
+            dst += count
 
     @_jit
     def _cell_pairs_range(A0, A1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
@@ -604,14 +619,33 @@ if _nb is not None:
         return d
 
     @_jit
-    def _cell_max(rs, start):
-        """The largest radius in each cell (0 for an empty one)."""
-        out = np.zeros(start.shape[0] - 1)
-        for c in range(out.shape[0]):
-            for a in range(start[c], start[c + 1]):
-                if rs[a] > out[c]:
-                    out[c] = rs[a]
-        return out
+    def _cell_sort(x, radius, lo, size, ncell):
+        """The particles sorted by cell (a counting sort, stable: by index within a cell):
+        ``order`` (sorted -> original index), each cell's first sorted index ``start``
+        (and the end, last), the sorted positions and radii, and each cell's largest
+        radius (0 for an empty one)."""
+        cell = _cell_coords(x, lo, size, ncell)
+        n, n_cells = x.shape[0], ncell[0] * ncell[1] * ncell[2]
+        start = np.zeros(n_cells + 1, np.int64)
+        for p in range(n):
+            start[cell[p] + 1] += 1
+        for c in range(n_cells):
+            start[c + 1] += start[c]
+        fill = start[:-1].copy()
+        order = np.empty(n, np.int64)
+        xs = np.empty((n, 3))
+        rs = np.empty(n)
+        rcell = np.zeros(n_cells)
+        for p in range(n):
+            c = cell[p]
+            a = fill[c]
+            fill[c] += 1
+            order[a] = p
+            xs[a, 0], xs[a, 1], xs[a, 2] = x[p, 0], x[p, 1], x[p, 2]
+            rs[a] = radius[p]
+            if radius[p] > rcell[c]:
+                rcell[c] = radius[p]
+        return order, start, xs, rs, rcell
 
     @_jit
     def _separations(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r):
@@ -675,11 +709,7 @@ def find_pairs(x, radius, periodic):
     lo3, size3, per3 = (np.concatenate([v, fill]) for v, fill in
                         ((lo, np.zeros(pad)), (size, np.ones(pad)), (periodic, np.zeros(pad))))
     ncell3 = np.concatenate([ncell, np.ones(pad, np.int64)])
-    cell = _cell_coords(xw, lo3, size3, ncell3)
-    order = np.argsort(cell, kind="stable")
-    start = np.searchsorted(cell[order], np.arange(int(np.prod(ncell3)) + 1)).astype(np.int64)
-    xs, rs = np.ascontiguousarray(xw[order]), radius[order]
-    rcell = _cell_max(rs, start)
+    order, start, xs, rs, rcell = _cell_sort(xw, radius, lo3, size3, ncell3)
     # one pass into buffers sized from the last search's pairs per particle (a second
     # pass only when they do not fit)
     if dim in _PAIRS_PER_PARTICLE:
@@ -705,29 +735,27 @@ def find_pairs(x, radius, periodic):
         # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
         return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
     # threaded: each thread searches for a range of cells holding an equal share of the
-    # particles, into its own part of the index buffers; the parts are then moved together
-    # in order, so the list is the serial search's, pair for pair, and its geometry is
-    # computed in place (threaded; equal to the search's own to round-off)
+    # particles, into its own part of the buffers; the parts are then moved down to follow
+    # each other, so the list is the serial search's, pair for pair and bit for bit
     bounds = np.searchsorted(start, (np.arange(T + 1) * n) // T).astype(np.int64)
     bounds[0], bounds[-1] = 0, start.shape[0] - 1
     caps = (per * 1.25 * np.diff(start[bounds])).astype(np.int64) + 16
-    none = np.empty((dim, 0)), np.empty(0)
     while True:
-        offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
         tot = int(caps.sum())
-        bi, bj = buf("parts i", tot, itype)[:tot], buf("parts j", tot, itype)[:tot]
-        found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, bi, bj, *none, bounds,
+        i, j, r_ij = buf("i", tot, itype), buf("j", tot, itype), buf("r", tot, float)
+        tot = min(i.shape[0], j.shape[0], r_ij.shape[0])
+        caps[-1] += tot - int(caps.sum())  # the last part takes the buffers' room
+        offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
+        x_ij = buf("x", dim * tot, float)[:dim * tot].reshape(dim, tot)
+        found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij, bounds,
                                     offsets, caps)
         if np.all(found <= caps):
             break
         caps = np.maximum(caps, found)
     P = int(found.sum())
     _PAIRS_PER_PARTICLE[dim] = P / n
-    i, j = buf("i", P, itype)[:P], buf("j", P, itype)[:P]
-    _gather_parts(bi, bj, offsets, found, i, j)
-    x_ij, r_ij = buf("x", dim * P, float)[:dim * P].reshape(dim, P), buf("r", P, float)[:P]
-    _separations_threads(x, i, j, _ALL, -1, periodic, x_ij, r_ij, T)
-    return Pairs(i, j, x_ij, r_ij)
+    _close_parts(offsets, found, i, j, x_ij, r_ij)
+    return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
 
 
 _ALL = np.empty(0, np.int64)  # no selection: every pair (n_sel = -1)

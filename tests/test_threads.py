@@ -121,3 +121,41 @@ def test_threaded_selection_of_touching_pairs_is_the_serial_one(threads):
     fast.set_threads(2)
     on = rng.random(n) < 0.1
     assert np.array_equal(fast.touching(pairs, on), np.flatnonzero(on[i] | on[j]))
+
+
+@pytest.mark.parametrize("room", [0.5, 1.06, 1.3, 4.0])
+def test_threaded_search_is_the_serial_one_bit_for_bit(room):
+    """The threaded cell search's parts, moved down to follow each other, give the serial
+    search's list pair for pair and bit for bit (geometry included), whatever room the parts
+    had: too little (a second pass), a few per cent more (a serial move), a quarter more (moved in
+    parallel rounds of the gap), much more (one round)."""
+    rng = np.random.default_rng(5)
+    for dim, periodic in ((3, True), (3, False), (2, True), (1, False)):
+        n = 4000
+        x = rng.random((n, dim))
+        rad = 2.5 * n ** (-1.0 / dim) * np.exp(0.5 * rng.random(n))
+        L = np.ones(dim) if periodic else np.zeros(dim)
+        fast.set_threads(1)
+        serial = fast.find_pairs(x, rad, L)
+        fast.set_threads(2)
+        fast._PAIRS_PER_PARTICLE[dim] = room * len(serial) / n / 1.25
+        threaded = fast.find_pairs(x, rad, L)
+        for name in ("i", "j", "x_ij", "r_ij"):
+            assert np.array_equal(getattr(serial, name), getattr(threaded, name)), (dim, periodic, name)
+
+
+def test_a_part_moved_over_itself_is_caught(monkeypatch):
+    """Negative control: moving the parts in one parallel sweep, ignoring that a part's
+    target overlaps its own source, loses pairs (the check above fails)."""
+    def sweep(offsets, found, out_a, out_b, out_x, out_r):  # backwards: each pair read after being overwritten
+        dst = found[0]
+        for t in range(1, offsets.shape[0]):
+            for q in range(found[t] - 1, -1, -1):
+                out_a[dst + q], out_b[dst + q], out_r[dst + q] = (out_a[offsets[t] + q], out_b[offsets[t] + q],
+                                                                  out_r[offsets[t] + q])
+                out_x[:, dst + q] = out_x[:, offsets[t] + q]
+            dst += found[t]
+
+    monkeypatch.setattr(fast, "_close_parts", sweep)
+    with pytest.raises(AssertionError):
+        test_threaded_search_is_the_serial_one_bit_for_bit(1.3)
