@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -76,6 +77,23 @@ class _Recycled:
 
 
 _RECYCLED = _Recycled()
+
+
+@dataclass(frozen=True)
+class CellIndex:
+    """The compiled search's list by searching cell: each particle's cell at the build
+    (``cell``); each cell's first pair (``first``, the list being grouped by the cell that
+    searched, with one more entry: the list's length); each cell's largest radius; the
+    grid (cell sides, cells per side, periodic lengths; 3-D, padded). A particle's pairs
+    lie in the ranges of its own cell and of the cells whose search window holds its cell,
+    so the scan for active pairs (:func:`touching`) skips the other cells' ranges."""
+
+    cell: np.ndarray
+    first: np.ndarray
+    rcell: np.ndarray
+    size: np.ndarray
+    ncell: np.ndarray
+    periodic: np.ndarray
 
 try:  # numba is a core dependency; a platform without wheels falls back to NumPy
     import numba as _nb
@@ -443,14 +461,14 @@ if _nb is not None:
         return cell
 
     @_jit
-    def _cell_pairs(xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r):
+    def _cell_pairs(xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r, first):
         """The pairs of every cell (:func:`_cell_pairs_range` over all of them)."""
         return _cell_pairs_range(0, start.shape[0] - 1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a,
-                                 out_b, out_x, out_r, 0, out_a.shape[0])
+                                 out_b, out_x, out_r, 0, out_a.shape[0], first)
 
     @_pjit
     def _cell_pairs_threads(xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r, bounds,
-                            offsets, caps):
+                            offsets, caps, first):
         """:func:`_cell_pairs_range` for the cell ranges ``bounds[t]:bounds[t + 1]``, each
         into its own part ``offsets[t]``, ``caps[t]`` long, of the buffers (in parallel);
         the pairs found per range."""
@@ -458,7 +476,7 @@ if _nb is not None:
         found = np.zeros(T, np.int64)
         for t in _nb.prange(T):
             found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, rcell, lo, periodic, size, ncell, start, order,
-                                         out_a, out_b, out_x, out_r, offsets[t], caps[t])
+                                         out_a, out_b, out_x, out_r, offsets[t], caps[t], first)
         return found
 
     @_pjit
@@ -491,7 +509,7 @@ if _nb is not None:
 
     @_jit
     def _cell_pairs_range(A0, A1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
-                          offset, cap):
+                          offset, cap, first):
         """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
         3-D) with ``r_ab < max(r_a, r_b)``, cell by cell for the cells ``A0 <= A < A1``:
         each cell ``A`` visits the cells within its largest radius ``rcell[A]`` (those whose
@@ -501,7 +519,8 @@ if _nb is not None:
         the visited cell (the minimum image per pair where the reach covers the whole
         periodic box). Written as the original indices ``order[a]``, ``order[b]``, lower
         first, with their separation ``x_i - x_j`` and distance, from ``offset`` on;
-        returns the number found (written only while fewer than ``cap``)."""
+        returns the number found (written only while fewer than ``cap``), and each cell's
+        first pair in ``first[A]`` (the list is grouped by searching cell)."""
         dim = out_x.shape[0]
         geometry = out_r.shape[0] > 0  # else the indices only
         n1, n2 = ncell[1], ncell[2]
@@ -516,6 +535,7 @@ if _nb is not None:
         L = periodic
         P = 0
         for A in range(A0, A1):
+            first[A] = offset + P
             a_lo, a_hi = start[A], start[A + 1]
             if a_lo == a_hi:
                 continue
@@ -622,8 +642,8 @@ if _nb is not None:
     def _cell_sort(x, radius, lo, size, ncell):
         """The particles sorted by cell (a counting sort, stable: by index within a cell):
         ``order`` (sorted -> original index), each cell's first sorted index ``start``
-        (and the end, last), the sorted positions and radii, and each cell's largest
-        radius (0 for an empty one)."""
+        (and the end, last), the sorted positions and radii, each cell's largest radius
+        (0 for an empty one) and each particle's cell."""
         cell = _cell_coords(x, lo, size, ncell)
         n, n_cells = x.shape[0], ncell[0] * ncell[1] * ncell[2]
         start = np.zeros(n_cells + 1, np.int64)
@@ -645,7 +665,7 @@ if _nb is not None:
             rs[a] = radius[p]
             if radius[p] > rcell[c]:
                 rcell[c] = radius[p]
-        return order, start, xs, rs, rcell
+        return order, start, xs, rs, rcell, cell
 
     @_jit
     def _separations(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r):
@@ -709,7 +729,8 @@ def find_pairs(x, radius, periodic):
     lo3, size3, per3 = (np.concatenate([v, fill]) for v, fill in
                         ((lo, np.zeros(pad)), (size, np.ones(pad)), (periodic, np.zeros(pad))))
     ncell3 = np.concatenate([ncell, np.ones(pad, np.int64)])
-    order, start, xs, rs, rcell = _cell_sort(xw, radius, lo3, size3, ncell3)
+    order, start, xs, rs, rcell, cell = _cell_sort(xw, radius, lo3, size3, ncell3)
+    first = np.empty(start.shape[0], np.int64)  # each searching cell's first pair
     # one pass into buffers sized from the last search's pairs per particle (a second
     # pass only when they do not fit)
     if dim in _PAIRS_PER_PARTICLE:
@@ -727,13 +748,15 @@ def find_pairs(x, radius, periodic):
             i, j, r_ij = buf("i", cap, itype), buf("j", cap, itype), buf("r", cap, float)
             cap = min(i.shape[0], j.shape[0], r_ij.shape[0])
             x_ij = buf("x", dim * cap, float)[:dim * cap].reshape(dim, cap)
-            P = _cell_pairs(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij)
+            P = _cell_pairs(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij, first)
             if P <= cap:
                 break
             cap = P
         _PAIRS_PER_PARTICLE[dim] = P / n
+        first[-1] = P
         # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
-        return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
+        return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P],
+                     cells=CellIndex(cell, first, rcell, size3, ncell3, per3))
     # threaded: each thread searches for a range of cells holding an equal share of the
     # particles, into its own part of the buffers; the parts are then moved down to follow
     # each other, so the list is the serial search's, pair for pair and bit for bit
@@ -748,14 +771,17 @@ def find_pairs(x, radius, periodic):
         offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
         x_ij = buf("x", dim * tot, float)[:dim * tot].reshape(dim, tot)
         found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij, bounds,
-                                    offsets, caps)
+                                    offsets, caps, first)
         if np.all(found <= caps):
             break
         caps = np.maximum(caps, found)
     P = int(found.sum())
     _PAIRS_PER_PARTICLE[dim] = P / n
     _close_parts(offsets, found, i, j, x_ij, r_ij)
-    return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P])
+    moved = offsets - np.concatenate([[0], np.cumsum(found)[:-1]])  # how far each part went down
+    first[:-1] -= np.repeat(moved, np.diff(bounds))
+    first[-1] = P
+    return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P], cells=CellIndex(cell, first, rcell, size3, ncell3, per3))
 
 
 _ALL = np.empty(0, np.int64)  # no selection: every pair (n_sel = -1)
@@ -804,24 +830,133 @@ if _nb is not None:
 
     @_jit
     def _touching_range(k0, k1, i_arr, j_arr, sel, masked, on, out):
+        """The hits among pairs ``k0:k1`` into ``out`` (without a branch: each index is
+        written, and kept by advancing the count on a hit); their number."""
         count = 0
-        for s in range(k0, k1):
-            k = sel[s] if masked else s
-            if on[i_arr[k]] or on[j_arr[k]]:
+        if masked:
+            for s in range(k0, k1):
+                k = sel[s]
                 out[count] = k
-                count += 1
+                count += on[i_arr[k]] | on[j_arr[k]]
+        else:
+            for k in range(k0, k1):
+                out[count] = k
+                count += on[i_arr[k]] | on[j_arr[k]]
         return count
+
+
+if _nb is not None:
+    @_jit
+    def _cells_to_scan(on, cell, first, rcell, size, ncell, periodic):
+        """Per searching cell: whether its range of the list may hold a pair with an end
+        where ``on``: an active particle is in the cell or in its search window (the
+        window the search visited, computed as it did)."""
+        n_cells = rcell.shape[0]
+        mark = np.zeros(n_cells, np.bool_)
+        for p in range(on.shape[0]):
+            if on[p]:
+                mark[cell[p]] = True
+        n1, n2 = ncell[1], ncell[2]
+        scan = np.zeros(n_cells, np.bool_)
+        lo_c = np.empty(3, np.int64)
+        hi_c = np.empty(3, np.int64)
+        k = np.empty(3, np.int64)
+        for A in range(n_cells):
+            if first[A] == first[A + 1]:
+                continue
+            if mark[A]:
+                scan[A] = True
+                continue
+            RA = rcell[A]
+            k[0], k[1], k[2] = A // (n1 * n2), (A // n2) % n1, A % n2
+            for d in range(3):
+                reach = int(np.ceil(RA / size[d]))
+                if periodic[d] > 0 and 2 * reach + 1 >= ncell[d]:
+                    lo_c[d], hi_c[d] = 0, ncell[d] - 1
+                else:
+                    lo_c[d], hi_c[d] = k[d] - reach, k[d] + reach
+                    if periodic[d] <= 0:
+                        lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
+            hit = False
+            for c0 in range(lo_c[0], hi_c[0] + 1):
+                for c1 in range(lo_c[1], hi_c[1] + 1):
+                    for c2 in range(lo_c[2], hi_c[2] + 1):
+                        if mark[((c0 % ncell[0]) * n1 + c1 % n1) * n2 + c2 % n2]:
+                            hit = True
+                            break
+                    if hit:
+                        break
+                if hit:
+                    break
+            scan[A] = hit
+        return scan
+
+    @_jit
+    def _scanned_room(scan, first):
+        """The scanned pairs before each cell (and in all, last)."""
+        room = np.zeros(scan.shape[0] + 1, np.int64)
+        for A in range(scan.shape[0]):
+            room[A + 1] = room[A] + (first[A + 1] - first[A] if scan[A] else 0)
+        return room
+
+    @_jit
+    def _touching_cells_range(A0, A1, i_arr, j_arr, on, scan, first, out, base):
+        """The hits in the ranges of the scanned cells ``A0 <= A < A1`` into ``out`` from
+        ``base`` on (without a branch, as :func:`_touching_range`); their number."""
+        count = base
+        for A in range(A0, A1):
+            if scan[A]:
+                for k in range(first[A], first[A + 1]):
+                    out[count] = k
+                    count += on[i_arr[k]] | on[j_arr[k]]
+        return count - base
+
+    @_jit
+    def _touching_cells(i_arr, j_arr, on, scan, first):
+        room = _scanned_room(scan, first)
+        out = np.empty(room[-1], np.int64)
+        return out[:_touching_cells_range(0, scan.shape[0], i_arr, j_arr, on, scan, first, out, 0)]
+
+    @_pjit
+    def _touching_cells_threads(i_arr, j_arr, on, scan, first, threads):
+        """Each thread's share of the scanned ranges into its own part of the output, the
+        parts then moved down: the serial result."""
+        n_cells = scan.shape[0]
+        room = _scanned_room(scan, first)
+        out = np.empty(room[n_cells], np.int64)
+        bounds = np.searchsorted(room, (np.arange(threads + 1) * room[n_cells]) // threads)
+        bounds[0], bounds[threads] = 0, n_cells
+        found = np.zeros(threads, np.int64)
+        for t in _nb.prange(threads):
+            found[t] = _touching_cells_range(bounds[t], bounds[t + 1], i_arr, j_arr, on, scan, first, out,
+                                             room[bounds[t]])
+        count = found[0]
+        for t in range(1, threads):  # moved down, front first (its target starts at or before it)
+            k0 = room[bounds[t]]
+            for q in range(found[t]):
+                out[count + q] = out[k0 + q]
+            count += found[t]
+        return out[:count]
 
 
 def touching(pairs, on):
     """Indices of the pairs with an end where ``on`` (bool per extended particle) is set,
-    ascending, by one scan of the list (of its selection, when ``pairs`` has one); threaded,
+    ascending, by one scan of the list (of its selection, when ``pairs`` has one). A list
+    from the cell search without a selection is scanned only in the ranges of the cells
+    an active particle may have pairs in (:class:`CellIndex`: Sedov 3-D 48^3, 5.0 -> 1.6 s
+    of scanning in a run), with the same result. Threaded,
     each thread scans a slice into its own part of the output, and the parts are moved
     together (a count-then-write scan, reading the list twice, was measured slower than the
     serial scan: 4.1 against 3.2 ms for 1.3e6 pairs on 2 cores; so was gathering the active
     particles' own pairs from a per-particle index, Sedov 3-D 48^3)."""
-    args = (pairs.i, pairs.j, *_sel(pairs), on)
     T = _threads(pairs.visited)
+    cells = pairs.cells
+    if pairs.sel is None and isinstance(cells, CellIndex):
+        scan = _cells_to_scan(on, cells.cell, cells.first, cells.rcell, cells.size, cells.ncell, cells.periodic)
+        if T == 1:
+            return _touching_cells(pairs.i, pairs.j, on, scan, cells.first)
+        return _touching_cells_threads(pairs.i, pairs.j, on, scan, cells.first, T)
+    args = (pairs.i, pairs.j, *_sel(pairs), on)
     return _touching(*args) if T == 1 else _touching_threads(*args, T)
 
 

@@ -41,6 +41,9 @@ class Pairs:
     r_ij: np.ndarray
     sel: np.ndarray | None = None
     _ends: tuple | None = field(default=None, repr=False, compare=False)
+    # the compiled search's index of the list by cell (reference.fast.CellIndex), or None:
+    # lets the scan for active pairs skip the cells far from every active particle
+    cells: object | None = field(default=None, repr=False, compare=False)
 
     def __len__(self):
         return int(self.i.size)

@@ -194,3 +194,65 @@ def test_reuse_that_ignores_live_lists_is_caught(monkeypatch):
     monkeypatch.setattr(fast._Recycled, "_references", staticmethod(lambda held, k: fast._RECYCLED._free))
     assert not _kept_list_survives(1)
     fast._RECYCLED.clear()
+
+
+def _activity(x, mode, rng):
+    if mode == "ball":
+        return np.linalg.norm(x - 0.3, axis=1) < 0.12
+    if mode == "shell":
+        r = np.linalg.norm(x - 0.5, axis=1)
+        return (r > 0.3) & (r < 0.33)
+    if mode == "sparse":
+        return rng.random(x.shape[0]) < 0.002
+    if mode == "edge":  # across a periodic boundary
+        return x[:, 0] > 0.97
+    return np.full(x.shape[0], mode == "all")
+
+
+def _touching_matches_a_full_scan(threads):
+    """The cell-skipping scan against np.flatnonzero over the whole list; the share of the
+    list it read for a local activity in 3-D."""
+    rng = np.random.default_rng(11)
+    shares = []
+    for dim, periodic in ((3, True), (3, False), (2, True), (1, False)):
+        n = 30000 if dim == 3 else 6000
+        x = rng.random((n, dim))
+        rad = 2.2 * n ** (-1.0 / dim) * np.exp(0.7 * rng.random(n))
+        fast.set_threads(threads)
+        try:
+            pairs = fast.find_pairs(x, rad, np.ones(dim) if periodic else np.zeros(dim))
+            for mode in ("ball", "shell", "sparse", "edge", "none", "all"):
+                on = _activity(x, mode, rng)
+                want = np.flatnonzero(on[pairs.i] | on[pairs.j])
+                if not np.array_equal(fast.touching(pairs, on), want):
+                    return False, shares
+                if dim == 3 and mode == "ball":
+                    c = pairs.cells
+                    scan = fast._cells_to_scan(on, c.cell, c.first, c.rcell, c.size, c.ncell, c.periodic)
+                    shares.append(np.diff(c.first)[scan].sum() / len(pairs))
+        finally:
+            fast.set_threads(1)
+    return True, shares
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_active_pairs_from_the_cells_near_active_particles_are_all_of_them(threads):
+    """Scanning only the ranges of the cells an active particle may have pairs in gives
+    the full scan's indices exactly (1-3-D, periodic and open; a ball, a shell, scattered
+    particles, a slab across the periodic edge, none, all), and does skip: a ball of
+    active particles reads well under the whole list."""
+    same, shares = _touching_matches_a_full_scan(threads)
+    assert same
+    assert len(shares) == 2 and max(shares) < 0.6
+
+
+def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
+    """Negative control: scanning only the cells holding an active particle (not those
+    whose search window holds one) misses the pairs their neighbours found."""
+    def own_cells_only(on, cell, first, rcell, size, ncell, periodic):
+        scan = np.zeros(rcell.shape[0], bool)
+        scan[cell[on]] = True
+        return scan
+
+    monkeypatch.setattr(fast, "_cells_to_scan", own_cells_only)
+    assert not _touching_matches_a_full_scan(1)[0]
