@@ -149,9 +149,13 @@ class NeighbourCache:
         ``reach_i`` apart and has closed by at most ``d_i + d_j <= d_i + max d``; in 1-D,
         also the distance to the nearest particle not in the list (:class:`Fences`; a tube
         whose gas moves as a whole keeps its list)."""
-        dx = self.displacements(domain, x)
         L = domain.periodic_lengths
-        d = np.sqrt(np.einsum("nd,nd->n", dx, dx))
+        if self.backend == "numba" and self.fences is None:  # the same numbers, in one compiled pass
+            from . import fast
+
+            return fast.safe_radius(x, self.x_built, L, self.reach)
+        dx = self.displacements(domain, x)
+        d = np.sqrt((dx * dx).sum(axis=1))  # summed in order, as the compiled pass does
         safe = self.reach - d - (float(d.max()) if d.size else 0.0)
         if self.fences is not None:
             ext = self.ext
@@ -188,8 +192,11 @@ class NeighbourCache:
         """Move ghosts with their parents and recompute pair geometry at ``x`` (the compiled
         backend: only that of ``pairs``, a selection from :meth:`touching`, when given)."""
         ext = self.ext
-        ext.x = x[ext.parent] * ext.flip + self.offset
-        ext.v = v[ext.parent] * ext.flip
+        if ext.n_ghost:
+            ext.x = x[ext.parent] * ext.flip + self.offset
+            ext.v = v[ext.parent] * ext.flip
+        else:  # the real particles themselves (their offset is zero); nothing writes to ext.x, ext.v
+            ext.x, ext.v = x, v
         if self.backend == "numba":
             from . import fast
 

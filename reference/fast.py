@@ -939,6 +939,30 @@ if _nb is not None:
         return out[:count]
 
 
+if _nb is not None:
+    @_jit
+    def _safe_radius(x, x_built, periodic, reach):
+        n, dim = x.shape
+        d = np.empty(n)
+        most = 0.0
+        for p in range(n):
+            r2 = 0.0
+            for k in range(dim):
+                dx = x[p, k] - x_built[p, k]
+                if periodic[k] > 0:
+                    dx -= periodic[k] * np.rint(dx / periodic[k])
+                r2 += dx * dx
+            d[p] = np.sqrt(r2)
+            most = max(most, d[p])
+        return reach - d - most
+
+
+def safe_radius(x, x_built, periodic, reach):
+    """:meth:`reference.density.NeighbourCache.safe_radius` without fences, in one pass:
+    ``reach_i - |dx_i| - max |dx|`` with ``dx`` each particle's displacement (minimum image)."""
+    return _safe_radius(np.ascontiguousarray(x, float), x_built, np.ascontiguousarray(periodic, float), reach)
+
+
 def touching(pairs, on):
     """Indices of the pairs with an end where ``on`` (bool per extended particle) is set,
     ascending, by one scan of the list (of its selection, when ``pairs`` has one). A list

@@ -256,3 +256,25 @@ def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
 
     monkeypatch.setattr(fast, "_cells_to_scan", own_cells_only)
     assert not _touching_matches_a_full_scan(1)[0]
+
+
+@pytest.mark.parametrize("dim,boundary", [(2, "periodic"), (3, "periodic"), (3, "open")])
+def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary):
+    """The list's safe radius in one compiled pass equals the NumPy one exactly, particles
+    that crossed the periodic edge since the build included (minimum image)."""
+    from reference.density import NeighbourCache
+    from reference.domain import Domain
+
+    rng = np.random.default_rng(dim)
+    dom = Domain((0.0,) * dim, (1.0,) * dim, (boundary,) * dim)
+    x = rng.random((4000, dim))
+    cache = NeighbourCache.build(dom, x, np.zeros_like(x), np.full(4000, 0.04), 0.15, backend="numba")
+    moved = x + 0.02 * rng.normal(size=x.shape)
+    if boundary == "periodic":
+        moved = dom.wrap(moved)
+        assert np.any(np.abs(moved - x) > 0.5)  # some crossed the edge
+    compiled = cache.safe_radius(dom, moved)
+    cache.backend = "numpy"
+    assert np.array_equal(compiled, cache.safe_radius(dom, moved))
+    unwrapped = cache.reach - np.linalg.norm(moved - x, axis=1)
+    assert boundary == "open" or np.min(unwrapped) < np.min(compiled) - 0.1  # the image matters here
