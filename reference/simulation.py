@@ -376,17 +376,21 @@ class Simulation:
         """The global step: the smallest of :meth:`particle_timesteps`."""
         return float(self.particle_timesteps().min())
 
-    def particle_timesteps(self) -> np.ndarray:
+    def particle_timesteps(self, rows=None) -> np.ndarray:
         """Each particle's ``dt_i = cfl h_i / v_sig_i``, and ``0.5 sqrt(h_i / |a_i|)`` for
-        large accelerations (and ``0.5 u_i / |du_i/dt|`` for cooling in the energy form)."""
+        large accelerations (and ``0.5 u_i / |du_i/dt|`` for cooling in the energy form);
+        those of ``rows`` (bool (N,)) only, when given."""
         s, d = self.state, self.derivs
-        dt = self.config.cfl * (s.h / np.maximum(d.v_sig, 1e-300))
-        amax = np.sqrt(np.einsum("nd,nd->n", d.a, d.a))
+        at = slice(None) if rows is None else rows
+        h, v_sig, a = s.h[at], d.v_sig[at], d.a[at]
+        dt = self.config.cfl * (h / np.maximum(v_sig, 1e-300))
+        amax = np.sqrt(np.einsum("nd,nd->n", a, a))
         with np.errstate(divide="ignore"):
-            dt = np.minimum(dt, 0.5 * np.sqrt(s.h / amax))  # (a = 0: no limit, h/0 = inf)
+            dt = np.minimum(dt, 0.5 * np.sqrt(h / amax))  # (a = 0: no limit, h/0 = inf)
             if self.config.formulation == "energy":
-                cooling = d.du_dt < 0
-                dt = np.where(cooling, np.minimum(dt, 0.5 * s.u / np.where(cooling, -d.du_dt, 1.0)), dt)
+                du_dt = d.du_dt[at]
+                cooling = du_dt < 0
+                dt = np.where(cooling, np.minimum(dt, 0.5 * s.u[at] / np.where(cooling, -du_dt, 1.0)), dt)
         return dt
 
     def step(self, dt: float):

@@ -123,7 +123,7 @@ class Timeline:
         """Bins, first half-kicks and predictors of the particles ``act`` starting a step at ``T``."""
         sim, s, d = self.sim, self.sim.state, self.sim.derivs
         T = self.T
-        ticks = sim.particle_timesteps()[act] / self.unit
+        ticks = sim.particle_timesteps(act) / self.unit
         if not np.all(ticks >= 1.0):  # also NaN
             raise TimestepCollapse(f"time step collapsed to {np.nanmin(ticks) * self.unit:.3g}")
         b = np.minimum(np.floor(np.log2(ticks)).astype(np.int64), aligned_bin(T))
