@@ -24,7 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 __all__ = ["available", "resolve", "warm_up", "density_sums", "force_sums", "gradient_sums", "pair_min",
-           "touching"]
+           "touching", "release_buffers"]
 
 BACKENDS = ("auto", "numpy", "numba")
 # below this many particles the loops run serially whatever the thread count: starting the
@@ -77,6 +77,11 @@ class _Recycled:
 
 
 _RECYCLED = _Recycled()
+
+
+def release_buffers() -> None:
+    """Let go of the search's kept buffers (a run's end: a list still alive keeps its own)."""
+    _RECYCLED.clear()
 
 
 @dataclass(frozen=True)

@@ -506,6 +506,10 @@ class Simulation:
                 stopped = f"reached max_steps = {max_steps} at t = {s.t:.6g}"
                 break
         wall = time.perf_counter() - wall0
+        if self.backend == "numba":  # the search's spare buffers (the next run keeps its own)
+            from . import fast
+
+            fast.release_buffers()
         rec = {k: np.asarray(v) for k, v in record.items()}
         result = RunResult(state=good, record=rec, steps=steps, wall_s=wall, snapshots=snapshots,
                            neighbour_builds=self.neighbour_builds,

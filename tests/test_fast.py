@@ -278,3 +278,13 @@ def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary):
     assert np.array_equal(compiled, cache.safe_radius(dom, moved))
     unwrapped = cache.reach - np.linalg.norm(moved - x, axis=1)
     assert boundary == "open" or np.min(unwrapped) < np.min(compiled) - 0.1  # the image matters here
+
+
+def test_a_run_lets_go_of_the_search_buffers_it_kept():
+    """The search's spare buffers last a run, not the process: after a run only the lists
+    still alive hold memory (a 10^6-particle run keeps ~2 GB of them)."""
+    scene = scenes.get_scene("sedov", n=14, dim=3, t_end=0.004)
+    sim = runner.make_simulation(scene, runner.make_config(scene, backend="numba", timesteps="individual"))
+    fast._RECYCLED.clear()
+    sim.run(scene.t_end)
+    assert sim.neighbour_builds >= 2 and not any(fast._RECYCLED._held.values())
