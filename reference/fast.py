@@ -513,6 +513,24 @@ if _nb is not None:
             dst += count
 
     @_jit
+    def _search_window(A, RA, size, ncell, periodic, k, lo_c, hi_c, full):
+        """Cell ``A``'s coordinates (into ``k``) and the cells its search visits, those
+        within its largest radius ``RA``: ``lo_c[d]..hi_c[d]`` per dimension (past the box
+        in a periodic one: images), or, ``full[d]``, every cell of a periodic dimension once
+        where the reach spans the box (then the minimum image per pair)."""
+        n1, n2 = ncell[1], ncell[2]
+        k[0], k[1], k[2] = A // (n1 * n2), (A // n2) % n1, A % n2
+        for d in range(3):
+            reach = int(np.ceil(RA / size[d]))
+            full[d] = periodic[d] > 0 and 2 * reach + 1 >= ncell[d]
+            if full[d]:
+                lo_c[d], hi_c[d] = 0, ncell[d] - 1
+            else:
+                lo_c[d], hi_c[d] = k[d] - reach, k[d] + reach
+                if periodic[d] <= 0:
+                    lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
+
+    @_jit
     def _cell_pairs_range(A0, A1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
                           offset, cap, first):
         """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
@@ -527,7 +545,6 @@ if _nb is not None:
         returns the number found (written only while fewer than ``cap``), and each cell's
         first pair in ``first[A]`` (the list is grouped by searching cell)."""
         dim = out_x.shape[0]
-        geometry = out_r.shape[0] > 0  # else the indices only
         n1, n2 = ncell[1], ncell[2]
         k = np.empty(3, np.int64)
         lo_c = np.empty(3, np.int64)
@@ -545,16 +562,7 @@ if _nb is not None:
             if a_lo == a_hi:
                 continue
             RA = rcell[A]
-            k[0], k[1], k[2] = A // (n1 * n2), (A // n2) % n1, A % n2
-            for d in range(3):
-                reach = int(np.ceil(RA / size[d]))
-                full[d] = L[d] > 0 and 2 * reach + 1 >= ncell[d]
-                if full[d]:  # each cell once, the minimum image per pair
-                    lo_c[d], hi_c[d] = 0, ncell[d] - 1
-                else:
-                    lo_c[d], hi_c[d] = k[d] - reach, k[d] + reach
-                    if L[d] <= 0:
-                        lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
+            _search_window(A, RA, size, ncell, L, k, lo_c, hi_c, full)
             any_full = full[0] or full[1] or full[2]
             f0, f1, f2 = full[0], full[1], full[2]
             L0, L1, L2 = L[0], L[1], L[2]
@@ -621,14 +629,13 @@ if _nb is not None:
                                     w = offset + P
                                     out_a[w] = min(oa, ob)
                                     out_b[w] = max(oa, ob)
-                                    if geometry:
-                                        sign = 1.0 if oa < ob else -1.0
-                                        out_x[0, w] = sign * d0
-                                        if dim > 1:
-                                            out_x[1, w] = sign * d1
-                                        if dim > 2:
-                                            out_x[2, w] = sign * d2
-                                        out_r[w] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+                                    sign = 1.0 if oa < ob else -1.0
+                                    out_x[0, w] = sign * d0
+                                    if dim > 1:
+                                        out_x[1, w] = sign * d1
+                                    if dim > 2:
+                                        out_x[2, w] = sign * d2
+                                    out_r[w] = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
                                 P += 1
         return P
 
@@ -704,6 +711,15 @@ if _nb is not None:
             out_r[k] = np.sqrt(r2)
 
 
+def _pair_buffers(size, itype, dim):
+    """The search's output buffers for at least ``size`` pairs (recycled: :class:`_Recycled`):
+    ``i``, ``j``, ``x_ij`` (dim, capacity) and ``r_ij``, and their common capacity."""
+    buf = _RECYCLED.empty
+    i, j, r_ij = buf("i", size, itype), buf("j", size, itype), buf("r", size, float)
+    cap = min(i.shape[0], j.shape[0], r_ij.shape[0])
+    return i, j, buf("x", dim * cap, float)[:dim * cap].reshape(dim, cap), r_ij, cap
+
+
 def find_pairs(x, radius, periodic):
     """The pairs of :func:`reference.neighbours.find_pairs` (the same set, ``i < j``, grouped
     by cell instead of sorted by ``i``) from a cell list instead of a k-d tree."""
@@ -746,13 +762,10 @@ def find_pairs(x, radius, periodic):
     itype = _index_dtype(n)
     order = order.astype(itype)
     T = _THREADS["n"] if n >= THREADED_MIN_PARTICLES else 1
-    buf = _RECYCLED.empty
     if T == 1:
         cap = int(per * 1.25 * n) + 16
         while True:
-            i, j, r_ij = buf("i", cap, itype), buf("j", cap, itype), buf("r", cap, float)
-            cap = min(i.shape[0], j.shape[0], r_ij.shape[0])
-            x_ij = buf("x", dim * cap, float)[:dim * cap].reshape(dim, cap)
+            i, j, x_ij, r_ij, cap = _pair_buffers(cap, itype, dim)
             P = _cell_pairs(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij, first)
             if P <= cap:
                 break
@@ -769,12 +782,9 @@ def find_pairs(x, radius, periodic):
     bounds[0], bounds[-1] = 0, start.shape[0] - 1
     caps = (per * 1.25 * np.diff(start[bounds])).astype(np.int64) + 16
     while True:
-        tot = int(caps.sum())
-        i, j, r_ij = buf("i", tot, itype), buf("j", tot, itype), buf("r", tot, float)
-        tot = min(i.shape[0], j.shape[0], r_ij.shape[0])
+        i, j, x_ij, r_ij, tot = _pair_buffers(int(caps.sum()), itype, dim)
         caps[-1] += tot - int(caps.sum())  # the last part takes the buffers' room
         offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
-        x_ij = buf("x", dim * tot, float)[:dim * tot].reshape(dim, tot)
         found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij, bounds,
                                     offsets, caps, first)
         if np.all(found <= caps):
@@ -825,13 +835,19 @@ if _nb is not None:
         for t in _nb.prange(threads):
             k0 = K * t // threads
             found[t] = _touching_range(k0, K * (t + 1) // threads, i_arr, j_arr, sel, masked, on, out[k0:])
+        return out[:_move_down(out, (np.arange(threads) * K) // threads, found)]
+
+    @_jit
+    def _move_down(out, starts, found):
+        """Parts ``out[starts[t]:starts[t] + found[t]]`` (ascending starts, each at or past
+        the end of the parts before it) moved down to follow each other, front first; the
+        entries kept."""
         count = found[0]
-        for t in range(1, threads):  # moved down, front first (its target starts at or before it)
-            k0 = K * t // threads
+        for t in range(1, starts.shape[0]):
             for q in range(found[t]):
-                out[count + q] = out[k0 + q]
+                out[count + q] = out[starts[t] + q]
             count += found[t]
-        return out[:count]
+        return count
 
     @_jit
     def _touching_range(k0, k1, i_arr, j_arr, sel, masked, on, out):
@@ -855,7 +871,7 @@ if _nb is not None:
     def _cells_to_scan(on, cell, first, rcell, size, ncell, periodic):
         """Per searching cell: whether its range of the list may hold a pair with an end
         where ``on``: an active particle is in the cell or in its search window (the
-        window the search visited, computed as it did)."""
+        window the search visited: :func:`_search_window`)."""
         n_cells = rcell.shape[0]
         mark = np.zeros(n_cells, np.bool_)
         for p in range(on.shape[0]):
@@ -866,22 +882,14 @@ if _nb is not None:
         lo_c = np.empty(3, np.int64)
         hi_c = np.empty(3, np.int64)
         k = np.empty(3, np.int64)
+        full = np.zeros(3, np.bool_)
         for A in range(n_cells):
             if first[A] == first[A + 1]:
                 continue
             if mark[A]:
                 scan[A] = True
                 continue
-            RA = rcell[A]
-            k[0], k[1], k[2] = A // (n1 * n2), (A // n2) % n1, A % n2
-            for d in range(3):
-                reach = int(np.ceil(RA / size[d]))
-                if periodic[d] > 0 and 2 * reach + 1 >= ncell[d]:
-                    lo_c[d], hi_c[d] = 0, ncell[d] - 1
-                else:
-                    lo_c[d], hi_c[d] = k[d] - reach, k[d] + reach
-                    if periodic[d] <= 0:
-                        lo_c[d], hi_c[d] = max(lo_c[d], 0), min(hi_c[d], ncell[d] - 1)
+            _search_window(A, rcell[A], size, ncell, periodic, k, lo_c, hi_c, full)
             hit = False
             for c0 in range(lo_c[0], hi_c[0] + 1):
                 for c1 in range(lo_c[1], hi_c[1] + 1):
@@ -935,13 +943,7 @@ if _nb is not None:
         for t in _nb.prange(threads):
             found[t] = _touching_cells_range(bounds[t], bounds[t + 1], i_arr, j_arr, on, scan, first, out,
                                              room[bounds[t]])
-        count = found[0]
-        for t in range(1, threads):  # moved down, front first (its target starts at or before it)
-            k0 = room[bounds[t]]
-            for q in range(found[t]):
-                out[count + q] = out[k0 + q]
-            count += found[t]
-        return out[:count]
+        return out[:_move_down(out, room[bounds[:threads]], found)]
 
 
 if _nb is not None:
