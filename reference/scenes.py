@@ -89,7 +89,9 @@ def glass(n_per_dim, dim, seed=0, steps=None):
     relaxed by damped SPH at uniform entropy (velocities times 0.9 after each step: the
     fastest of the dampings tried) until the density scatter stops falling (less than 2%
     over 25 steps; at most ``steps``, default 400). The scatter settles at ~0.3% (2-D, M4).
-    Cached per ``(n_per_dim, dim, seed)``. Returns shape (N, dim)."""
+    Cached per ``(n_per_dim, dim, seed)``. Relaxed on one thread, so that the glass (an
+    initial condition) is the same on every machine: threaded sums differ at round-off,
+    which the relaxation would grow. Returns shape (N, dim)."""
     key = (int(n_per_dim), int(dim), int(seed))
     if key in _GLASS_CACHE:
         return _GLASS_CACHE[key].copy()
@@ -101,7 +103,7 @@ def glass(n_per_dim, dim, seed=0, steps=None):
     dom = Domain((0.0,) * dim, (1.0,) * dim, ("periodic",) * dim)
     m = np.full(N, 1.0 / N)
     sim = Simulation(dom, x, np.zeros_like(x), m, _h_guess(m, np.ones(N), dim), 5.0 / 3.0,
-                     Config(viscosity=None), A=np.ones(N))
+                     Config(viscosity=None, threads=1), A=np.ones(N))
     last = np.inf
     for k in range(400 if steps is None else steps):
         sim.step(sim.timestep())

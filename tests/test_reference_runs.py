@@ -149,6 +149,21 @@ def test_glass_is_relaxed_and_usable():
         scenes.get_scene("sedov", dim=2, n=8, lattice="hexagonal").initial_conditions()
 
 
+def test_glass_does_not_depend_on_the_cores(monkeypatch):
+    """The glass is an initial condition: it must be the same on a 2-core laptop and a
+    64-core node. 2116 particles are above the threaded loops' threshold."""
+    from reference import fast, scenes as sc
+    if not fast.available():
+        pytest.skip("numba is not installed: there are no threaded loops")
+    made = {}
+    for cores in (1, 2):
+        monkeypatch.setattr(fast, "available_cores", lambda cores=cores: cores)
+        sc._GLASS_CACHE.clear()
+        made[cores] = sc.glass(46, 2, seed=1, steps=8)
+    sc._GLASS_CACHE.clear()
+    assert np.array_equal(made[1], made[2])
+
+
 def test_interpolate_and_scatter_density():
     from reference.density import compute_density, interpolate
     from reference.domain import Domain
