@@ -948,6 +948,66 @@ if _nb is not None:
 
 if _nb is not None:
     @_jit
+    def _clip(x, bound):
+        """``np.clip(x, -bound, bound)``, NaN kept."""
+        return x if x != x else min(max(x, -bound), bound)
+
+    @_jit
+    def _predict_range(p0, p1, now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate, h0,
+                       f, f0, lnf_rate, sign, predict_h, v, Q, rho_out, h_out, f_out):
+        dim = v.shape[1]
+        for p in range(p0, p1):
+            since_mid = now - (t_a + 0.5 * (t0[p] + t1[p]) * unit)
+            for k in range(dim):
+                v[p, k] = v_half[p, k] + since_mid * a[p, k]
+            Q[p] = Q_half[p] + since_mid * dQ[p]
+            since = now - (t_a + t0[p] * unit)
+            growth = sign * _clip(since * lnrho_rate[p], 0.5)
+            rho_out[p] = rho[p] if act[p] else rho0[p] * np.exp(growth)
+            if predict_h:
+                h_out[p] = h0[p] * np.exp(-growth / dim)
+            f_out[p] = f[p] if act[p] else f0[p] * np.exp(_clip(since * lnf_rate[p], 0.5))
+
+    @_jit
+    def _predict(now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate, h0, f, f0, lnf_rate,
+                 sign, predict_h, v, Q, rho_out, h_out, f_out):
+        _predict_range(0, t0.shape[0], now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate,
+                       h0, f, f0, lnf_rate, sign, predict_h, v, Q, rho_out, h_out, f_out)
+
+    @_pjit
+    def _predict_threads(now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate, h0, f, f0,
+                         lnf_rate, sign, predict_h, v, Q, rho_out, h_out, f_out, threads):
+        n = t0.shape[0]
+        for t in _nb.prange(threads):
+            _predict_range(n * t // threads, n * (t + 1) // threads, now, t_a, unit, t0, t1, act, v_half, a, Q_half,
+                           dQ, rho, rho0, lnrho_rate, h0, f, f0, lnf_rate, sign, predict_h, v, Q, rho_out, h_out,
+                           f_out)
+
+
+def predict(line, now, act, a, dQ, rho, h, f, sign, predict_h):
+    """Individual steps: every particle's ``v``, ``Q`` (``A`` or ``u``), ``rho``, ``h`` and
+    ``f`` predicted to the time ``now`` from its last kick, as the NumPy form in
+    :meth:`reference.timebins.Timeline.advance` computes them, in one compiled pass (the
+    active particles keep ``rho`` and ``f``; ``h`` is ``h`` itself unless ``predict_h``).
+    ``line``: the :class:`~reference.timebins.Timeline`. Returns ``(v, Q, rho, h, f)``, new
+    arrays. Equal to the NumPy form to the last bit but for ``exp``, whose last bit the
+    compiled loop's libm may round otherwise."""
+    n = rho.shape[0]
+    v, Q, rho_out, f_out = np.empty_like(line.v_half), np.empty(n), np.empty(n), np.empty(n)
+    h_out = np.empty(n) if predict_h else h
+    args = (float(now), line.t_a, line.unit, line.t0, line.t1, act, line.v_half, a, line.Q_half, dQ, rho,
+            line.rho0, line.lnrho_rate, line.h0, f, line.f0, line.lnf_rate, float(sign), bool(predict_h),
+            v, Q, rho_out, h_out, f_out)
+    T = _threads(8 * n)
+    if T == 1:
+        _predict(*args)
+    else:
+        _predict_threads(*args, T)
+    return v, Q, rho_out, h_out, f_out
+
+
+if _nb is not None:
+    @_jit
     def _safe_radius(x, x_built, periodic, reach):
         n, dim = x.shape
         d = np.empty(n)
@@ -993,28 +1053,33 @@ def touching(pairs, on):
 
 if _nb is not None:
     @_jit
-    def _pair_min(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, h):
+    def _pair_min(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, out_all, h):
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _pair_min_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, h)
+        _pair_min_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, out_all, h)
 
     @_pjit
-    def _pair_min_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, h, threads):
+    def _pair_min_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, out_all, h, threads):
         """Each slice's minima apart, then the least of them (the serial result exactly)."""
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
+        both = out_all.shape[0] > 0
         parts = np.empty((threads, out.shape[0]), out.dtype)
+        parts_all = np.empty((threads, out_all.shape[0]), out.dtype)
         for t in _nb.prange(threads):
             parts[t] = out
+            parts_all[t] = out_all
             _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, values,
-                            src, parts[t], h)
+                            src, parts[t], parts_all[t], h)
         for p in _nb.prange(out.shape[0]):
             for t in range(threads):
-                if parts[t, p] < out[p]:
-                    out[p] = parts[t, p]
+                out[p] = min(out[p], parts[t, p])
+                if both:
+                    out_all[p] = min(out_all[p], parts_all[t, p])
 
     @_jit
-    def _pair_min_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, h):
+    def _pair_min_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, out_all, h):
+        both = out_all.shape[0] > 0
         for kk in range(k0, k1):
             k = sel[kk] if masked else kk
             i = i_arr[k]
@@ -1027,18 +1092,23 @@ if _nb is not None:
                 out[pi] = values[pj]
             if src[pi] and values[pi] < out[pj]:
                 out[pj] = values[pi]
+            if both:
+                out_all[pi] = min(out_all[pi], values[pj])
+                out_all[pj] = min(out_all[pj], values[pi])
 
 
-def pair_min(pairs, parent, values, src, out, h):
+def pair_min(pairs, parent, values, src, out, h, out_all=None):
     """``out[i] = min(out[i], values[j])`` over the pairs' neighbours ``j`` with ``src[j]``
     and ``r_ij < max(h_i, h_j)`` (real-particle arrays; ``parent`` maps extended
-    indices), in place."""
+    indices), in place; in the same pass ``out_all[i] = min(out_all[i], values[j])`` over
+    all of them, when ``out_all`` is given."""
     h = np.ascontiguousarray(h, float)
+    out_all = np.empty(0, out.dtype) if out_all is None else out_all
     T = _threads(pairs.visited)
     if T == 1:
-        _pair_min(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, h)
+        _pair_min(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, out_all, h)
     else:
-        _pair_min_threads(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, h, T)
+        _pair_min_threads(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, out_all, h, T)
     return out
 
 

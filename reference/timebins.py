@@ -99,15 +99,28 @@ class Timeline:
         """Each particle's current step as ``floor(log2(ticks))``."""
         return np.log2(self.t1 - self.t0).astype(np.int64)
 
-    def _neighbour_min(self, pairs, values, src=None, empty=MAX_BIN + LIMIT_BINS):
+    def _neighbour_min(self, pairs, values, src=None, empty=MAX_BIN + LIMIT_BINS, wakers=None):
         """``min`` of ``values`` over each particle's neighbours in ``pairs`` (those in
         ``src`` only, when given; ``empty`` where there are none). Neighbours are the pairs
         that interact, ``r_ij < max(h_i, h_j)``, not every pair of the list: its skin depends
-        on when and how the list was built, which must not change the steps."""
+        on when and how the list was built, which must not change the steps. With ``wakers``
+        (bool (N,)) also, from the same pass, the minimum over the neighbours in ``wakers``
+        (``MAX_BIN`` where none): the pair ``(all, wakers)``."""
         parent = self.sim._cache.ext.parent
         h = self.sim.state.h
-        out = np.full(values.shape[0], empty, np.int64)
-        src = np.ones(values.shape[0], bool) if src is None else src
+        n = values.shape[0]
+        src = np.ones(n, bool) if src is None else src
+        if wakers is not None:  # the limiter's minimum and the waking one in one pass
+            out = np.full(n, MAX_BIN, np.int64)
+            out_all = np.full(n, empty, np.int64)
+            if self.sim.backend == "numba":
+                from . import fast
+
+                fast.pair_min(pairs, parent, values, wakers, out, h, out_all=out_all)
+                return out_all, out
+            return (self._neighbour_min(pairs, values, src, empty),
+                    self._neighbour_min(pairs, values, wakers, MAX_BIN))
+        out = np.full(n, empty, np.int64)
         if self.sim.backend == "numba":
             from . import fast
 
@@ -131,15 +144,22 @@ class Timeline:
         new[act] = b
         pairs = sim.neighbour_cache().pairs if spread else sim._pairs
         limited = sim.config.timestep_limiter
+        wake = not spread and limited and sim.config.fault != "limiter_asleep"
+        waker = None  # the least bin among each particle's starting neighbours, for _wake
         # until no bin changes: particles starting together cap each other in chains (one
         # pass capped a particle against a neighbour's bin before that one's own cap, leaving
         # neighbours 8 times apart, which the suite's limiter check found)
-        for _ in range(MAX_BIN if limited else 0):
-            lim = self._neighbour_min(pairs, new) + LIMIT_BINS
+        for it in range(MAX_BIN if limited else 0):
+            if it == 0 and wake:  # the first pass finds the wakers too: most often the only pass
+                lim, waker = self._neighbour_min(pairs, new, wakers=act)
+            else:
+                lim = self._neighbour_min(pairs, new)
+            lim += LIMIT_BINS
             capped = act & (new > lim)
             if not np.any(capped):
                 break
             new[capped] = lim[capped]
+            waker = None  # found with bins since capped
         b = new[act]
         L = np.left_shift(np.int64(1), b)
         elapsed = (T - self.t0[act]) * self.unit  # the step just ended (0 at the interval's start)
@@ -154,14 +174,16 @@ class Timeline:
         with np.errstate(divide="ignore", invalid="ignore"):
             adiabatic = d.du_dt[act] - d.du_dt_visc[act]
             self.lnrho_rate[act] = np.where(s.P[act] > 0, s.rho[act] * adiabatic / s.P[act], 0.0)
-        if not spread and limited and sim.config.fault != "limiter_asleep":
-            self._wake(act, new)
+        if wake:
+            self._wake(act, new, waker)
 
-    def _wake(self, act, new):
+    def _wake(self, act, new, waker=None):
         """Sleeping neighbours of the particles that just started, with steps more than
         ``2^LIMIT_BINS`` times theirs, end their step when the one that woke them is next
-        active (Saitoh & Makino 2009)."""
-        waker = self._neighbour_min(self.sim._pairs, new, src=act, empty=MAX_BIN)
+        active (Saitoh & Makino 2009). ``waker``: the least of ``new`` over each particle's
+        neighbours in ``act``, when the limiter found it already."""
+        if waker is None:
+            waker = self._neighbour_min(self.sim._pairs, new, src=act, empty=MAX_BIN)
         end = self.T + np.left_shift(np.int64(1), waker)
         woken = ~act & (self.bins() > waker + LIMIT_BINS) & (end < self.t1)
         if not np.any(woken):
@@ -193,20 +215,7 @@ class Timeline:
         self.T = T_next
         act = self.t1 == T_next
         # everybody predicted to t_next; the active ones' prediction is the global scheme's
-        d = sim.derivs
-        since_mid = t_next - self._t_mid()
-        s.v = self.v_half + since_mid[:, None] * d.a
-        Q = self.Q_half + since_mid * self._dQ(d)
-        since = t_next - (self.t_a + self.t0 * self.unit)
-        growth = np.clip(since * self.lnrho_rate, -0.5, 0.5)
-        if cfg.fault == "prediction_sign":
-            growth = -growth
-        s.rho = np.where(act, s.rho, self.rho0 * np.exp(growth))
-        if not cfg.fixed_h:
-            s.h = self.h0 * np.exp(-growth / s.dim)
-        # the grad-h factor f too: held at its last value it puts a first-order error into
-        # the active neighbours' forces (energy error order 1.4 in dt; 2.1 with f predicted)
-        s.f = np.where(act, s.f, self.f0 * np.exp(np.clip(since * self.lnf_rate, -0.5, 0.5)))
+        s.v, Q, s.rho, s.h, s.f = self.predicted(t_next, act)
         self._set_Q(s, Q)
         # the active particles: density (which reads no thermodynamics), forces, the step's
         # last half-kick; the EOS of everybody once their density is known
@@ -235,6 +244,29 @@ class Timeline:
         if T_next < TICKS:
             self._start(act)
         return dt
+
+    def predicted(self, t, act):
+        """Every particle's ``v``, ``Q`` (``A`` or ``u``), ``rho``, ``h`` and ``f`` at ``t``,
+        predicted from its last kick (the ``act`` ones keep ``rho`` and ``f``: theirs are
+        summed next): ``(v, Q, rho, h, f)``, new arrays. The compiled backend computes the
+        same in one pass (:func:`reference.fast.predict`)."""
+        sim, s, d, cfg = self.sim, self.sim.state, self.sim.derivs, self.sim.config
+        sign = -1.0 if cfg.fault == "prediction_sign" else 1.0
+        if sim.backend == "numba":
+            from . import fast
+
+            return fast.predict(self, t, act, d.a, self._dQ(d), s.rho, s.h, s.f, sign, not cfg.fixed_h)
+        since_mid = t - self._t_mid()
+        v = self.v_half + since_mid[:, None] * d.a
+        Q = self.Q_half + since_mid * self._dQ(d)
+        since = t - (self.t_a + self.t0 * self.unit)
+        growth = sign * np.clip(since * self.lnrho_rate, -0.5, 0.5)
+        rho = np.where(act, s.rho, self.rho0 * np.exp(growth))
+        h = s.h if cfg.fixed_h else self.h0 * np.exp(-growth / s.dim)
+        # the grad-h factor f too: held at its last value it puts a first-order error into
+        # the active neighbours' forces (energy error order 1.4 in dt; 2.1 with f predicted)
+        f = np.where(act, s.f, self.f0 * np.exp(np.clip(since * self.lnf_rate, -0.5, 0.5)))
+        return v, Q, rho, h, f
 
     def _set_Q(self, s, Q):
         if self.sim.config.formulation == "energy":

@@ -159,3 +159,36 @@ def test_a_part_moved_over_itself_is_caught(monkeypatch):
     monkeypatch.setattr(fast, "_close_parts", sweep)
     with pytest.raises(AssertionError):
         test_threaded_search_is_the_serial_one_bit_for_bit(1.3)
+
+
+@pytest.mark.parametrize("threads", [1, 2, 3])
+def test_limiter_and_waking_minima_in_one_pass(threads):
+    """The pass that gives the limiter its neighbours' least bin and, in the same sweep,
+    the least bin among the neighbours starting a step (the wakers) equals two NumPy
+    minima over the interacting pairs (``r_ij < max(h_i, h_j)``), serial and threaded,
+    over a whole list and over a selection."""
+    from dataclasses import replace
+
+    from reference.neighbours import Pairs
+
+    rng = np.random.default_rng(threads)
+    n, P = 400, 12000
+    i, j = rng.integers(0, n, P), rng.integers(0, n, P)
+    r, h = rng.random(P), 0.3 + 0.4 * rng.random(n)
+    values, wakers = rng.integers(0, 40, n), rng.random(n) < 0.2
+    parent = np.arange(n)
+    fast.set_threads(threads)
+    for sel in (None, np.sort(rng.choice(P, P // 4, replace=False))):
+        pairs = replace(Pairs(i, j, np.zeros((1, P)), r), sel=sel)
+        near = np.zeros(P, bool)
+        near[np.arange(P) if sel is None else sel] = True
+        near &= r < np.maximum(h[i], h[j])
+        want_all, want_w = np.full(n, 42), np.full(n, 40)
+        for a, b in ((i[near], j[near]), (j[near], i[near])):
+            np.minimum.at(want_all, a, values[b])
+            np.minimum.at(want_w, a[wakers[b]], values[b][wakers[b]])
+        out, out_all = np.full(n, 40), np.full(n, 42)
+        fast.pair_min(pairs, parent, values, wakers, out, h, out_all=out_all)
+        assert np.array_equal(out_all, want_all) and np.array_equal(out, want_w)
+        alone = fast.pair_min(pairs, parent, values, wakers, np.full(n, 40), h)
+        assert np.array_equal(alone, want_w)

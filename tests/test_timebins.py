@@ -181,3 +181,46 @@ def test_resume_is_bit_for_bit_with_individual_steps(tmp_path):
     resumed = runner.run_scene(sc, cfg, out_dir=tmp_path / "b", snapshots=2, resume=True)
     for name in ("x", "v", "A", "h", "rho", "alpha"):
         assert np.array_equal(getattr(whole.state, name), getattr(resumed.state, name)), name
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("variant", ["entropy", "energy", "fixed_h", "prediction_sign"])
+def test_compiled_prediction_is_the_numpy_one(variant, threads, monkeypatch):
+    """Every particle's predicted v, A (or u), rho, h and f from the compiled pass equal the
+    NumPy form's: v and Q bit for bit, rho, h and f (``x0 exp(g)``) to the last bit of
+    ``exp`` (the compiled loop's libm and NumPy's round it apart, ~5% of values by one
+    unit, which the product's own rounding can make two), the active ones' rho and f kept
+    as they are; a NaN rate stays NaN."""
+    from dataclasses import replace
+
+    from reference import fast
+    if not fast.available():
+        pytest.skip("numba is not installed")
+    monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    sc = scenes.get_scene("sedov", dim=2, n=24, p0=1e-6, t_end=0.01)
+    opts = {"formulation": "energy"} if variant == "energy" else {}
+    cfg = replace(runner.make_config(sc, timesteps="individual", backend="numba", threads=threads, **opts),
+                  fixed_h=variant == "fixed_h", fault=variant if variant == "prediction_sign" else None)
+    sim = runner.make_simulation(sc, cfg)
+    sim.run(0.003)
+    line = Timeline(sim, sim.state.t, sim.state.t + 0.004)
+    for _ in range(3):
+        line.advance()
+    line.lnrho_rate[7] = np.nan
+    rng = np.random.default_rng(1)
+    act = rng.random(sim.state.n) < 0.3
+    t = line.time(line.T + (TICKS >> 6))
+    compiled = line.predicted(t, act)
+    monkeypatch.setattr(sim, "backend", "numpy")
+    numpy_form = line.predicted(t, act)
+    for name, a, b in zip(("v", "Q", "rho", "h", "f"), compiled, numpy_form):
+        assert a.shape == b.shape, name
+        if name in ("v", "Q"):
+            assert np.array_equal(a, b), name
+        else:
+            finite = np.isfinite(b)
+            assert np.array_equal(finite, np.isfinite(a)), name
+            np.testing.assert_array_max_ulp(a[finite], b[finite], maxulp=2)
+    assert np.isnan(compiled[2][7]) == (not act[7])
+    assert np.array_equal(compiled[2][act], sim.state.rho[act]) and np.array_equal(compiled[4][act], sim.state.f[act])
+    assert np.array_equal(compiled[3], sim.state.h) == (variant == "fixed_h")
