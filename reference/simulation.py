@@ -107,6 +107,23 @@ class State:
     def copy(self) -> "State":
         return State(**{k: (v.copy() if isinstance(v, np.ndarray) else v) for k, v in self.__dict__.items()})
 
+    def copy_into(self, other: "State | None") -> "State":
+        """This state written into ``other``'s arrays, where they have the same shapes and
+        types (a run's snapshot of its last good state, every step: memory already in use
+        is cheaper to fill than new memory); a plain copy otherwise."""
+        if other is None or other is self:
+            return self.copy()
+        for k, v in self.__dict__.items():
+            if isinstance(v, np.ndarray):
+                mine = getattr(other, k)
+                if isinstance(mine, np.ndarray) and mine.shape == v.shape and mine.dtype == v.dtype \
+                        and not np.may_share_memory(mine, v):
+                    np.copyto(mine, v)
+                    continue
+                v = v.copy()
+            setattr(other, k, v)
+        return other
+
 
 @dataclass
 class RunResult:
@@ -492,7 +509,7 @@ class Simulation:
                 stopped = f"non-finite or non-positive state at t = {s.t:.6g} (step {steps})"
                 break
             self._record(record, steps, dt)
-            good = s.copy()
+            good = s.copy_into(good)
             if targets and (line.done if line is not None else abs(s.t - targets[0]) <= 1e-12 * t_end):
                 targets.pop(0)
                 if on_output is not None:

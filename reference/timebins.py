@@ -78,6 +78,7 @@ class Timeline:
         self.h0, self.rho0 = s.h.copy(), s.rho.copy()
         self.lnrho_rate = np.zeros(n)
         self.f0, self.lnf_rate = s.f.copy(), np.zeros(n)
+        self._bins = np.zeros(n, np.int64)  # floor(log2(t1 - t0)), kept by _start and _wake
         if not isinstance(sim._dt_prev, np.ndarray):  # the switches' history per particle
             sim._dt_prev = np.full(n, sim._dt_prev if sim._dt_prev is not None else 0.0)
         self._start(np.ones(n, bool), spread=True)
@@ -96,8 +97,9 @@ class Timeline:
         return self.t_a + 0.5 * (self.t0 + self.t1) * self.unit
 
     def bins(self) -> np.ndarray:
-        """Each particle's current step as ``floor(log2(ticks))``."""
-        return np.log2(self.t1 - self.t0).astype(np.int64)
+        """Each particle's current step as ``floor(log2(ticks))`` (a copy of the bins kept
+        as the steps start and are cut)."""
+        return self._bins.copy()
 
     def _neighbour_min(self, pairs, values, src=None, empty=MAX_BIN + LIMIT_BINS, wakers=None):
         """``min`` of ``values`` over each particle's neighbours in ``pairs`` (those in
@@ -163,7 +165,7 @@ class Timeline:
         b = new[act]
         L = np.left_shift(np.int64(1), b)
         elapsed = (T - self.t0[act]) * self.unit  # the step just ended (0 at the interval's start)
-        self.t0[act], self.t1[act] = T, T + L
+        self.t0[act], self.t1[act], self._bins[act] = T, T + L, b
         half = 0.5 * L * self.unit
         self.v_half[act] = s.v[act] + half[:, None] * d.a[act]
         self.Q_half[act] = self._Q(s)[act] + half * self._dQ(d)[act]
@@ -185,7 +187,7 @@ class Timeline:
         if waker is None:
             waker = self._neighbour_min(self.sim._pairs, new, src=act, empty=MAX_BIN)
         end = self.T + np.left_shift(np.int64(1), waker)
-        woken = ~act & (self.bins() > waker + LIMIT_BINS) & (end < self.t1)
+        woken = ~act & (self._bins > waker + LIMIT_BINS) & (end < self.t1)
         if not np.any(woken):
             return
         d = self.sim.derivs
@@ -196,6 +198,7 @@ class Timeline:
         self.sim.state.x[woken] += since[:, None] * dv  # the drift so far, with the corrected v_half
         self.Q_half[woken] += cut * self._dQ(d)[woken]
         self.t1[woken] = end[woken]
+        self._bins[woken] = np.log2(self.t1[woken] - self.t0[woken]).astype(np.int64)  # a cut step: floor
         self.woken = getattr(self, "woken", 0) + int(woken.sum())
 
     # -- one sub-step ------------------------------------------------------------------

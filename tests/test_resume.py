@@ -128,6 +128,36 @@ def test_a_run_that_cannot_continue_keeps_the_last_good_state(tmp_path, monkeypa
         assert np.array_equal(f["PartType0/Coordinates"][:, 0], res.state.x[:, 0])
 
 
+@pytest.mark.parametrize("timesteps", ["global", "individual"])
+def test_the_last_good_state_is_the_state_after_the_last_step(monkeypatch, timesteps):
+    """The state a failed run keeps (written into the same arrays at every step) is, field
+    for field and bit for bit, the state of the same run stopped after that step, though
+    the failing step had already written into the state's arrays in place."""
+    scene = scenes.get_scene("sedov", dim=2, n=16, p0=1e-6, t_end=0.02)
+    cfg = runner.make_config(scene, timesteps=timesteps)
+    reference = runner.make_simulation(scene, cfg)
+    with pytest.raises(SimulationError, match="max_steps"):
+        reference.run(0.02, max_steps=5)
+    real = density.compute_density
+    calls = {"n": 0}
+
+    def failing(*args, **kw):
+        calls["n"] += 1
+        res = real(*args, **kw)
+        if calls["n"] == 7:  # 1 for the initial state, then one per step
+            args[3][:] = np.nan  # the failing step's density pass wrote into v in place
+            raise density.DensityError("neighbours lost (injected)", np.array([3]))
+        return res
+
+    monkeypatch.setattr("reference.simulation.compute_density", failing)
+    with pytest.raises(SimulationError, match="injected") as failed:
+        runner.make_simulation(scene, cfg).run(0.02)
+    want, got = reference.state, failed.value.result.state  # the state itself after step 5
+    assert failed.value.result.steps == 5
+    for name, value in want.__dict__.items():
+        assert np.array_equal(getattr(got, name), value), name
+
+
 def test_a_damaged_restart_state_falls_back_to_the_particles(tmp_path):
     """A RestartState whose arrays do not fit the particles is ignored with a notice (the
     run resumes from the particles, no longer bit for bit) instead of failing later."""

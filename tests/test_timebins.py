@@ -69,7 +69,7 @@ def test_aligned_bin():
 
 class _Watch:
     """Checks the timeline after every sub-step: steps are powers of two starting on
-    multiples of themselves (or cut short by the limiter), and every particle that just
+    multiples of themselves (or cut short by the limiter), the bins kept are theirs, and every particle that just
     started a step has no neighbour with longer than 2^(LIMIT_BINS+1) of its step left."""
 
     def __init__(self, sim):
@@ -84,6 +84,7 @@ class _Watch:
         power = (L & (L - 1)) == 0
         assert np.all(L > 0) and np.all(line.t1 <= TICKS)
         assert np.all((line.t0 % L == 0)[power])
+        assert np.array_equal(line.bins(), np.floor(np.log2(L)).astype(np.int64))  # the bins kept as steps change
         self.cut += int((~power).sum())
         started = line.t0 == line.T
         if line.done or not np.any(started):
