@@ -138,30 +138,37 @@ class RunResult:
     unconverged_ids: np.ndarray | None = None  # particles whose h iteration failed at some step
 
 
-def conserved(state: State, domain: Domain) -> dict:
+def conserved(state: State, domain: Domain, work: np.ndarray | None = None) -> dict:
     """Totals of a state: mass, momentum, angular momentum (about the box centre;
-    z-component in 2-D, vector in 3-D, zero in 1-D), kinetic, thermal and total energy."""
-    m, v, x = state.m, state.v, state.x
-    # component by component, each a pairwise sum over one contiguous column (recorded at
-    # every step: np.cross and column sums of (N, dim) products were 6% of a 3-D run)
-    vT = np.ascontiguousarray(v.T)
-    mom = np.array([(m * vT[d]).sum() for d in range(state.dim)])
-    if state.dim > 1:
-        rT = x.T - (0.5 * (np.asarray(domain.lower, float) + np.asarray(domain.upper, float)))[:, None]
+    z-component in 2-D, vector in 3-D, zero in 1-D), kinetic, thermal and total energy.
+    ``work``: a ``(2 dim + 2, N)`` scratch array to compute in (a run records its totals
+    at every step; new memory for each product was 40% of the time), else one is made."""
+    m, n, dim = state.m, state.n, state.dim
+    if work is None or work.shape != (2 * dim + 2, n):
+        work = np.empty((2 * dim + 2, n))
+    # component by component, each a pairwise sum over one contiguous row (np.cross and
+    # column sums of (N, dim) products were 6% of a 3-D run)
+    vT, rT, t, t2 = work[:dim], work[dim:2 * dim], work[2 * dim], work[2 * dim + 1]
+    np.copyto(vT, state.v.T)
+    mom = np.array([np.multiply(m, vT[d], out=t).sum() for d in range(dim)])
+    centre = 0.5 * (np.asarray(domain.lower, float) + np.asarray(domain.upper, float))
+    np.subtract(state.x.T, centre[:, None], out=rT)
 
     def moment(a, b):  # sum m (r_a v_b - r_b v_a)
-        return (m * (rT[a] * vT[b] - rT[b] * vT[a])).sum()
+        np.multiply(rT[a], vT[b], out=t)
+        np.subtract(t, np.multiply(rT[b], vT[a], out=t2), out=t)
+        return np.multiply(m, t, out=t).sum()
 
-    if state.dim == 2:
+    if dim == 2:
         L = np.array([0.0, 0.0, moment(0, 1)])
-    elif state.dim == 3:
+    elif dim == 3:
         L = np.array([moment(1, 2), moment(2, 0), moment(0, 1)])
     else:
         L = np.zeros(3)
-    ekin = 0.5 * (m * np.einsum("dn,dn->n", vT, vT)).sum()
-    eth = (m * state.u).sum()
+    ekin = 0.5 * np.multiply(m, np.einsum("dn,dn->n", vT, vT, out=t), out=t).sum()
+    eth = np.multiply(m, state.u, out=t).sum()
     p3 = np.zeros(3)
-    p3[: state.dim] = mom
+    p3[:dim] = mom
     return {"mass": float(m.sum()), "px": p3[0], "py": p3[1], "pz": p3[2],
             "Lx": L[0], "Ly": L[1], "Lz": L[2], "E_kin": ekin, "E_th": eth, "E_tot": ekin + eth}
 
@@ -472,6 +479,7 @@ class Simulation:
             raise ValueError(f"t_end must exceed the start time {self.state.t}, got {t_end}")
         # output times within round-off of t_end are t_end (0.2 * 3 / 3 is 0.20000000000000004)
         targets = sorted(min(float(t), t_end) for t in output_times if self.state.t < t <= t_end * (1 + 1e-12))
+        self._totals_work = np.empty((2 * self.state.dim + 2, self.state.n))  # conserved()'s scratch
         record = {k: [] for k in ["step", "t", "dt"] + list(conserved(self.state, self.domain))}
         self.record = record  # visible while running, so outputs can save it as they go
         self._record(record, 0, 0.0)
@@ -541,7 +549,7 @@ class Simulation:
         return result
 
     def _record(self, record, step, dt):
-        c = conserved(self.state, self.domain)
+        c = conserved(self.state, self.domain, self._totals_work)
         record["step"].append(step)
         record["t"].append(self.state.t)
         record["dt"].append(dt)

@@ -40,6 +40,32 @@ def test_sedov_2d_momentum_and_angular_momentum_roundoff():
         assert np.abs(rec[k]).max() <= 1e-12 * scale, k
 
 
+@pytest.mark.parametrize("dim", [1, 2, 3])
+def test_totals_are_those_of_the_definitions(dim):
+    """conserved(): momentum, angular momentum about the box centre (np.cross), kinetic and
+    thermal energy as written in physics.md, with and without a scratch array (one of the
+    wrong shape is not used), the scratch's old contents never read."""
+    from reference.domain import Domain
+    from reference.simulation import State, conserved
+    rng = np.random.default_rng(dim)
+    n = 5000
+    z = np.zeros(n)
+    s = State(t=0.0, x=rng.random((n, dim)) * 3.0, v=rng.standard_normal((n, dim)), m=rng.random(n), h=z, A=z,
+              u=rng.random(n), rho=z, P=z, c=z, f=z, alpha=z, ids=np.arange(n))
+    dom = Domain((0.0,) * dim, (3.0,) * dim, ("periodic",) * dim)
+    r3, v3 = np.zeros((n, 3)), np.zeros((n, 3))
+    r3[:, :dim], v3[:, :dim] = s.x - 1.5, s.v
+    L = (s.m[:, None] * np.cross(r3, v3)).sum(0) if dim > 1 else np.zeros(3)
+    p = (s.m[:, None] * v3).sum(0)
+    ekin, eth = 0.5 * (s.m * (s.v**2).sum(1)).sum(), (s.m * s.u).sum()
+    for work in (None, np.full((2 * dim + 2, n), np.nan), np.full((3, 7), np.nan)):
+        c = conserved(s, dom, work)
+        assert_allclose([c["px"], c["py"], c["pz"]], p, rtol=1e-12, atol=1e-12)
+        assert_allclose([c["Lx"], c["Ly"], c["Lz"]], L, rtol=1e-12, atol=1e-12)
+        assert_allclose([c["E_kin"], c["E_th"], c["E_tot"]], [ekin, eth, ekin + eth], rtol=1e-13)
+        assert c == conserved(s, dom)  # bit for bit, whatever the scratch
+
+
 def test_sod_l1_density_converges():
     errs = []
     for n in (100, 200, 400):
