@@ -282,14 +282,15 @@ class Simulation:
             s.rho, s.h, s.f = res.rho, res.h, res.f
             self.drho_dh = res.drho_dh
         else:
+            rows = np.flatnonzero(active)  # indices gather faster than a mask, read whole each time
             for name, value in (("rho", res.rho), ("h", res.h), ("f", res.f)):
-                getattr(s, name)[active] = value[active]
-            self.drho_dh[active] = res.drho_dh[active]
+                getattr(s, name)[rows] = value[rows]
+            self.drho_dh[rows] = res.drho_dh[rows]
 
     def _eos(self, s: State, rows=None):
         """``u`` (or ``A``), ``P`` and ``c`` from ``rho`` and ``A`` (or ``u``): of every
-        particle, or in place of ``rows`` only (bool (N,): individual steps, whose kicks
-        change the active particles' ``A`` alone)."""
+        particle, or in place of ``rows`` only (indices or a mask: individual steps, whose
+        kicks change the active particles' ``A`` alone)."""
         at = slice(None) if rows is None else rows
         rho = s.rho[at]
         if self.config.formulation == "entropy":
@@ -312,14 +313,15 @@ class Simulation:
         visc = self.viscosity
         self._use_threads()
         cache = self._cache if active is None else replace(self._cache, pairs=self._pairs)
+        rows = None if active is None else np.flatnonzero(active)  # indices gather faster than a mask
         balsara = None
         if visc is not None and visc.needs_gradients:
             grads = velocity_gradients(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, backend=self.backend)
-            self.div_v, self.curl_v, self.shear2_v = (self._merge(old, new, active) for old, new in
+            self.div_v, self.curl_v, self.shear2_v = (self._merge(old, new, rows) for old, new in
                                                       zip((self.div_v, self.curl_v, self.shear2_v), grads))
             R = (signed_density_ratio(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, np.sign(self.div_v))
                  if visc.switch == "cullen_dehnen" else None)
-            self.R_cd = self._merge(self.R_cd, R, active)
+            self.R_cd = self._merge(self.R_cd, R, rows)
             if visc.switch == "balsara":
                 balsara = visc.balsara(self.div_v, self.curl_v, s.c, s.h)
         else:
@@ -332,7 +334,7 @@ class Simulation:
                                   backend=self.backend, conduction=self.config.conduction, u=s.u)
         if active is None:
             return new
-        return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), active)
+        return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), rows)
                               for k in Derivatives.__dataclass_fields__})
 
     def _use_threads(self):
@@ -345,7 +347,7 @@ class Simulation:
 
     @staticmethod
     def _merge(old, new, active):
-        """``new`` where ``active`` (all of it when None), ``old`` elsewhere."""
+        """``new`` at ``active`` (indices or a mask; all of it when None), ``old`` elsewhere."""
         if active is None or new is None or old is None:
             return new
         out = old.copy()
@@ -403,7 +405,7 @@ class Simulation:
     def particle_timesteps(self, rows=None) -> np.ndarray:
         """Each particle's ``dt_i = cfl h_i / v_sig_i``, and ``0.5 sqrt(h_i / |a_i|)`` for
         large accelerations (and ``0.5 u_i / |du_i/dt|`` for cooling in the energy form);
-        those of ``rows`` (bool (N,)) only, when given."""
+        those of ``rows`` (indices or a mask) only, when given."""
         s, d = self.state, self.derivs
         at = slice(None) if rows is None else rows
         h, v_sig, a = s.h[at], d.v_sig[at], d.a[at]

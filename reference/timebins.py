@@ -135,15 +135,17 @@ class Timeline:
 
     # -- a step's start and end ----------------------------------------------------------
     def _start(self, act, spread=False):
-        """Bins, first half-kicks and predictors of the particles ``act`` starting a step at ``T``."""
+        """Bins, first half-kicks and predictors of the particles ``act`` starting a step at ``T``
+        (a mask; its indices, ``rows``, do the gathering: a mask is read whole every time)."""
         sim, s, d = self.sim, self.sim.state, self.sim.derivs
         T = self.T
-        ticks = sim.particle_timesteps(act) / self.unit
+        rows = np.flatnonzero(act)
+        ticks = sim.particle_timesteps(rows) / self.unit
         if not np.all(ticks >= 1.0):  # also NaN
             raise TimestepCollapse(f"time step collapsed to {np.nanmin(ticks) * self.unit:.3g}")
         b = np.minimum(np.floor(np.log2(ticks)).astype(np.int64), aligned_bin(T))
-        new = self.bins() if np.any(~act) else np.zeros(s.n, np.int64)
-        new[act] = b
+        new = self.bins() if rows.size < s.n else np.zeros(s.n, np.int64)
+        new[rows] = b
         pairs = sim.neighbour_cache().pairs if spread else sim._pairs
         limited = sim.config.timestep_limiter
         wake = not spread and limited and sim.config.fault != "limiter_asleep"
@@ -162,20 +164,20 @@ class Timeline:
                 break
             new[capped] = lim[capped]
             waker = None  # found with bins since capped
-        b = new[act]
+        b = new[rows]
         L = np.left_shift(np.int64(1), b)
-        elapsed = (T - self.t0[act]) * self.unit  # the step just ended (0 at the interval's start)
-        self.t0[act], self.t1[act], self._bins[act] = T, T + L, b
+        elapsed = (T - self.t0[rows]) * self.unit  # the step just ended (0 at the interval's start)
+        self.t0[rows], self.t1[rows], self._bins[rows] = T, T + L, b
         half = 0.5 * L * self.unit
-        self.v_half[act] = s.v[act] + half[:, None] * d.a[act]
-        self.Q_half[act] = self._Q(s)[act] + half * self._dQ(d)[act]
-        self.h0[act], self.rho0[act] = s.h[act], s.rho[act]
+        self.v_half[rows] = s.v[rows] + half[:, None] * d.a[rows]
+        self.Q_half[rows] = self._Q(s)[rows] + half * self._dQ(d)[rows]
+        self.h0[rows], self.rho0[rows] = s.h[rows], s.rho[rows]
         if not spread:  # d ln f / dt over the step just ended (none known at the interval's start)
-            self.lnf_rate[act] = np.log(s.f[act] / self.f0[act]) / elapsed
-        self.f0[act] = s.f[act]
+            self.lnf_rate[rows] = np.log(s.f[rows] / self.f0[rows]) / elapsed
+        self.f0[rows] = s.f[rows]
         with np.errstate(divide="ignore", invalid="ignore"):
-            adiabatic = d.du_dt[act] - d.du_dt_visc[act]
-            self.lnrho_rate[act] = np.where(s.P[act] > 0, s.rho[act] * adiabatic / s.P[act], 0.0)
+            adiabatic = d.du_dt[rows] - d.du_dt_visc[rows]
+            self.lnrho_rate[rows] = np.where(s.P[rows] > 0, s.rho[rows] * adiabatic / s.P[rows], 0.0)
         if wake:
             self._wake(act, new, waker)
 
@@ -190,6 +192,7 @@ class Timeline:
         woken = ~act & (self._bins > waker + LIMIT_BINS) & (end < self.t1)
         if not np.any(woken):
             return
+        woken = np.flatnonzero(woken)
         d = self.sim.derivs
         cut = 0.5 * (end[woken] - self.t1[woken]) * self.unit  # < 0: the half-kick it should have had
         since = (self.T - self.t0[woken]) * self.unit
@@ -199,7 +202,7 @@ class Timeline:
         self.Q_half[woken] += cut * self._dQ(d)[woken]
         self.t1[woken] = end[woken]
         self._bins[woken] = np.log2(self.t1[woken] - self.t0[woken]).astype(np.int64)  # a cut step: floor
-        self.woken = getattr(self, "woken", 0) + int(woken.sum())
+        self.woken = getattr(self, "woken", 0) + woken.size
 
     # -- one sub-step ------------------------------------------------------------------
     def advance(self) -> float:
@@ -217,6 +220,7 @@ class Timeline:
             sim.domain.reflect(s.x, self.v_half, sim.derivs.a)
         self.T = T_next
         act = self.t1 == T_next
+        rows = np.flatnonzero(act)  # their indices, for gathering (a mask is read whole every time)
         # everybody predicted to t_next; the active ones' prediction is the global scheme's
         s.v, Q, s.rho, s.h, s.f = self.predicted(t_next, act)
         self._set_Q(s, Q)
@@ -225,25 +229,25 @@ class Timeline:
         sim._density(s, act)
         sim._eos(s)
         new = sim._derivatives(s, act)
-        L = (self.t1[act] - self.t0[act]) * self.unit
-        s.v[act] = self.v_half[act] + 0.5 * L[:, None] * new.a[act]
+        L = (self.t1[rows] - self.t0[rows]) * self.unit
+        s.v[rows] = self.v_half[rows] + 0.5 * L[:, None] * new.a[rows]
         Q = self._Q(s).copy()
-        Q[act] = self.Q_half[act] + 0.5 * L * self._dQ(new)[act]
+        Q[rows] = self.Q_half[rows] + 0.5 * L * self._dQ(new)[rows]
         self._set_Q(s, Q)
-        sim._eos(s, act)  # only their A (or u) changed
+        sim._eos(s, rows)  # only their A (or u) changed
         visc = sim.viscosity
         if visc is not None and visc.time_dependent:
             def now(a):
-                return None if a is None else a[act]
+                return None if a is None else a[rows]
 
-            s.alpha[act] = visc.evolve_alpha(s.alpha[act], L, now(sim.div_v), now(sim.curl_v), s.c[act], s.h[act],
-                                             new.v_sig[act], now(sim._div_prev), sim._dt_prev[act],
-                                             shear2=now(sim.shear2_v), R=now(sim.R_cd))
-            sim._div_prev = sim.div_v.copy() if sim._div_prev is None else sim._merge(sim._div_prev, sim.div_v, act)
-            sim._dt_prev[act] = L
+            s.alpha[rows] = visc.evolve_alpha(s.alpha[rows], L, now(sim.div_v), now(sim.curl_v), s.c[rows],
+                                              s.h[rows], new.v_sig[rows], now(sim._div_prev), sim._dt_prev[rows],
+                                              shear2=now(sim.shear2_v), R=now(sim.R_cd))
+            sim._div_prev = sim.div_v.copy() if sim._div_prev is None else sim._merge(sim._div_prev, sim.div_v, rows)
+            sim._dt_prev[rows] = L
         sim.derivs = new
         s.t = t_next
-        sim.particle_updates += int(act.sum())
+        sim.particle_updates += rows.size
         if T_next < TICKS:
             self._start(act)
         return dt
