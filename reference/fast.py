@@ -1008,11 +1008,11 @@ def predict(line, now, act, a, dQ, rho, h, f, sign, predict_h):
 
 if _nb is not None:
     @_jit
-    def _safe_radius(x, x_built, periodic, reach):
-        n, dim = x.shape
-        d = np.empty(n)
+    def _distances_range(p0, p1, x, x_built, periodic, d):
+        """``d[p] = |x_p - x_built_p|`` (minimum image) for ``p0 <= p < p1``; their largest."""
+        dim = x.shape[1]
         most = 0.0
-        for p in range(n):
+        for p in range(p0, p1):
             r2 = 0.0
             for k in range(dim):
                 dx = x[p, k] - x_built[p, k]
@@ -1021,13 +1021,36 @@ if _nb is not None:
                 r2 += dx * dx
             d[p] = np.sqrt(r2)
             most = max(most, d[p])
+        return most
+
+    @_jit
+    def _safe_radius(x, x_built, periodic, reach):
+        d = np.empty(x.shape[0])
+        most = _distances_range(0, x.shape[0], x, x_built, periodic, d)
         return reach - d - most
+
+    @_pjit
+    def _safe_radius_threads(x, x_built, periodic, reach, threads):
+        """The serial numbers exactly: each slice's distances and largest, then the largest."""
+        n = x.shape[0]
+        d = np.empty(n)
+        most = np.zeros(threads)
+        for t in _nb.prange(threads):
+            most[t] = _distances_range(n * t // threads, n * (t + 1) // threads, x, x_built, periodic, d)
+        safe = np.empty(n)
+        m = most.max()
+        for t in _nb.prange(threads):
+            for p in range(n * t // threads, n * (t + 1) // threads):
+                safe[p] = reach[p] - d[p] - m
+        return safe
 
 
 def safe_radius(x, x_built, periodic, reach):
     """:meth:`reference.density.NeighbourCache.safe_radius` without fences, in one pass:
     ``reach_i - |dx_i| - max |dx|`` with ``dx`` each particle's displacement (minimum image)."""
-    return _safe_radius(np.ascontiguousarray(x, float), x_built, np.ascontiguousarray(periodic, float), reach)
+    args = (np.ascontiguousarray(x, float), x_built, np.ascontiguousarray(periodic, float), reach)
+    T = _threads(8 * x.shape[0])
+    return _safe_radius(*args) if T == 1 else _safe_radius_threads(*args, T)
 
 
 def touching(pairs, on):

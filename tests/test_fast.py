@@ -258,12 +258,17 @@ def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
     assert not _touching_matches_a_full_scan(1)[0]
 
 
+@pytest.mark.parametrize("threads", [1, 3])
 @pytest.mark.parametrize("dim,boundary", [(2, "periodic"), (3, "periodic"), (3, "open")])
-def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary):
-    """The list's safe radius in one compiled pass equals the NumPy one exactly, particles
-    that crossed the periodic edge since the build included (minimum image)."""
+def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary, threads, monkeypatch):
+    """The list's safe radius in one compiled pass (serial, or in slices whose largest
+    displacements are then compared) equals the NumPy one exactly, particles that crossed
+    the periodic edge since the build included (minimum image)."""
     from reference.density import NeighbourCache
     from reference.domain import Domain
+
+    monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    fast.set_threads(threads)
 
     rng = np.random.default_rng(dim)
     dom = Domain((0.0,) * dim, (1.0,) * dim, (boundary,) * dim)
@@ -278,6 +283,7 @@ def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary):
     assert np.array_equal(compiled, cache.safe_radius(dom, moved))
     unwrapped = cache.reach - np.linalg.norm(moved - x, axis=1)
     assert boundary == "open" or np.min(unwrapped) < np.min(compiled) - 0.1  # the image matters here
+    fast.set_threads(1)
 
 
 def test_a_run_lets_go_of_the_search_buffers_it_kept():
