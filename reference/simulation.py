@@ -28,6 +28,7 @@ __all__ = ["Config", "State", "Simulation", "SimulationError", "RunResult"]
 FORMULATIONS = ("entropy", "energy")
 TIMESTEPS = ("global", "individual")
 KERNEL_FAULTS = ("kernel_norm",)  # negative control: the kernel's normalisation 5% high
+COPY_INTO_MIN = 16384  # particles from which State.copy_into refills arrays (below: new ones, from the heap)
 
 
 class SimulationError(RuntimeError):
@@ -110,8 +111,9 @@ class State:
     def copy_into(self, other: "State | None") -> "State":
         """This state written into ``other``'s arrays, where they have the same shapes and
         types (a run's snapshot of its last good state, every step: memory already in use
-        is cheaper to fill than new memory); a plain copy otherwise."""
-        if other is None or other is self:
+        is cheaper to fill than new memory); a plain copy otherwise, and for a small state,
+        whose arrays the allocator hands out from memory in use anyway."""
+        if other is None or other is self or self.n < COPY_INTO_MIN:
             return self.copy()
         for k, v in self.__dict__.items():
             if isinstance(v, np.ndarray):

@@ -133,6 +133,7 @@ def test_the_last_good_state_is_the_state_after_the_last_step(monkeypatch, times
     """The state a failed run keeps (written into the same arrays at every step) is, field
     for field and bit for bit, the state of the same run stopped after that step, though
     the failing step had already written into the state's arrays in place."""
+    monkeypatch.setattr("reference.simulation.COPY_INTO_MIN", 0)  # refilled from 256 particles on
     scene = scenes.get_scene("sedov", dim=2, n=16, p0=1e-6, t_end=0.02)
     cfg = runner.make_config(scene, timesteps=timesteps)
     reference = runner.make_simulation(scene, cfg)
