@@ -78,3 +78,21 @@ def test_written_files_get_the_umask_mode(tmp_path, capsys):
         os.umask(old)
     for name in ("p.png", "c.xml"):
         assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o644, name
+
+
+@pytest.mark.parametrize("given", [None, "1"])
+def test_the_command_line_process_asks_numpy_for_small_pages_unless_told(given):
+    """`sphverify` sets NUMPY_MADVISE_HUGEPAGE=0 (and OPENBLAS_NUM_THREADS=1) before NumPy's
+    import, and NumPy then makes no huge-page request; a user's own setting is kept."""
+    import subprocess
+    import sys
+
+    env = {k: v for k, v in os.environ.items() if k not in ("NUMPY_MADVISE_HUGEPAGE", "OPENBLAS_NUM_THREADS")}
+    if given is not None:
+        env["NUMPY_MADVISE_HUGEPAGE"] = given
+    probe = ("import os, verification.cli, numpy\n"
+             "m = getattr(numpy, '_core', None) or numpy.core\n"
+             "print(os.environ['NUMPY_MADVISE_HUGEPAGE'], os.environ['OPENBLAS_NUM_THREADS'], "
+             "m.multiarray._get_madvise_hugepage())")
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
+    assert out.stdout.split() == (["0", "1", "False"] if given is None else ["1", "1", "True"])

@@ -14,6 +14,14 @@ import sys
 # import whose threads spin on every core: 0.07 s of CPU at each start-up, and contention
 # with the solver's own threads and the suite's parallel runs. A user's setting wins.
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+# NumPy asks the kernel for huge pages for every array of 4 MB or more (madvise). Where the
+# kernel then compacts memory to find them at the first touch (transparent huge pages with
+# defrag=madvise, as on the machine this was measured on), a new 480 MB array took 1.1-3.2 s
+# to fill the first time against 0.2 s in small pages, and a whole Sedov 3-D 48^3 run spent
+# 2.5-3.4 s in the kernel against 0.6 s (35.1 and 30.0 s against 28.7 and 29.6 s in all,
+# interleaved); the pair loops ran no faster on huge pages. Read at NumPy's import, which
+# follows; a user's setting wins.
+os.environ.setdefault("NUMPY_MADVISE_HUGEPAGE", "0")
 
 COMMANDS = ("exact", "run", "ic", "check", "converge", "conserve", "suite", "properties", "stress")
 
