@@ -987,7 +987,7 @@ if _nb is not None:
 def predict(line, now, act, a, dQ, rho, h, f, sign, predict_h):
     """Individual steps: every particle's ``v``, ``Q`` (``A`` or ``u``), ``rho``, ``h`` and
     ``f`` predicted to the time ``now`` from its last kick, as the NumPy form in
-    :meth:`reference.timebins.Timeline.advance` computes them, in one compiled pass (the
+    :meth:`reference.timebins.Timeline.predicted` computes them, in one compiled pass (the
     active particles keep ``rho`` and ``f``; ``h`` is ``h`` itself unless ``predict_h``).
     ``line``: the :class:`~reference.timebins.Timeline`. Returns ``(v, Q, rho, h, f)``, new
     arrays. Equal to the NumPy form to the last bit but for ``exp``, whose last bit the

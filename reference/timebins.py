@@ -107,7 +107,7 @@ class Timeline:
         that interact, ``r_ij < max(h_i, h_j)``, not every pair of the list: its skin depends
         on when and how the list was built, which must not change the steps. With ``wakers``
         (bool (N,)) also, from the same pass, the minimum over the neighbours in ``wakers``
-        (``MAX_BIN`` where none): the pair ``(all, wakers)``."""
+        (``MAX_BIN`` where none): the pair ``(all, wakers)`` (``src`` is then not used)."""
         parent = self.sim._cache.ext.parent
         h = self.sim.state.h
         n = values.shape[0]
@@ -120,7 +120,7 @@ class Timeline:
 
                 fast.pair_min(pairs, parent, values, wakers, out, h, out_all=out_all)
                 return out_all, out
-            return (self._neighbour_min(pairs, values, src, empty),
+            return (self._neighbour_min(pairs, values, None, empty),
                     self._neighbour_min(pairs, values, wakers, MAX_BIN))
         out = np.full(n, empty, np.int64)
         if self.sim.backend == "numba":
