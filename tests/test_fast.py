@@ -260,7 +260,7 @@ def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
 
 @pytest.mark.parametrize("threads", [1, 3])
 @pytest.mark.parametrize("dim,boundary", [(2, "periodic"), (3, "periodic"), (3, "open")])
-def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary, threads, monkeypatch):
+def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary, threads, monkeypatch, request):
     """The list's safe radius in one compiled pass (serial, or in slices whose largest
     displacements are then compared) equals the NumPy one exactly, particles that crossed
     the periodic edge since the build included (minimum image)."""
@@ -268,6 +268,7 @@ def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary, thread
     from reference.domain import Domain
 
     monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    request.addfinalizer(lambda: fast.set_threads(1))  # serial again for later tests, pass or fail
     fast.set_threads(threads)
 
     rng = np.random.default_rng(dim)
@@ -283,7 +284,6 @@ def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary, thread
     assert np.array_equal(compiled, cache.safe_radius(dom, moved))
     unwrapped = cache.reach - np.linalg.norm(moved - x, axis=1)
     assert boundary == "open" or np.min(unwrapped) < np.min(compiled) - 0.1  # the image matters here
-    fast.set_threads(1)
 
 
 def test_a_run_lets_go_of_the_search_buffers_it_kept():
