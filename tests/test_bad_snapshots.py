@@ -40,6 +40,16 @@ HDF5_CASES = {
     "scalar_coordinates": (lambda h: _replace(h, "PartType0/Coordinates", 1.0), "Coordinates"),
     "empty_velocities": (lambda h: _replace(h, "PartType0/Velocities", np.zeros((0, 3))), "Velocities"),
     "string_densities": (lambda h: _replace(h, "PartType0/Densities", np.array([b"a"] * 225)), "densities"),
+    # read as their first value, as zeros or cast to float before (each a result, exit 0)
+    "time_of_two_values": (lambda h: h["Header"].attrs.__setitem__("Time", np.array([0.1, 0.2])), "Time holds 2"),
+    "gamma_of_two_values": (lambda h: h["HydroScheme"].attrs.__setitem__("Adiabatic index", np.array([1.4, 5 / 3])),
+                            "Adiabatic index' holds 2"),
+    "no_velocities": (lambda h: h.__delitem__("PartType0/Velocities"), "Velocities"),
+    "complex_coordinates": (lambda h: _replace(h, "PartType0/Coordinates", h["PartType0/Coordinates"][...] + 0j),
+                            "complex"),
+    "boolean_densities": (lambda h: _replace(h, "PartType0/Densities", np.ones(225, bool)), "bool"),
+    "group_for_densities": (lambda h: (h.__delitem__("PartType0/Densities"), h.create_group("PartType0/Densities")),
+                            "not a dataset"),
 }
 
 
@@ -89,10 +99,10 @@ def test_plain_npz_with_scalar_or_mismatched_columns(tmp_path, capsys):
     np.savez(f, x=np.float64(0.5), rho=rho, m=m, u=e, time=0.2)
     _refused(capsys, f, needle="single number")
     f = tmp_path / "short.npz"
-    np.savez(f, x=x, rho=rho[:-1], m=m, u=e, time=0.2)
+    np.savez(f, x=x, vx=u, rho=rho[:-1], m=m, u=e, time=0.2)
     _refused(capsys, f, needle="'rho'")
     f = tmp_path / "dim.npz"
-    np.savez(f, x=x, rho=rho, m=m, u=e, time=0.2, dim=7)
+    np.savez(f, x=x, vx=u, rho=rho, m=m, u=e, time=0.2, dim=7)
     _refused(capsys, f, needle="Dimension")
 
 
@@ -117,3 +127,24 @@ def test_pickle_bombs_of_allowed_containers_are_refused_quickly(tmp_path, capsys
     _refused(capsys, _pysph_with(tmp_path, "deep", deep), "--time", "0.2", needle="deeper")
     flood = list(range(2 * snapshots.MAX_PICKLE_OPCODES))
     _refused(capsys, _pysph_with(tmp_path, "flood", flood, np.savez_compressed), "--time", "0.2", needle="operations")
+
+
+def test_files_without_velocities_are_refused_not_read_as_gas_at_rest(tmp_path, capsys):
+    x, u, rho, p, e, m = exact_sod_particles()
+    f = tmp_path / "novx.csv"
+    f.write_text("x,m,rho,u\n" + "\n".join(f"{a},{c},{d},{q}" for a, c, d, q in zip(x, m, rho, e)))
+    _refused(capsys, f, "--time", "0.2", needle="no velocities")
+    f = tmp_path / "nou.npz"
+    write_pysph_npz(f, {"x": x, "rho": rho, "m": m, "e": e, "p": p}, 0.2)
+    _refused(capsys, f, needle="'u'")
+
+
+def test_a_series_with_and_without_times_is_refused(tmp_path, capsys):
+    """Times and positions in the list used to be sorted together (an untimed file's
+    index 1 against a time of 0.2)."""
+    timed = _swift(tmp_path, "timed")
+    untimed = _edit(_swift(tmp_path, "untimed"), lambda h: h["Header"].attrs.__delitem__("Time"))
+    assert main(["conserve", str(timed), str(untimed)]) == 2
+    err = capsys.readouterr().err
+    assert "untimed.hdf5 holds no time" in err and len(err.strip().splitlines()) == 1, err
+    assert main(["conserve", str(untimed), str(untimed)]) == 0  # none timed: the order given

@@ -43,6 +43,10 @@ def conservation_report(snaps, *, tol_mass=1e-12, tol_momentum=1e-10, tol_angula
     None reports without judging."""
     if not snaps:
         raise ValueError("no snapshots given")
+    untimed = [s.path for s in snaps if s.time is None]
+    if untimed and len(untimed) < len(snaps):  # no order to put them in: a time and an index do not compare
+        raise ValueError(f"{untimed[0]} holds no time but other snapshots do: a series is ordered by the "
+                         "snapshots' times, or, when none has one, as given")
     rows = [totals(s) for s in snaps]
     order = np.argsort([r["time"] if r["time"] is not None else k for k, r in enumerate(rows)], kind="stable")
     rows = [rows[k] for k in order]

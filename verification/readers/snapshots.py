@@ -96,9 +96,13 @@ def _text(value):
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
-def _scalar(v):
+def _scalar(v, path, what):
+    """The single value of an attribute (SWIFT writes scalars as arrays of one): an
+    attribute of several values, or of none, is refused, never read as its first."""
     a = np.ravel(np.asarray(v))
-    return a[0].item() if a.size else None
+    if a.size != 1:
+        _fail(path, f"{what} holds {a.size} values, expected one")
+    return a[0].item()
 
 
 # -- restricted unpickling for PySPH's .npz ----------------------------------------------
@@ -261,11 +265,11 @@ def read_snapshot(path, *, mass=None, dim=None, h_factor=None) -> Snapshot:
     return snap
 
 
-def _exact_fraction(value) -> float:
+def _exact_fraction(value, path, what) -> float:
     """A float32 attribute that is a rounded simple fraction (5/3 stored as 1.6666666)
     becomes that fraction in double precision; other values are kept as they are."""
     a = np.ravel(np.asarray(value))
-    v = float(a[0])
+    v = float(_scalar(a, path, what))
     if a.dtype == np.float32:
         from fractions import Fraction
         f = Fraction(v).limit_denominator(12)
@@ -285,8 +289,8 @@ def _coordinates(p, name, a, n=None):
     if a.ndim != 2 or (n is not None and a.shape[0] != n) or a.shape[1] == 0:
         want = f"({n}, dim)" if n is not None else "(N, dim)"
         _fail(p, f"{name} has shape {a.shape}, expected {want}")
-    if not np.issubdtype(a.dtype, np.number):
-        _fail(p, f"{name} holds {a.dtype} values, not numbers")
+    if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
+        _fail(p, f"{name} holds {a.dtype} values, not real numbers")
     return a.astype(float)
 
 
@@ -341,7 +345,12 @@ def _read_hdf5(p, mass, h_factor):
         def get(*names, required=True):
             for name in names:
                 if name in g:
-                    return np.asarray(g[name][...])
+                    if not isinstance(g[name], h5py.Dataset):
+                        _fail(p, f"PartType0/{name} is not a dataset")
+                    a = np.asarray(g[name][...])
+                    if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
+                        _fail(p, f"PartType0/{name} holds {a.dtype} values, not real numbers")
+                    return a
             if required:
                 _fail(p, f"PartType0 has no {' or '.join(names)} dataset")
             return None
@@ -352,8 +361,8 @@ def _read_hdf5(p, mass, h_factor):
         if npart is not None and np.size(npart) and int(np.ravel(npart)[0]) != n:
             _fail(p, f"Header NumPart_ThisFile[0] = {int(np.ravel(npart)[0])} but PartType0/Coordinates "
                      f"has {n} rows")
-        v = get("Velocities", required=False)
-        v = np.zeros_like(x) if v is None else _coordinates(p, "Velocities", v, n)
+        # required: without them the velocity error and the momentum would be those of gas at rest
+        v = _coordinates(p, "Velocities", get("Velocities"), n)
         m = get("Masses", required=False)
         if m is None:
             mt = np.asarray(hd.get("MassTable", [0.0]))
@@ -374,11 +383,11 @@ def _read_hdf5(p, mass, h_factor):
         gamma = None
         if hs is not None:
             if "Adiabatic index" in hs:
-                gamma = _exact_fraction(hs["Adiabatic index"])
+                gamma = _exact_fraction(hs["Adiabatic index"], p, "HydroScheme 'Adiabatic index'")
                 if not (np.isfinite(gamma) and gamma > 1.0):
                     _fail(p, f"HydroScheme 'Adiabatic index' is {gamma}: it must be a number above 1")
             if "Kernel gamma" in hs:
-                factor = float(_scalar(hs["Kernel gamma"]))
+                factor = float(_scalar(hs["Kernel gamma"], p, "HydroScheme 'Kernel gamma'"))
                 if not (np.isfinite(factor) and factor > 0):
                     _fail(p, f"HydroScheme 'Kernel gamma' is {factor}: it must be a positive number")
             kf = hs.get("Kernel function")
@@ -393,7 +402,8 @@ def _read_hdf5(p, mass, h_factor):
         if "Boundary" in hd:  # ours, per dimension
             periodic = all(b == b"periodic" for b in np.ravel(hd["Boundary"]))
         elif "Parameters" in f and "InitialConditions:periodic" in f["Parameters"].attrs:
-            periodic = bool(int(_scalar(f["Parameters"].attrs["InitialConditions:periodic"])))
+            periodic = bool(int(_scalar(f["Parameters"].attrs["InitialConditions:periodic"], p,
+                                         "Parameters 'InitialConditions:periodic'")))
         elif box is not None and np.all(box > 0) and np.all(x[:, :dim] >= 0) and np.all(x[:, :dim] <= box):
             # GADGET/GIZMO files do not record periodicity (a compile-time option); their
             # hydro tests run in periodic boxes, so particles filling [0, BoxSize) mean
@@ -401,9 +411,10 @@ def _read_hdf5(p, mass, h_factor):
             periodic = True
         units = {}
         if "Units" in f:
-            units = {k: float(_scalar(val)) for k, val in f["Units"].attrs.items()}
+            units = {k: float(_scalar(val, p, f"Units '{k}'")) for k, val in f["Units"].attrs.items()}
         conv = "Conversion factor to CGS (not including cosmological corrections)"
-        factors = {name: float(_scalar(g[name].attrs[conv])) for name in g if conv in g[name].attrs}
+        factors = {name: float(_scalar(g[name].attrs[conv], p, f"PartType0/{name}'s conversion factor"))
+                   for name in g if conv in g[name].attrs}
         if factors:  # SWIFT's per-dataset factors: values are kept in internal units
             units["to_cgs"] = factors
         t = hd.get("Time")
@@ -415,11 +426,11 @@ def _read_hdf5(p, mass, h_factor):
         return Snapshot(path=str(p), code=code, x=x[:, :dim], v=v[:, :dim], m=m.astype(float),
                         rho=rho, u=None if u is None else u.astype(float), P=None if P is None else P.astype(float),
                         h=None if h is None else h.astype(float) * factor, ids=ids,
-                        time=None if t is None else float(_scalar(t)), gamma=gamma, dim=dim, box=box,
+                        time=None if t is None else float(_scalar(t, p, "Header Time")), gamma=gamma, dim=dim, box=box,
                         box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra,
                         run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None,
                         precision=precision or float(np.finfo(float).eps),
-                        scheme=None if hs is None or "Scheme" not in hs else _text(_scalar(hs["Scheme"])))
+                        scheme=None if hs is None or "Scheme" not in hs else _text(_scalar(hs["Scheme"], p, "HydroScheme Scheme")))
 
 
 def _pysph_arrays(p, arrays, mass, h_factor, t, code):
@@ -428,7 +439,7 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
         _fail(p, "holds no particle arrays")
     name = "fluid" if "fluid" in arrays else sorted(arrays)[0]
     a = arrays[name]
-    for key in ("x", "rho"):
+    for key in ("x", "rho", "u"):  # u: the x velocity (without it the gas would be read as at rest)
         if key not in a:
             _fail(p, f"PySPH array {name!r} has no {key!r} property")
     x0 = np.asarray(a["x"])
@@ -443,8 +454,8 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
         arr = np.asarray(a[k])
         if arr.ndim != 1 or arr.shape[0] != n:
             _fail(p, f"PySPH array {name!r}: property {k!r} has shape {arr.shape} but 'x' has {n} entries")
-        if not (np.issubdtype(arr.dtype, np.number) or arr.dtype == bool):
-            _fail(p, f"PySPH array {name!r}: property {k!r} holds {arr.dtype} values, not numbers")
+        if arr.dtype.kind not in ("iuf" if k != "tag" else "iufb"):
+            _fail(p, f"PySPH array {name!r}: property {k!r} holds {arr.dtype} values, not real numbers")
         return arr
 
     tag = column("tag")
@@ -525,6 +536,8 @@ def _plain(p, data, mass, code):
         arr = np.asarray(data[k])
         if arr.shape != (n,):
             _fail(p, f"column {k!r} has shape {arr.shape} but 'x' has {n} entries")
+        if arr.dtype.kind not in "iuf":
+            _fail(p, f"column {k!r} holds {arr.dtype} values, not real numbers")
         return arr.astype(float)
 
     if x.shape[1] == 1:
@@ -532,6 +545,8 @@ def _plain(p, data, mass, code):
     dim = _dimension(p, data["dim"], x) if "dim" in data else x.shape[1]
     if "v" in data:
         v = _coordinates(p, "v", data["v"], n)
+    elif "vx" not in data:  # a file of gas at rest says so: a missing column is not read as zeros
+        _fail(p, "has no velocities (a column 'vx', or 'v' of shape (N, dim))")
     else:
         v = np.stack([column(c) if c in data else np.zeros(n) for c in ("vx", "vy", "vz")[: x.shape[1]]], axis=1)
     if "m" in data:
@@ -544,8 +559,8 @@ def _plain(p, data, mass, code):
     t = data.get("time")
     g = data.get("gamma")
     return Snapshot(path=str(p), code=code, x=x[:, :dim], v=v[:, :dim], m=m, rho=get("rho"), u=get("u"), P=get("p"),
-                    h=get("h"), time=None if t is None else float(_scalar(t)),
-                    gamma=None if g is None else float(_scalar(g)), dim=dim)
+                    h=get("h"), time=None if t is None else float(_scalar(t, p, "'time'")),
+                    gamma=None if g is None else float(_scalar(g, p, "'gamma'")), dim=dim)
 
 
 def _read_phantom(p, mass):
