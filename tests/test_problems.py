@@ -251,7 +251,38 @@ def test_committed_reports_are_judged_identically_by_the_registry(tier):
 
     doc = json.loads((Path(__file__).resolve().parent.parent / "reports" / tier / "results.json").read_text())
     verdicts = judge_all(doc["runs"])
-    # the consistency rows are computed with the report, not from runs
-    assert [plain(v.as_dict()) for v in verdicts] == [v for v in doc["verdicts"] if v["problem"] != "consistency"]
-    assert plain(_summary(verdicts, group(doc["runs"]))[1]) == {k: v for k, v in doc["orders"].items()
-                                                                 if not k.startswith("consistency/")}
+    # the consistency rows are computed with the report, not from runs; the fitted orders
+    # come from LAPACK's least squares, whose last bits differ between NumPy builds
+    assert_same([plain(v.as_dict()) for v in verdicts], [v for v in doc["verdicts"] if v["problem"] != "consistency"])
+    assert_same(plain(_summary(verdicts, group(doc["runs"]))[1]), {k: v for k, v in doc["orders"].items()
+                                                                   if not k.startswith("consistency/")})
+
+
+def assert_same(a, b, where="", rel=1e-12):
+    """``a == b`` with floats equal to ``rel`` (a few ulps of a fit's round-off; absolutely
+    for the values near zero, the orders of a quantity at round-off, whose fits are
+    ill-conditioned), every other value (verdicts, labels, keys, booleans) exactly."""
+    assert type(a) is type(b) or {type(a), type(b)} <= {int, float}, f"{where}: {a!r} vs {b!r}"
+    if isinstance(a, dict):
+        assert a.keys() == b.keys(), f"{where}: keys {sorted(a)} vs {sorted(b)}"
+        for k in a:
+            assert_same(a[k], b[k], f"{where}/{k}", rel)
+    elif isinstance(a, list):
+        assert len(a) == len(b), f"{where}: {len(a)} entries vs {len(b)}"
+        for k, (x, y) in enumerate(zip(a, b)):
+            assert_same(x, y, f"{where}[{k}]", rel)
+    elif isinstance(a, float) and not isinstance(a, bool):
+        assert a == pytest.approx(b, rel=rel, abs=rel, nan_ok=True), f"{where}: {a!r} vs {b!r}"
+    else:
+        assert a == b, f"{where}: {a!r} vs {b!r}"
+
+
+def test_assert_same_catches_what_the_committed_reports_must_not_change():
+    row = {"verdict": "pass", "orders": {"rho": {"order": 0.95, "local": [0.93, 0.97]}}, "n": 3}
+    assert_same(row, {"verdict": "pass", "orders": {"rho": {"order": 0.95 * (1 + 1e-15), "local": [0.93, 0.97]}},
+                      "n": 3})
+    for other in ({**row, "verdict": "fail"}, {**row, "n": 4},
+                  {**row, "orders": {"rho": {"order": 0.95 * (1 + 1e-9), "local": [0.93, 0.97]}}},
+                  {**row, "orders": {"rho": {"order": 0.95, "local": [0.93]}}}):
+        with pytest.raises(AssertionError):
+            assert_same(row, other)
