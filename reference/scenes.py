@@ -14,6 +14,7 @@ the dense state, as SWIFT's SodShock_1D counts them).
 """
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, fields
 
@@ -31,9 +32,28 @@ SCENES: dict[str, type] = {}
 def register(name):
     def deco(cls):
         cls.name = name
+        cls.initial_conditions = _representable(cls.initial_conditions)
         SCENES[name] = cls
         return cls
     return deco
+
+
+def _representable(make):
+    """A scene's ``initial_conditions``, refused (ValueError) when its numbers leave double
+    precision: ``P / rho^gamma`` at ``gamma = 1e10`` is ``0/0`` or ``inf``, which a run
+    would only report later as a collapsed time step, after a screen of warnings."""
+    @functools.wraps(make)
+    def initial_conditions(self):
+        with np.errstate(over="ignore", under="ignore", divide="ignore", invalid="ignore"):
+            ic = make(self)
+            c2 = ic.gamma * ic.A * ic.rho ** (ic.gamma - 1.0) if ic.rho is not None else np.zeros(1)
+        for what, a in (("positions", ic.x), ("velocities", ic.v), ("masses", ic.m), ("smoothing lengths", ic.h),
+                        ("entropies A = P / rho^gamma", ic.A), ("sound speeds", c2)):
+            if not np.all(np.isfinite(a)):
+                raise ValueError(f"{self.name}: the initial {what} are not finite in double precision "
+                                 f"(gamma = {self.gamma:g}): use parameters nearer the physical range")
+        return ic
+    return initial_conditions
 
 
 def get_scene(name: str, **params) -> "Scene":

@@ -43,3 +43,14 @@ def test_negative_smoothing_lengths_are_bad_input(tmp_path, capsys):
         h[0] = -h[0]
     assert main(["check", str(bad), "--problem", "sod"]) == 2
     assert "negative smoothing lengths" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("argv", [["run", "sod", "--gamma", "1e10"], ["run", "sedov", "--gamma", "1e308", "--n", "8"],
+                                  ["run", "soundwave", "--gamma", "1e10"]])
+def test_a_gamma_beyond_double_precision_is_refused_before_the_run(argv, capsys, tmp_path):
+    """P / rho^gamma overflowed to inf (or 0/0) and the run reported a collapsed time step
+    after a screen of RuntimeWarnings."""
+    assert main([*argv, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "not finite in double precision" in err and len(err.strip().splitlines()) == 1, err
+    assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
