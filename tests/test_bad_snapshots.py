@@ -1,5 +1,7 @@
 """Snapshot contents that are bad input: each is refused with one line naming the file
 (exit 2), never read as a result and never a traceback (issue 12)."""
+from pathlib import Path
+
 import h5py
 import numpy as np
 import pytest
@@ -7,6 +9,8 @@ import pytest
 from test_snapshots import exact_sod_particles, write_gadget, write_pysph_npz
 from verification.cli import main
 from verification.readers import snapshots
+
+SOD_450 = Path(__file__).resolve().parent / "data" / "swift" / "sodshock_1d_450.hdf5"
 
 
 def _swift(tmp_path, name):
@@ -148,3 +152,72 @@ def test_a_series_with_and_without_times_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "untimed.hdf5 holds no time" in err and len(err.strip().splitlines()) == 1, err
     assert main(["conserve", str(untimed), str(untimed)]) == 0  # none timed: the order given
+
+
+def _split(src, folder, name, parts, virtual=False):
+    """``src`` written as ``len(parts)`` files NAME.K.hdf5 (GADGET's and SWIFT's pieces),
+    piece K holding the gas rows ``parts[K]``; the paths."""
+    paths = []
+    with h5py.File(src, "r") as s:
+        n = s["PartType0/Coordinates"].shape[0]
+        for k, rows in enumerate(parts):
+            q = folder / f"{name}.{k}.hdf5"
+            with h5py.File(q, "w") as d:
+                for grp in s:
+                    if grp not in ("PartType0", "GasParticles"):
+                        s.copy(grp, d)
+                if len(rows):
+                    g = d.create_group("PartType0")
+                    for key, ds in s["PartType0"].items():
+                        g.create_dataset(key, data=ds[...][rows])
+                        for a, v in ds.attrs.items():
+                            g[key].attrs[a] = v
+                hd = d["Header"].attrs
+                hd["NumFilesPerSnapshot"] = np.array([len(parts)], np.int32)
+                hd["ThisFile"] = np.array([k], np.int32)
+                hd["Virtual"] = np.array([int(virtual)], np.int32)
+                this = np.array(hd["NumPart_ThisFile"])
+                this[0] = len(rows)
+                hd["NumPart_ThisFile"] = this
+                assert int(np.ravel(hd["NumPart_Total"])[0]) == n
+            paths.append(q)
+    return paths
+
+
+def test_a_snapshot_in_pieces_is_read_whole(tmp_path, capsys):
+    """GADGET-4 and SWIFT (distributed output) write one snapshot as NAME.0.hdf5 ...
+    NAME.K.hdf5; each was read alone, as part of the gas (here the first piece found no
+    particle in Sod's comparison region, the last judged 300 of 450 particles, and a
+    series of pieces would drift in mass). Any piece now reads the whole; a piece alone is
+    refused."""
+    from verification.readers.snapshots import read_snapshot
+
+    whole = read_snapshot(SOD_450)
+    pieces = _split(SOD_450, tmp_path, "snap_0002", [np.arange(0, 150), np.arange(150, 150), np.arange(150, 450)])
+    for q in pieces:
+        s = read_snapshot(q)
+        assert s.n == whole.n and np.array_equal(s.x, whole.x) and np.array_equal(s.rho, whole.rho)
+        assert np.array_equal(s.h, whole.h) and s.time == whole.time
+    assert main(["check", str(pieces[0]), "--problem", "sod"]) == 0
+    assert "l1_rho = 6.1192e-03" in capsys.readouterr().out
+    pieces[2].unlink()
+    _refused(capsys, pieces[0], needle="snap_0002.2.hdf5 is not beside it")
+    lone = tmp_path / "lone.hdf5"
+    lone.write_bytes(pieces[0].read_bytes())
+    _refused(capsys, lone, needle="not named NAME.K.hdf5")
+
+
+def test_pieces_that_disagree_are_refused(tmp_path, capsys):
+    pieces = _split(SOD_450, tmp_path, "a", [np.arange(0, 200), np.arange(200, 450)])
+    _edit(pieces[1], lambda h: h["Header"].attrs.__setitem__("Time", np.array([0.3])))
+    _refused(capsys, pieces[0], needle="different times")
+    pieces = _split(SOD_450, tmp_path, "b", [np.arange(0, 200), np.arange(200, 440)])
+    _refused(capsys, pieces[0], needle="NumPart_Total[0] = 450")
+    pieces = _split(SOD_450, tmp_path, "c", [np.arange(0, 200), np.arange(200, 450)], virtual=True)
+    assert read_snapshot_n(pieces[0]) == 200  # a SWIFT virtual file's datasets are whole already
+
+
+def read_snapshot_n(path):
+    from verification.readers.snapshots import read_snapshot
+
+    return read_snapshot(path).n

@@ -9,7 +9,10 @@ Formats (read from their public documentation and real files, see ``formats.md``
   lengths are converted to our support radius: SWIFT's ``h`` times ``HydroScheme/Kernel
   gamma``; GADGET's and GIZMO's are support radii already. SWIFT's unit metadata
   (``Units`` group, per-dataset ``Conversion factor to CGS``) are kept in ``units``;
-  values stay in the file's internal units. Our own snapshots use this layout too.
+  values stay in the file's internal units. Our own snapshots use this layout too. A
+  snapshot written in pieces (``NumFilesPerSnapshot`` > 1: GADGET-4's and SWIFT's
+  ``NAME.K.hdf5``) is read whole from any of its pieces, which must lie side by side;
+  SWIFT's ``Virtual`` file, whose datasets span the pieces, is read as one file.
 * **PySPH** ``.npz`` (version 2: ``particles`` and ``solver_data`` as pickled dicts of
   numpy arrays) and ``.hdf5`` (``particles/<array>/arrays/<prop>``, ``solver_data``
   attributes). The pickles are read by a restricted unpickler that admits only numpy
@@ -28,6 +31,7 @@ from __future__ import annotations
 import io
 import os
 import pickle
+import re
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -326,39 +330,98 @@ def _infer_dim(x):
     return d
 
 
+def _pieces(p, hd):
+    """The files of a snapshot written in ``NumFilesPerSnapshot`` pieces (GADGET's and
+    SWIFT's ``NAME.K.hdf5``, K = 0 .. n-1, beside each other), or ``[p]`` for one file
+    (also SWIFT's ``Virtual`` file, whose datasets already span the pieces). A piece
+    alone is refused: its particles are a part of the gas, whose errors and totals are
+    not the snapshot's."""
+    nfiles = int(_scalar(hd["NumFilesPerSnapshot"], p, "Header NumFilesPerSnapshot")) \
+        if "NumFilesPerSnapshot" in hd else 1
+    virtual = "Virtual" in hd and int(_scalar(hd["Virtual"], p, "Header Virtual")) == 1
+    if nfiles < 1:
+        _fail(p, f"Header NumFilesPerSnapshot is {nfiles}: it must be at least 1")
+    if nfiles == 1 or virtual:
+        return [p]
+    match = re.fullmatch(r"(.*)\.(\d+)(\.hdf5|\.h5)", p.name)
+    if match is None:
+        _fail(p, f"is one of the {nfiles} files of a snapshot (Header NumFilesPerSnapshot) but is not named "
+                 "NAME.K.hdf5: the others cannot be found")
+    pieces = [p.with_name(f"{match.group(1)}.{k}{match.group(3)}") for k in range(nfiles)]
+    missing = [q.name for q in pieces if not q.is_file()]
+    if missing:
+        _fail(p, f"is one of the {nfiles} files of a snapshot, and {', '.join(missing[:3])}"
+                 f"{' ...' if len(missing) > 3 else ''} {'is' if len(missing) == 1 else 'are'} not beside it: "
+                 "a piece holds only part of the gas")
+    return pieces
+
+
+def _total(p, hd):
+    """``NumPart_Total[0]`` with its high word (GADGET's counts above 2^32), or None."""
+    if "NumPart_Total" not in hd:
+        return None
+    total = int(np.ravel(hd["NumPart_Total"])[0])
+    if "NumPart_Total_HighWord" in hd:
+        total += int(np.ravel(hd["NumPart_Total_HighWord"])[0]) << 32
+    return total
+
+
 def _read_hdf5(p, mass, h_factor):
+    import contextlib
+
     import h5py
 
-    with h5py.File(p, "r") as f:
+    with contextlib.ExitStack() as stack:
+        f = stack.enter_context(h5py.File(p, "r"))
         if "particles" in f and "solver_data" in f:
             return _read_pysph_hdf5(p, f, mass, h_factor)
-        if "PartType0" not in f:
-            _fail(p, "has no PartType0 group (not a GADGET/SWIFT/GIZMO snapshot, nor a PySPH output)")
         hd = f["Header"].attrs if "Header" in f else {}
-        g = f["PartType0"]
+        pieces = _pieces(p, hd)
+        files = [f if q.name == p.name else stack.enter_context(h5py.File(q, "r")) for q in pieces]  # in order
+        if len(files) > 1:
+            times = {float(_scalar(h["Header"].attrs["Time"], q, "Header Time")) for h, q in zip(files, pieces)
+                     if "Header" in h and "Time" in h["Header"].attrs}
+            if len(times) > 1:
+                _fail(p, f"the {len(files)} files of this snapshot hold different times {sorted(times)}")
+            # a piece without gas may have no PartType0 group at all
+            files = [h for h in files if "PartType0" in h] or files[:1]
+        if "PartType0" not in files[0]:
+            _fail(p, "has no PartType0 group (not a GADGET/SWIFT/GIZMO snapshot, nor a PySPH output)")
+        g = files[0]["PartType0"]
         code_attr = hd.get("Code", b"") if hasattr(hd, "get") else b""
         code = code_attr.decode() if isinstance(code_attr, bytes) else str(code_attr)
         hs = f["HydroScheme"].attrs if "HydroScheme" in f else None
         if not code:
             code = "SWIFT" if hs is not None else ("GIZMO" if "GIZMO_version" in hd else "GADGET")
 
+        def read(h, name):
+            if not isinstance(h["PartType0"][name], h5py.Dataset):
+                _fail(p, f"PartType0/{name} is not a dataset")
+            a = np.asarray(h["PartType0"][name][...])
+            if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
+                _fail(p, f"PartType0/{name} holds {a.dtype} values, not real numbers")
+            return a
+
         def get(*names, required=True):
+            """A PartType0 dataset, the pieces' rows in file order."""
             for name in names:
                 if name in g:
-                    if not isinstance(g[name], h5py.Dataset):
-                        _fail(p, f"PartType0/{name} is not a dataset")
-                    a = np.asarray(g[name][...])
-                    if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
-                        _fail(p, f"PartType0/{name} holds {a.dtype} values, not real numbers")
-                    return a
+                    if any(name not in h["PartType0"] for h in files[1:]):
+                        _fail(p, f"PartType0/{name} is missing from some of the snapshot's files")
+                    parts = [read(h, name) for h in files]
+                    return parts[0] if len(parts) == 1 else np.concatenate(parts)
             if required:
                 _fail(p, f"PartType0 has no {' or '.join(names)} dataset")
             return None
 
         x = _coordinates(p, "Coordinates", get("Coordinates"))
         n = x.shape[0]
+        if len(pieces) > 1:
+            total = _total(p, hd)
+            if total is not None and total != n:
+                _fail(p, f"Header NumPart_Total[0] = {total} but the {len(pieces)} files hold {n} gas particles")
         npart = hd.get("NumPart_ThisFile") if hasattr(hd, "get") else None
-        if npart is not None and np.size(npart) and int(np.ravel(npart)[0]) != n:
+        if len(pieces) == 1 and npart is not None and np.size(npart) and int(np.ravel(npart)[0]) != n:
             _fail(p, f"Header NumPart_ThisFile[0] = {int(np.ravel(npart)[0])} but PartType0/Coordinates "
                      f"has {n} rows")
         # required: without them the velocity error and the momentum would be those of gas at rest
