@@ -259,9 +259,10 @@ class Simulation:
             self.neighbour_builds += 1
         return self._cache
 
-    def _density(self, s: State, active=None):
+    def _density(self, s: State, active=None, rows=None):
         """Density, ``h`` and ``f`` of every particle, or only of ``active`` ones (bool (N,);
-        the others keep theirs and the pairs summed are kept for the forces)."""
+        the others keep theirs and the pairs summed are kept for the forces; ``rows``, its
+        indices, when the caller has them)."""
         cfg = self.config
         self._use_threads()
         res = compute_density(self.kernel, self.domain, s.x, s.v, s.m, s.h, eta=cfg.eta, fixed_h=cfg.fixed_h,
@@ -284,7 +285,7 @@ class Simulation:
             s.rho, s.h, s.f = res.rho, res.h, res.f
             self.drho_dh = res.drho_dh
         else:
-            rows = np.flatnonzero(active)  # indices gather faster than a mask, read whole each time
+            rows = np.flatnonzero(active) if rows is None else rows  # indices gather faster than a mask
             for name, value in (("rho", res.rho), ("h", res.h), ("f", res.f)):
                 getattr(s, name)[rows] = value[rows]
             self.drho_dh[rows] = res.drho_dh[rows]
@@ -309,13 +310,15 @@ class Simulation:
             else:
                 getattr(s, name)[rows] = value
 
-    def _derivatives(self, s: State, active=None):
-        """The derivatives of every particle, or (``active``, bool (N,)) those of the active
-        ones over the pairs the last density pass summed, merged into :attr:`derivs`."""
+    def _derivatives(self, s: State, active=None, rows=None):
+        """The derivatives of every particle, or (``active``, bool (N,), and its indices
+        ``rows`` when the caller has them) those of the active ones over the pairs the last
+        density pass summed, merged into :attr:`derivs`."""
         visc = self.viscosity
         self._use_threads()
         cache = self._cache if active is None else replace(self._cache, pairs=self._pairs)
-        rows = None if active is None else np.flatnonzero(active)  # indices gather faster than a mask
+        if active is not None and rows is None:
+            rows = np.flatnonzero(active)  # indices gather faster than a mask
         balsara = None
         if visc is not None and visc.needs_gradients:
             grads = velocity_gradients(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, backend=self.backend)

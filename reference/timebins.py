@@ -111,7 +111,6 @@ class Timeline:
         parent = self.sim._cache.ext.parent
         h = self.sim.state.h
         n = values.shape[0]
-        src = np.ones(n, bool) if src is None else src
         if wakers is not None:  # the limiter's minimum and the waking one in one pass
             out = np.full(n, MAX_BIN, np.int64)
             out_all = np.full(n, empty, np.int64)
@@ -123,6 +122,7 @@ class Timeline:
             return (self._neighbour_min(pairs, values, None, empty),
                     self._neighbour_min(pairs, values, wakers, MAX_BIN))
         out = np.full(n, empty, np.int64)
+        src = np.ones(n, bool) if src is None else src
         if self.sim.backend == "numba":
             from . import fast
 
@@ -134,12 +134,13 @@ class Timeline:
         return out
 
     # -- a step's start and end ----------------------------------------------------------
-    def _start(self, act, spread=False):
+    def _start(self, act, spread=False, rows=None):
         """Bins, first half-kicks and predictors of the particles ``act`` starting a step at ``T``
-        (a mask; its indices, ``rows``, do the gathering: a mask is read whole every time)."""
+        (a mask; its indices, ``rows`` when the caller has them, do the gathering: a mask is
+        read whole every time)."""
         sim, s, d = self.sim, self.sim.state, self.sim.derivs
         T = self.T
-        rows = np.flatnonzero(act)
+        rows = np.flatnonzero(act) if rows is None else rows
         ticks = sim.particle_timesteps(rows) / self.unit
         if not np.all(ticks >= 1.0):  # also NaN
             raise TimestepCollapse(f"time step collapsed to {np.nanmin(ticks) * self.unit:.3g}")
@@ -226,9 +227,9 @@ class Timeline:
         self._set_Q(s, Q)
         # the active particles: density (which reads no thermodynamics), forces, the step's
         # last half-kick; the EOS of everybody once their density is known
-        sim._density(s, act)
+        sim._density(s, act, rows)
         sim._eos(s)
-        new = sim._derivatives(s, act)
+        new = sim._derivatives(s, act, rows)
         L = (self.t1[rows] - self.t0[rows]) * self.unit
         s.v[rows] = self.v_half[rows] + 0.5 * L[:, None] * new.a[rows]
         Q = self._Q(s).copy()
@@ -249,7 +250,7 @@ class Timeline:
         s.t = t_next
         sim.particle_updates += rows.size
         if T_next < TICKS:
-            self._start(act)
+            self._start(act, rows=rows)
         return dt
 
     def predicted(self, t, act):
