@@ -221,3 +221,22 @@ def read_snapshot_n(path):
     from verification.readers.snapshots import read_snapshot
 
     return read_snapshot(path).n
+
+
+@pytest.mark.parametrize("group, key", [("Cosmology", "Cosmological run"), ("Parameters", "ComovingIntegrationOn"),
+                                        ("Config", "ComovingIntegrationOn")])
+def test_a_cosmological_run_is_refused_not_judged_at_its_scale_factor(tmp_path, capsys, group, key):
+    """Time is the scale factor there, and positions are comoving: an exact solution at
+    t = Time was compared with them."""
+    def flag(value):
+        def edit(h):
+            grp = h[group] if group in h else h.create_group(group)
+            grp.attrs[key] = np.array([value], np.int32)
+        return edit
+
+    f = _edit(_swift(tmp_path, f"cosmo_{group}"), flag(1))
+    _refused(capsys, f, needle="cosmological run")
+    assert main(["conserve", str(f)]) == 2
+    assert "cosmological run" in capsys.readouterr().err
+    off = _edit(_swift(tmp_path, f"flat_{group}"), flag(0))
+    assert main(["check", str(off), "--problem", "sod", "--gamma", "1.4"]) == 0, capsys.readouterr().err

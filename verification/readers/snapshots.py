@@ -366,6 +366,28 @@ def _total(p, hd):
     return total
 
 
+def _not_cosmological(p, f):
+    """Refuse a cosmological run's snapshot (SWIFT's ``Cosmology/Cosmological run``,
+    GADGET-4's and GIZMO's ``ComovingIntegrationOn``): its ``Time`` is the scale factor
+    and its coordinates and velocities are comoving, so an exact solution at ``t = Time``
+    and the totals of a conservation check would be judged on the wrong quantities."""
+    flags = []
+    if "Cosmology" in f and "Cosmological run" in f["Cosmology"].attrs:
+        flags.append(("Cosmology 'Cosmological run'", f["Cosmology"].attrs["Cosmological run"]))
+    for grp in ("Parameters", "Config", "Header"):
+        if grp in f and "ComovingIntegrationOn" in f[grp].attrs:
+            flags.append((f"{grp} 'ComovingIntegrationOn'", f[grp].attrs["ComovingIntegrationOn"]))
+    for what, value in flags:
+        try:
+            on = float(_scalar(value, p, what)) != 0
+        except (TypeError, ValueError):
+            on = str(_text(_scalar(value, p, what))).strip().lower() in ("1", "yes", "true")
+        if on:
+            _fail(p, f"is from a cosmological run ({what} is set): its Time is a scale factor and its "
+                     "coordinates are comoving; the exact solutions and conservation checks are for "
+                     "non-cosmological runs")
+
+
 def _read_hdf5(p, mass, h_factor):
     import contextlib
 
@@ -388,6 +410,7 @@ def _read_hdf5(p, mass, h_factor):
         if "PartType0" not in files[0]:
             _fail(p, "has no PartType0 group (not a GADGET/SWIFT/GIZMO snapshot, nor a PySPH output)")
         g = files[0]["PartType0"]
+        _not_cosmological(p, f)
         code_attr = hd.get("Code", b"") if hasattr(hd, "get") else b""
         code = code_attr.decode() if isinstance(code_attr, bytes) else str(code_attr)
         hs = f["HydroScheme"].attrs if "HydroScheme" in f else None
