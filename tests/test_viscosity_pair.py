@@ -85,3 +85,12 @@ def test_the_hand_formulas_see_a_viscosity_twice_too_strong():
     Pi, _, a_0, _ = _by_hand("monaghan97")
     doubled = _pair(Viscosity(alpha=2.0), "numpy").a[0, 0] - _pair(None, "numpy").a[0, 0]
     assert doubled == pytest.approx(2 * a_0, rel=1e-12) and doubled != pytest.approx(a_0, rel=1e-3)
+
+
+def test_balsaras_factor_weighs_the_curl_against_the_divergence():
+    """Balsara (1995): ``B = |div v| / (|div v| + |curl v| + 1e-4 c / h)``; the compression
+    tests see no curl, so a factor that forgot it passed them."""
+    div, curl = np.array([-1.0, 2.0, 0.0, -0.3]), np.array([1.0, 0.0, 3.0, 0.1])
+    c, h = np.array([0.0, 0.0, 0.0, 2.0]), np.array([1.0, 1.0, 1.0, 0.5])
+    expected = [0.5, 1.0, 0.0, 0.3 / (0.3 + 0.1 + 1e-4 * 2.0 / 0.5)]
+    assert Viscosity(switch="balsara").balsara(div, curl, c, h) == pytest.approx(expected, rel=1e-14, abs=0)
