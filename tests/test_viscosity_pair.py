@@ -94,3 +94,18 @@ def test_balsaras_factor_weighs_the_curl_against_the_divergence():
     c, h = np.array([0.0, 0.0, 0.0, 2.0]), np.array([1.0, 1.0, 1.0, 0.5])
     expected = [0.5, 1.0, 0.0, 0.3 / (0.3 + 0.1 + 1e-4 * 2.0 / 0.5)]
     assert Viscosity(switch="balsara").balsara(div, curl, c, h) == pytest.approx(expected, rel=1e-14, abs=0)
+
+
+@pytest.mark.parametrize("cd_speed, v_cd", [("cd2010", 1.0), ("signal", 2.0), ("sound", 2.0)])
+def test_cullen_dehnen_alpha_decays_on_its_time_scale(cd_speed, v_cd):
+    """Away from shocks (an expanding particle: alpha_loc = 0) Cullen & Dehnen's alpha
+    decays as ``alpha_loc + (alpha - alpha_loc) exp(-dt / tau)``, ``tau = h / (2 ell v_sig)``,
+    ell = 0.05 (the paper's signal speed, half the viscosity's; the sound-speed variant keeps
+    the viscosity signal speed's tau). The compression tests only see alpha jump up."""
+    visc = Viscosity(switch="cullen_dehnen", cd_speed=cd_speed)
+    alpha, dt, h, v_sig, c = np.array([0.8]), 0.01, np.array([0.1]), np.array([2.0]), np.array([0.7])
+    div = np.array([0.5])  # expanding
+    new = visc.evolve_alpha(alpha, dt, div, np.zeros(1), c, h, v_sig, div, np.array([dt]))
+    tau = h / (2 * 0.05 * v_cd)
+    assert new == pytest.approx(np.maximum(alpha * np.exp(-dt / tau), visc.alpha_min), rel=1e-14)
+    assert new < alpha
