@@ -52,6 +52,9 @@ HDF5_CASES = {
     "complex_coordinates": (lambda h: _replace(h, "PartType0/Coordinates", h["PartType0/Coordinates"][...] + 0j),
                             "complex"),
     "boolean_densities": (lambda h: _replace(h, "PartType0/Densities", np.ones(225, bool)), "bool"),
+    # a NaN in a dimension the file does not use (y of a 1-D SWIFT file) was dropped unseen
+    "nan_in_an_unused_dimension": (lambda h: h["PartType0/Coordinates"].__setitem__((3, 1), np.nan),
+                                   "Coordinates contain NaN"),
     "group_for_densities": (lambda h: (h.__delitem__("PartType0/Densities"), h.create_group("PartType0/Densities")),
                             "not a dataset"),
 }
@@ -240,3 +243,10 @@ def test_a_cosmological_run_is_refused_not_judged_at_its_scale_factor(tmp_path, 
     assert "cosmological run" in capsys.readouterr().err
     off = _edit(_swift(tmp_path, f"flat_{group}"), flag(0))
     assert main(["check", str(off), "--problem", "sod", "--gamma", "1.4"]) == 0, capsys.readouterr().err
+
+
+def test_a_nan_in_an_unused_pysph_coordinate_is_refused(tmp_path, capsys):
+    x, u, rho, p, e, m = exact_sod_particles()
+    f = tmp_path / "ynan.npz"
+    write_pysph_npz(f, {"x": x, "y": np.full_like(x, np.nan), "u": u, "rho": rho, "p": p, "e": e, "m": m}, 0.2)
+    _refused(capsys, f, needle="positions contain NaN")

@@ -295,7 +295,10 @@ def _coordinates(p, name, a, n=None):
         _fail(p, f"{name} has shape {a.shape}, expected {want}")
     if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
         _fail(p, f"{name} holds {a.dtype} values, not real numbers")
-    return a.astype(float)
+    a = a.astype(float)
+    if not np.all(np.isfinite(a)):  # every column: a dimension the file does not use is no excuse
+        _fail(p, f"{name} contain NaN or infinite values")
+    return a
 
 
 def _dimension(p, value, x):
@@ -554,6 +557,9 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
     zeros = np.zeros(int(keep.sum()))
     x = np.stack([zeros if c not in a else get(c) for c in ("x", "y", "z")], axis=1)
     vel = np.stack([zeros if c not in a else get(c) for c in ("u", "v", "w")], axis=1)
+    for what, arr in (("positions", x), ("velocities", vel)):  # before the unused dimensions are dropped
+        if not np.all(np.isfinite(arr)):
+            _fail(p, f"PySPH array {name!r}: {what} contain NaN or infinite values")
     dim = _infer_dim(x)
     if "m" in a and np.asarray(a["m"]).size:
         m = get("m")
