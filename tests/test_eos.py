@@ -34,3 +34,18 @@ def test_a_running_state_is_an_ideal_gas(formulation):
     assert s.P == pytest.approx(s.A * s.rho**g, rel=1e-12)
     assert s.c == pytest.approx(np.sqrt(g * s.P / s.rho), rel=1e-12)
     assert res.record["E_th"][-1] == pytest.approx(float(np.sum(s.m * s.u)), rel=1e-12)
+
+
+def test_the_continuity_equations_h_guess_saves_density_passes():
+    """Each step's h iteration starts from ``dh/dt = -(h / (nu rho)) d rho/dt``: the same
+    converged h either way (to the tolerance), so only the count of density passes shows a
+    guess of the wrong sign (measured: Sod 100 3.06 passes a step against 4.08 without the
+    guess; Sedov 2-D 16^2 3.29 against 4.62)."""
+    for name, kw in (("sod", dict(n=100)), ("sedov", dict(n=16, dim=2))):
+        sc = scenes.get_scene(name, **kw)
+        passes = {}
+        for guess in (True, False):
+            sim = runner.make_simulation(sc, Config(predict_h=guess, backend="numpy", timesteps="global"))
+            res = sim.run(runner.end_time(sc))
+            passes[guess] = sim.h_iterations / res.steps
+        assert passes[True] < 0.8 * passes[False], (name, passes)
