@@ -28,6 +28,25 @@ def test_fit_order_recovers_slope_and_uncertainty():
     assert fit_order([100, 200], [1e-2, 5e-3]) == (pytest.approx(1.0), None)
 
 
+def test_fit_order_leaves_out_errors_that_have_no_logarithm():
+    """An error of exactly zero (a rung that is exact), NaN or inf is left out of the fit,
+    not turned into log(0) = -inf; with fewer than two rungs left there is no order. The
+    standard error by hand: sqrt(sum r^2 / (k - 2) / sum (X - mean X)^2)."""
+    n = np.array([100, 200, 400, 800, 1600])
+    err = 3.0 * n**-2.0 * np.array([1.0, 1.0, 1.2, 1.0, 1.0])
+    for bad in (0.0, np.nan, np.inf):
+        with_bad = err.copy()
+        with_bad[1] = bad
+        assert fit_order(n, with_bad) == pytest.approx(fit_order(np.delete(n, 1), np.delete(err, 1)), rel=1e-14)
+    assert fit_order([100, 200], [1e-2, 0.0]) == (None, None)
+    X, Y = np.log(n), np.log(err)
+    slope, icpt = np.polyfit(X, Y, 1)
+    r = Y - (slope * X + icpt)
+    order, se = fit_order(n, err)
+    assert order == pytest.approx(-slope, rel=1e-12)
+    assert se == pytest.approx(np.sqrt(r @ r / (n.size - 2) / np.sum((X - X.mean()) ** 2)), rel=1e-10)
+
+
 def test_cache_and_resume_after_interruption(tmp_path, monkeypatch):
     specs = tiny_study()
     calls = []
