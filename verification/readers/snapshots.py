@@ -100,6 +100,15 @@ def _text(value):
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
+def _real(path, what, a, kinds="iuf"):
+    """``a`` itself when it holds real numbers (integers or floats; ``kinds`` as numpy's
+    dtype kinds), else refused: booleans, complex numbers, strings and records are never
+    cast to float."""
+    if a.dtype.kind not in kinds:
+        _fail(path, f"{what} holds {a.dtype} values, not real numbers")
+    return a
+
+
 def _scalar(v, path, what):
     """The single value of an attribute (SWIFT writes scalars as arrays of one): an
     attribute of several values, or of none, is refused, never read as its first."""
@@ -293,9 +302,7 @@ def _coordinates(p, name, a, n=None):
     if a.ndim != 2 or (n is not None and a.shape[0] != n) or a.shape[1] == 0:
         want = f"({n}, dim)" if n is not None else "(N, dim)"
         _fail(p, f"{name} has shape {a.shape}, expected {want}")
-    if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
-        _fail(p, f"{name} holds {a.dtype} values, not real numbers")
-    a = a.astype(float)
+    a = _real(p, name, a).astype(float)
     if not np.all(np.isfinite(a)):  # every column: a dimension the file does not use is no excuse
         _fail(p, f"{name} contain NaN or infinite values")
     return a
@@ -381,10 +388,11 @@ def _not_cosmological(p, f):
         if grp in f and "ComovingIntegrationOn" in f[grp].attrs:
             flags.append((f"{grp} 'ComovingIntegrationOn'", f[grp].attrs["ComovingIntegrationOn"]))
     for what, value in flags:
+        value = _scalar(value, p, what)
         try:
-            on = float(_scalar(value, p, what)) != 0
-        except (TypeError, ValueError):
-            on = str(_text(_scalar(value, p, what))).strip().lower() in ("1", "yes", "true")
+            on = float(value) != 0
+        except (TypeError, ValueError):  # a flag written as text
+            on = str(_text(value)).strip().lower() in ("1", "yes", "true")
         if on:
             _fail(p, f"is from a cosmological run ({what} is set): its Time is a scale factor and its "
                      "coordinates are comoving; the exact solutions and conservation checks are for "
@@ -423,10 +431,7 @@ def _read_hdf5(p, mass, h_factor):
         def read(h, name):
             if not isinstance(h["PartType0"][name], h5py.Dataset):
                 _fail(p, f"PartType0/{name} is not a dataset")
-            a = np.asarray(h["PartType0"][name][...])
-            if a.dtype.kind not in "iuf":  # booleans, complex numbers, strings, records
-                _fail(p, f"PartType0/{name} holds {a.dtype} values, not real numbers")
-            return a
+            return _real(p, f"PartType0/{name}", np.asarray(h["PartType0"][name][...]))
 
         def get(*names, required=True):
             """A PartType0 dataset, the pieces' rows in file order."""
@@ -543,9 +548,7 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
         arr = np.asarray(a[k])
         if arr.ndim != 1 or arr.shape[0] != n:
             _fail(p, f"PySPH array {name!r}: property {k!r} has shape {arr.shape} but 'x' has {n} entries")
-        if arr.dtype.kind not in ("iuf" if k != "tag" else "iufb"):
-            _fail(p, f"PySPH array {name!r}: property {k!r} holds {arr.dtype} values, not real numbers")
-        return arr
+        return _real(p, f"PySPH array {name!r}: property {k!r}", arr, "iuf" if k != "tag" else "iufb")
 
     tag = column("tag")
     keep = np.ones(n, bool) if tag is None else tag == 0
@@ -628,9 +631,7 @@ def _plain(p, data, mass, code):
         arr = np.asarray(data[k])
         if arr.shape != (n,):
             _fail(p, f"column {k!r} has shape {arr.shape} but 'x' has {n} entries")
-        if arr.dtype.kind not in "iuf":
-            _fail(p, f"column {k!r} holds {arr.dtype} values, not real numbers")
-        return arr.astype(float)
+        return _real(p, f"column {k!r}", arr).astype(float)
 
     if x.shape[1] == 1:
         x = np.stack([x[:, 0]] + [column(c) for c in ("y", "z") if c in data], axis=1)
