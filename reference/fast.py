@@ -215,15 +215,14 @@ if _nb is not None:
 
     @_nb.njit(inline="always")
     def _m4(q):
-        """M4 written out, ``(1-q)^3 - 4 (1/2-q)^3`` for ``q < 1``: the default kernel's
-        shape inlined into the loops runs ~4x faster than the table (:func:`_w_dw`)."""
-        s1 = 1.0 - q
-        w = s1 * s1 * s1
-        dw = -3.0 * s1 * s1
-        if q < 0.5:
-            s2 = 0.5 - q
-            w -= 4.0 * s2 * s2 * s2
-            dw += 12.0 * s2 * s2
+        """M4 written out, ``(1-q)_+^3 - 4 (1/2-q)_+^3``: the default kernel's shape inlined
+        into the loops runs ~4x faster than the table (:func:`_w_dw`). Without a branch
+        (a pair's ``q`` falls either side of 1/2 unpredictably); exactly 0 from ``q = 1``
+        on, and the same numbers as adding the inner piece only below 1/2 (``x - 0 = x``)."""
+        s1 = max(1.0 - q, 0.0)
+        s2 = max(0.5 - q, 0.0)
+        w = s1 * s1 * s1 - 4.0 * s2 * s2 * s2
+        dw = -3.0 * s1 * s1 + 12.0 * s2 * s2
         return w, dw
 
     # Each pair sum is a loop body over a range of the pair list (``_*_range``, writing
@@ -234,54 +233,62 @@ if _nb is not None:
     # round-off (the additions are grouped differently).
 
     @_jit
-    def _density_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, m, inv_h, norm, nu, gather, m4, b, n, coef,
-                       rho, drho):
+    def _density_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, part, nu, gather, m4, b, n, coef, acc):
+        """``part[p]``: ``m``, ``1/h``, ``sigma/h^nu`` of particle ``p``, and ``acc[p]`` its
+        ``rho`` and ``-d rho/d h``, side by side: a pair's other particle is anywhere in
+        memory, and one cache line then holds all it reads (20% faster than five arrays)."""
         for kk in range(k0, k1):
             k = sel[kk] if masked else kk  # individual steps: only the pairs touching active particles
             i = i_arr[k]
             j = j_arr[k]
             r = r_arr[k]
-            qi = r * inv_h[i]
-            qj = r * inv_h[j]
+            inv_hi = part[i, 1]
+            inv_hj = part[j, 1]
+            qi = r * inv_hi
+            qj = r * inv_hj
             if qi >= 1.0 and qj >= 1.0:
                 continue  # a skin pair: outside both supports
-            wi, dwi = (_m4(qi) if m4 else _w_dw(qi, b, n, coef)) if qi < 1.0 else (0.0, 0.0)
-            wj, dwj = (_m4(qj) if m4 else _w_dw(qj, b, n, coef)) if qj < 1.0 else (0.0, 0.0)
+            wi, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            wj, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
+            mi, mj, norm_i, norm_j = part[i, 0], part[j, 0], part[i, 2], part[j, 2]
             if gather:
-                rho[i] += m[j] * norm[i] * wi
-                rho[j] += m[i] * norm[j] * wj
-                drho[i] += m[j] * norm[i] * inv_h[i] * (nu * wi + qi * dwi)
-                drho[j] += m[i] * norm[j] * inv_h[j] * (nu * wj + qj * dwj)
+                acc[i, 0] += mj * norm_i * wi
+                acc[j, 0] += mi * norm_j * wj
+                acc[i, 1] += mj * norm_i * inv_hi * (nu * wi + qi * dwi)
+                acc[j, 1] += mi * norm_j * inv_hj * (nu * wj + qj * dwj)
             else:
-                rho[i] += m[j] * norm[j] * wj
-                rho[j] += m[i] * norm[i] * wi
+                acc[i, 0] += mj * norm_j * wj
+                acc[j, 0] += mi * norm_i * wi
+
+    @_jit
+    def _density_part(m, h, sigma, nu):
+        """The particles' ``m``, ``1/h`` and ``sigma/h^nu`` as rows (:func:`_density_range`)."""
+        inv_h = 1.0 / h
+        norm = sigma * inv_h**nu
+        part = np.empty((m.shape[0], 4))
+        part[:, 0], part[:, 1], part[:, 2], part[:, 3] = m, inv_h, norm, 0.0
+        return part
 
     @_jit
     def _density(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef):
-        n_ext = m.shape[0]
         masked = n_sel >= 0
-        rho = np.zeros(n_ext)
-        drho = np.zeros(n_ext)
-        inv_h = 1.0 / h
-        norm = sigma * inv_h**nu
+        acc = np.zeros((m.shape[0], 2))
         K = n_sel if masked else i_arr.shape[0]
-        _density_range(0, K, i_arr, j_arr, r_arr, sel, masked, m, inv_h, norm, nu,
-                       gather, m4, b, n, coef, rho, drho)
-        return rho, drho
+        _density_range(0, K, i_arr, j_arr, r_arr, sel, masked, _density_part(m, h, sigma, nu), nu, gather, m4, b, n,
+                       coef, acc)
+        return acc[:, 0].copy(), acc[:, 1].copy()
 
     @_pjit
     def _density_threads(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef, threads):
-        n_ext = m.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        rho_t = np.zeros((threads, n_ext))
-        drho_t = np.zeros((threads, n_ext))
-        inv_h = 1.0 / h
-        norm = sigma * inv_h**nu
+        acc_t = np.zeros((threads, m.shape[0], 2))
+        part = _density_part(m, h, sigma, nu)
         for t in _nb.prange(threads):
-            _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, m, inv_h, norm,
-                           nu, gather, m4, b, n, coef, rho_t[t], drho_t[t])
-        return _add_rows(rho_t), _add_rows(drho_t)
+            _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, part, nu,
+                           gather, m4, b, n, coef, acc_t[t])
+        acc = _add_rows(acc_t)
+        return acc[:, 0].copy(), acc[:, 1].copy()
 
     @_pjit
     def _add_rows(parts):
@@ -297,12 +304,13 @@ if _nb is not None:
         return out
 
     @_jit
-    def _forces_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h,
-                      alpha, alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef,
-                      a, du, duv, vsig):
+    def _forces_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const, use_alpha,
+                      use_bals, h, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef, acc):
+        """``part[p]``: ``1/h``, ``dnorm``, ``f P/rho^2``, ``m``, ``c``, ``rho``, ``alpha`` and
+        the Balsara factor of particle ``p`` side by side, and ``acc[i]`` its ``a`` (``dim``),
+        ``du``, ``du`` of viscosity and ``v_sig`` (as :func:`_density_range`: one cache line
+        for the other particle of a pair, wherever it is)."""
         dim = v_ext.shape[1]
-        use_alpha = alpha.shape[0] > 0
-        use_bals = balsara.shape[0] > 0
         for kk in range(k0, k1):
             k = sel[kk] if masked else kk
             i = i_arr[k]
@@ -315,91 +323,106 @@ if _nb is not None:
             for d in range(dim):
                 w += (v_ext[i, d] - v_ext[j, d]) * x_ij[d, k]
             w *= inv_r
-            qi = r * inv_h[pi]
-            qj = r * inv_h[pj]
+            qi = r * part[pi, 0]
+            qj = r * part[pj, 0]
             if qi >= 1.0 and qj >= 1.0:
                 continue  # a skin pair: no force, and it does not count for the signal speed
-            _, dwi = (_m4(qi) if m4 else _w_dw(qi, b, n, coef)) if qi < 1.0 else (0.0, 0.0)
-            _, dwj = (_m4(qj) if m4 else _w_dw(qj, b, n, coef)) if qj < 1.0 else (0.0, 0.0)
-            dWi = dwi * dnorm[pi]
-            dWj = dwj * dnorm[pj]
-            Ti = fP[pi] * dWi
-            Tj = fP[pj] * dWj
+            _, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            _, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
+            dWi = dwi * part[pi, 1]
+            dWj = dwj * part[pj, 1]
+            Ti = part[pi, 2] * dWi
+            Tj = part[pj, 2] * dWj
             T = Ti + Tj
+            mi, mj = part[pi, 3], part[pj, 3]
+            ci, cj = part[pi, 4], part[pj, 4]
             if viscous:
-                a_ij = 0.5 * (alpha[pi] + alpha[pj]) if use_alpha else alpha_const
+                a_ij = 0.5 * (part[pi, 6] + part[pj, 6]) if use_alpha else alpha_const
                 mu = w if w < 0.0 else 0.0
-                rho_bar = 0.5 * (rho[pi] + rho[pj])
-                vs = c[pi] + c[pj] - beta * mu
+                rho_bar = 0.5 * (part[pi, 5] + part[pj, 5])
+                vs = ci + cj - beta * mu
                 if visc_form == 0:  # Monaghan (1997)
                     Pi_ij = -0.5 * a_ij * vs * mu / rho_bar
                 else:  # Monaghan & Gingold (1983)
                     hbar = 0.25 * (h[pi] + h[pj])
                     mu_ab = hbar * mu * r / (r * r + eps * hbar * hbar)
-                    Pi_ij = (-a_ij * 0.5 * (c[pi] + c[pj]) * mu_ab + beta * mu_ab * mu_ab) / rho_bar
+                    Pi_ij = (-a_ij * 0.5 * (ci + cj) * mu_ab + beta * mu_ab * mu_ab) / rho_bar
                 if use_bals:
-                    Pi_ij *= 0.5 * (balsara[pi] + balsara[pj])
+                    Pi_ij *= 0.5 * (part[pi, 7] + part[pj, 7])
                 V = 0.5 * Pi_ij * (dWi + dWj)
                 T += V
                 heat = 0.5 * V * w
-                duv[i] += m[pj] * heat
-                duv[j] += m[pi] * heat
+                acc[i, dim + 1] += mj * heat
+                acc[j, dim + 1] += mi * heat
             else:
-                vs = c[pi] + c[pj]
+                vs = ci + cj
             if alpha_u > 0.0:  # artificial conduction (Price 2008)
-                rho_c = 0.5 * (rho[pi] + rho[pj])
+                rho_c = 0.5 * (part[pi, 5] + part[pj, 5])
                 flow = alpha_u * np.sqrt(abs(P[pi] - P[pj]) / rho_c) * (u[pi] - u[pj]) / rho_c * 0.5 * (dWi + dWj)
-                duv[i] += m[pj] * flow
-                duv[j] -= m[pi] * flow
-            si = m[pj] * T * inv_r
-            sj = m[pi] * T * inv_r
+                acc[i, dim + 1] += mj * flow
+                acc[j, dim + 1] -= mi * flow
+            si = mj * T * inv_r
+            sj = mi * T * inv_r
             for d in range(dim):
-                a[i, d] -= si * x_ij[d, k]
-                a[j, d] += sj * x_ij[d, k]
-            du[i] += m[pj] * w * Ti
-            du[j] += m[pi] * w * Tj
+                acc[i, d] -= si * x_ij[d, k]
+                acc[j, d] += sj * x_ij[d, k]
+            acc[i, dim] += mj * w * Ti
+            acc[j, dim] += mi * w * Tj
             if qi < 1.0 or qj < 1.0:
-                if vs > vsig[i]:
-                    vsig[i] = vs
-                if vs > vsig[j]:
-                    vsig[j] = vs
+                if vs > acc[i, dim + 2]:
+                    acc[i, dim + 2] = vs
+                if vs > acc[j, dim + 2]:
+                    acc[j, dim + 2] = vs
+
+    @_jit
+    def _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara):
+        """The particles' rows of :func:`_forces_range` (``alpha``, Balsara: 0 where unused)."""
+        part = np.zeros((m.shape[0], 8))
+        part[:, 0], part[:, 1], part[:, 2], part[:, 3], part[:, 4], part[:, 5] = inv_h, dnorm, fP, m, c, rho
+        if alpha.shape[0] > 0:
+            part[:, 6] = alpha
+        if balsara.shape[0] > 0:
+            part[:, 7] = balsara
+        return part
+
+    @_jit
+    def _forces_out(acc, dim):
+        """``a``, ``du``, ``du`` of viscosity and ``v_sig`` from the rows of :func:`_forces_range`."""
+        return (np.ascontiguousarray(acc[:, :dim]), acc[:, dim].copy(), acc[:, dim + 1].copy(),
+                acc[:, dim + 2].copy())
 
     @_jit
     def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
                 balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef):
         n_ext, dim = v_ext.shape
-        a = np.zeros((n_ext, dim))
-        du = np.zeros(n_ext)
-        duv = np.zeros(n_ext)
-        vsig = np.zeros(n_ext)
+        acc = np.zeros((n_ext, dim + 3))
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _forces_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent,
-                      inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara, visc_form, beta, eps, viscous,
-                      alpha_u, u, P, m4, b, n, coef, a, du, duv, vsig)
-        return a, du, duv, vsig
+        part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
+        _forces_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
+                      alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta, eps, viscous, alpha_u, u, P, m4,
+                      b, n, coef, acc)
+        return _forces_out(acc, dim)
 
     @_pjit
     def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha,
                         alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef, threads):
         n_ext, dim = v_ext.shape
-        a_t = np.zeros((threads, n_ext, dim))
-        du_t = np.zeros((threads, n_ext))
-        duv_t = np.zeros((threads, n_ext))
-        vsig_t = np.zeros((threads, n_ext))
+        acc_t = np.zeros((threads, n_ext, dim + 3))
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
+        part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
         for t in _nb.prange(threads):
             _forces_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
-                          parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara, visc_form, beta, eps,
-                          viscous, alpha_u, u, P, m4, b, n, coef, a_t[t], du_t[t], duv_t[t], vsig_t[t])
-        vsig = np.empty(n_ext)
+                          parent, part, alpha_const, alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta,
+                          eps, viscous, alpha_u, u, P, m4, b, n, coef, acc_t[t])
+        acc = _add_rows(acc_t)  # (the signal speeds' column: the largest, not the sum)
         for p in _nb.prange(n_ext):
             s = 0.0
             for t in range(threads):
-                s = max(s, vsig_t[t, p])
-            vsig[p] = s
-        return _add_rows(a_t), _add_rows(du_t), _add_rows(duv_t), vsig
+                s = max(s, acc_t[t, p, dim + 2])
+            acc[p, dim + 2] = s
+        return _forces_out(acc, dim)
 
     @_jit
     def _gradients_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n,
@@ -417,8 +440,8 @@ if _nb is not None:
             qj = r / h[pj]
             if qi >= 1.0 and qj >= 1.0:
                 continue
-            _, dwi = (_m4(qi) if m4 else _w_dw(qi, b, n, coef)) if qi < 1.0 else (0.0, 0.0)
-            _, dwj = (_m4(qj) if m4 else _w_dw(qj, b, n, coef)) if qj < 1.0 else (0.0, 0.0)
+            _, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            _, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             wi = m[pj] * sigma / h[pi] ** (nu + 1) * dwi
             wj = m[pi] * sigma / h[pj] ** (nu + 1) * dwj
             for a_ in range(dim):
@@ -533,7 +556,7 @@ if _nb is not None:
     @_jit
     def _cell_pairs_range(A0, A1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r,
                           offset, cap, first):
-        """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (N, 3), padded with zeros below
+        """Pairs ``(a, b)`` of cell-sorted particles (``xs`` (3, N), padded with zeros below
         3-D) with ``r_ab < max(r_a, r_b)``, cell by cell for the cells ``A0 <= A < A1``:
         each cell ``A`` visits the cells within its largest radius ``rcell[A]`` (those whose
         box is nearer than the larger of the two cells' largest radii), and a pair of
@@ -591,7 +614,7 @@ if _nb is not None:
                         bl2 = lo[2] + (c2 % n2) * size[2] - 1e-9 * size[2]
                         bh0, bh1, bh2 = bl0 + 1.000000002 * size[0], bl1 + 1.000000002 * size[1], bl2 + 1.000000002 * size[2]
                         for a in range(a_lo, a_hi):
-                            xa0, xa1, xa2 = xs[a, 0] - s0, xs[a, 1] - s1, xs[a, 2] - s2
+                            xa0, xa1, xa2 = xs[0, a] - s0, xs[1, a] - s1, xs[2, a] - s2
                             ra = rs[a]
                             if not any_full:
                                 # the particle's distance to the visited cell's box: none
@@ -609,22 +632,22 @@ if _nb is not None:
                             b0 = a + 1 if B == A else b_lo
                             if any_full:
                                 for b in range(b0, b_hi):
-                                    d0 = _nearest(xa0 - xs[b, 0], L0, f0)
-                                    d1 = _nearest(xa1 - xs[b, 1], L1, f1)
-                                    d2 = _nearest(xa2 - xs[b, 2], L2, f2)
+                                    d0 = _nearest(xa0 - xs[0, b], L0, f0)
+                                    d1 = _nearest(xa1 - xs[1, b], L1, f1)
+                                    d2 = _nearest(xa2 - xs[2, b], L2, f2)
                                     hits[m] = b
                                     m += d0 * d0 + d1 * d1 + d2 * d2 < max(ra, rs[b]) ** 2
                             else:  # (the common case: a loop the compiler vectorises)
                                 for b in range(b0, b_hi):
-                                    d0, d1, d2 = xa0 - xs[b, 0], xa1 - xs[b, 1], xa2 - xs[b, 2]
+                                    d0, d1, d2 = xa0 - xs[0, b], xa1 - xs[1, b], xa2 - xs[2, b]
                                     hits[m] = b
                                     m += d0 * d0 + d1 * d1 + d2 * d2 < max(ra, rs[b]) ** 2
                             for q in range(m):
                                 if P < cap:
                                     b = hits[q]
-                                    d0 = _nearest(xa0 - xs[b, 0], L0, f0)
-                                    d1 = _nearest(xa1 - xs[b, 1], L1, f1)
-                                    d2 = _nearest(xa2 - xs[b, 2], L2, f2)
+                                    d0 = _nearest(xa0 - xs[0, b], L0, f0)
+                                    d1 = _nearest(xa1 - xs[1, b], L1, f1)
+                                    d2 = _nearest(xa2 - xs[2, b], L2, f2)
                                     oa, ob = order[a], order[b]
                                     w = offset + P
                                     out_a[w] = min(oa, ob)
@@ -665,7 +688,7 @@ if _nb is not None:
             start[c + 1] += start[c]
         fill = start[:-1].copy()
         order = np.empty(n, np.int64)
-        xs = np.empty((n, 3))
+        xs = np.empty((3, n))  # by coordinate: the candidates' loop reads each contiguously
         rs = np.empty(n)
         rcell = np.zeros(n_cells)
         for p in range(n):
@@ -673,7 +696,7 @@ if _nb is not None:
             a = fill[c]
             fill[c] += 1
             order[a] = p
-            xs[a, 0], xs[a, 1], xs[a, 2] = x[p, 0], x[p, 1], x[p, 2]
+            xs[0, a], xs[1, a], xs[2, a] = x[p, 0], x[p, 1], x[p, 2]
             rs[a] = radius[p]
             if radius[p] > rcell[c]:
                 rcell[c] = radius[p]
