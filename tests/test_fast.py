@@ -82,6 +82,31 @@ def test_numba_matches_numpy_over_a_run():
         assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a)), name
 
 
+@pytest.mark.parametrize("switch, form", [("balsara", "monaghan97"), ("cullen_dehnen", "alphabeta"),
+                                          ("morris_monaghan", "monaghan97")])
+def test_numba_matches_numpy_on_a_moving_state(switch, form):
+    """The viscosity switches in play: at t = 0 the blast is at rest (no approaching pair, a
+    Balsara factor of 0), so the NumPy run is taken on a few steps and both backends then
+    evaluate that same moving state (per-particle alpha and Balsara factors, heating)."""
+    scene = scenes.get_scene("sedov", n=12, dim=2)
+    sims = {}
+    for backend in ("numpy", "numba"):
+        sims[backend] = runner.make_simulation(scene, runner.make_config(scene, viscosity=switch, form=form,
+                                                                         backend=backend))
+    ref, fst = sims["numpy"], sims["numba"]
+    ref.run(0.02)
+    fst.restore(ref.restart_arrays())
+    ref.restore(ref.restart_arrays())
+    ref.derivs, fst.derivs = ref.evaluate(), fst.evaluate()  # (evaluate returns them, keeps the state's)
+    assert np.any(ref.derivs.du_dt > 0) and np.max(np.abs(ref.state.v)) > 0  # moving and heated
+    if switch == "balsara":  # factors between 0 and 1, not all equal: the pairs' mean matters
+        f = ref.viscosity.balsara(ref.div_v, ref.curl_v, ref.state.c, ref.state.h)
+        assert 0 < np.max(f) and np.min(f) < 0.9 * np.max(f)
+    else:
+        assert np.ptp(ref.state.alpha) > 0
+    assert_same(ref, fst)
+
+
 def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
     """Negative control: a 1e-9 error in one kernel coefficient of the compiled path is caught."""
     real = fast.kernel_table
