@@ -81,6 +81,14 @@ def plot_l1_convergence(title, labels, path):
     save_png(fig, path)
 
 
+def _two_and_five(x, _pos=None):
+    """A log axis's minor tick label: ``x`` in plain numbers where its leading digit is 2 or 5."""
+    if x <= 0:
+        return ""
+    lead = x / 10.0 ** np.floor(np.log10(x) + 1e-9)
+    return f"{x:g}" if round(lead) in (2, 5) and abs(lead - round(lead)) < 1e-6 else ""
+
+
 def plot_work_precision(name, labels, path, key="l1_rho", ylabel=None):
     """Error ``key`` against wall time, a line per configuration."""
     plt = pyplot()
@@ -91,7 +99,10 @@ def plot_work_precision(name, labels, path, key="l1_rho", ylabel=None):
             ax.loglog([r["wall_s"] for r in ok], [r["errors"][key] for r in ok], marker="o", color=f"C{k % 10}",
                       ls="-" if k < 10 else "--", label=label)
     ax.set_xlabel("wall time (s)")
-    ax.tick_params(axis="x", which="minor", labelsize=7)  # within a decade the minor labels crowd
+    # minor ticks labelled at 2 and 5 only, in plain numbers (all eight, in powers of ten,
+    # run into each other where the times span about a decade)
+    ax.xaxis.set_minor_formatter(pyplot().FuncFormatter(_two_and_five))
+    ax.tick_params(axis="x", which="minor", labelsize=7)
     ax.set_ylabel(ylabel or QUANTITY_NAMES.get(key, key))
     ax.set_title(f"work-precision: {name}", fontsize=10)
     ax.grid(True, which="both", alpha=0.3)
