@@ -561,8 +561,7 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
     x = np.stack([zeros if c not in a else get(c) for c in ("x", "y", "z")], axis=1)
     vel = np.stack([zeros if c not in a else get(c) for c in ("u", "v", "w")], axis=1)
     for what, arr in (("positions", x), ("velocities", vel)):  # before the unused dimensions are dropped
-        if not np.all(np.isfinite(arr)):
-            _fail(p, f"PySPH array {name!r}: {what} contain NaN or infinite values")
+        _coordinates(p, f"PySPH array {name!r}: {what}", arr)
     dim = _infer_dim(x)
     if "m" in a and np.asarray(a["m"]).size:
         m = get("m")
