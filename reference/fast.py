@@ -225,12 +225,6 @@ if _nb is not None:
         dw = -3.0 * s1 * s1 + 12.0 * s2 * s2
         return w, dw
 
-    @_nb.njit(inline="always")
-    def _kernel(q, m4, b, n, coef):
-        """``w(q)`` and ``dw/dq`` in the loops: M4 written out (:func:`_m4`), else the table
-        (:func:`_w_dw`), 0 outside the support."""
-        return _m4(q) if m4 else (_w_dw(q, b, n, coef) if q < 1.0 else (0.0, 0.0))
-
     # Each pair sum is a loop body over a range of the pair list (``_*_range``, writing
     # into the arrays it is given) and two drivers: the serial one runs the whole range
     # into one set of sums; the threaded one (``threads`` > 1) gives each of ``threads``
@@ -254,8 +248,8 @@ if _nb is not None:
             qj = r * inv_hj
             if qi >= 1.0 and qj >= 1.0:
                 continue  # a skin pair: outside both supports
-            wi, dwi = _kernel(qi, m4, b, n, coef)
-            wj, dwj = _kernel(qj, m4, b, n, coef)
+            wi, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            wj, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             mi, mj, norm_i, norm_j = part[i, 0], part[j, 0], part[i, 2], part[j, 2]
             if gather:
                 acc[i, 0] += mj * norm_i * wi
@@ -333,8 +327,8 @@ if _nb is not None:
             qj = r * part[pj, 0]
             if qi >= 1.0 and qj >= 1.0:
                 continue  # a skin pair: no force, and it does not count for the signal speed
-            _, dwi = _kernel(qi, m4, b, n, coef)
-            _, dwj = _kernel(qj, m4, b, n, coef)
+            _, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            _, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             dWi = dwi * part[pi, 1]
             dWj = dwj * part[pj, 1]
             Ti = part[pi, 2] * dWi
@@ -446,8 +440,8 @@ if _nb is not None:
             qj = r / h[pj]
             if qi >= 1.0 and qj >= 1.0:
                 continue
-            _, dwi = _kernel(qi, m4, b, n, coef)
-            _, dwj = _kernel(qj, m4, b, n, coef)
+            _, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            _, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             wi = m[pj] * sigma / h[pi] ** (nu + 1) * dwi
             wj = m[pi] * sigma / h[pj] ** (nu + 1) * dwj
             for a_ in range(dim):
