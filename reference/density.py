@@ -117,7 +117,7 @@ class NeighbourCache:
             cap = 0.4999 * L[L > 0].min()
             if np.any(h > cap):
                 raise ValueError(f"a smoothing length ({h.max():.4g}) exceeds half the periodic box "
-                                 f"({L[L > 0].min():.4g}): too few particles for this kernel")
+                                 f"({0.5 * L[L > 0].min():.4g}): too few particles for this kernel")
             reach = np.minimum(reach, cap)
         ext = domain.extend(x, v, np.full(x.shape[0], reach.max()))
         if backend == "numba":  # a cell list, compiled; the same pairs (reference.fast)

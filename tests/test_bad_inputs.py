@@ -54,3 +54,34 @@ def test_a_gamma_beyond_double_precision_is_refused_before_the_run(argv, capsys,
     err = capsys.readouterr().err
     assert "not finite in double precision" in err and len(err.strip().splitlines()) == 1, err
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
+
+
+def test_an_adiabatic_index_may_be_written_as_a_ratio():
+    """``--gamma 5/3`` (as the literature writes it) is the double nearest 5/3; a ratio
+    that is not one is still refused."""
+    from verification.cli import UsageError, parse_floats, parse_number
+
+    assert parse_number("5/3", "--gamma") == 5 / 3
+    assert parse_floats("1,0,1/2", "--left") == [1.0, 0.0, 0.5]
+    for bad in ("5/0", "5/", "/3", "5//3", "5/3/2", "a/3", "inf/1"):
+        with pytest.raises(UsageError):
+            parse_number(bad, "--gamma")
+
+
+def test_run_takes_gamma_as_a_ratio(tmp_path, capsys):
+    assert main(["run", "sod", "--n", "64", "--gamma", "5/3", "--t-end", "0.01", "--out", str(tmp_path / "o"),
+                 "--json"]) == 0
+    assert main(["run", "sod", "--n", "16", "--gamma", "5/0", "--out", str(tmp_path / "p")]) == 2
+    assert "--gamma: expected a number, got '5/0'" in capsys.readouterr().err
+
+
+def test_too_few_particles_for_the_periodic_box_says_the_numbers_it_compares(tmp_path, capsys):
+    """It printed the whole box as "half the periodic box": 'a smoothing length (1.2)
+    exceeds half the periodic box (2)'."""
+    import re
+
+    assert main(["run", "sod", "--n", "16", "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    h, half = map(float, re.search(r"smoothing length \(([\d.]+)\) exceeds half the periodic box \(([\d.]+)\)",
+                                   err).groups())
+    assert h > half, err

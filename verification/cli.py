@@ -30,11 +30,24 @@ class UsageError(ValueError):
     """Bad input from the user: reported as one line, exit status 2."""
 
 
+def _number(text: str) -> float:
+    """A number, or a ratio of two as physicists write an adiabatic index (``5/3``: the
+    double nearest 5/3, as Python's ``5 / 3``); ValueError otherwise."""
+    top, slash, bottom = text.partition("/")
+    if not slash:
+        return float(text)
+    q = float(bottom)
+    if q == 0:
+        raise ValueError("division by zero")
+    return float(top) / q
+
+
 def parse_floats(text: str, name: str, count: int | None = None) -> list[float]:
-    """Parse ``"1,0,1"`` into finite floats; ``count`` fixes how many are required."""
+    """Parse ``"1,0,1"`` into finite floats (each may be a ratio, ``5/3``); ``count`` fixes
+    how many are required."""
     what = "a number" if count == 1 else "comma-separated numbers"
     try:
-        values = [float(v) for v in str(text).split(",") if v.strip() != ""]
+        values = [_number(v) for v in str(text).split(",") if v.strip() != ""]
     except ValueError:
         raise UsageError(f"{name}: expected {what}, got {text!r}") from None
     if count is not None and len(values) != count:
