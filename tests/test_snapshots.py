@@ -410,3 +410,22 @@ def test_pysph_pressures_are_reported_not_judged_by_default(capsys):
     assert main(["check", str(path), "--problem", "sod_vs_pysph", "--json"]) == 0
     item = json.loads(capsys.readouterr().out)["consistency"]["P=(gamma-1)rho u"]
     assert item["passed"] is None and item["max_relative_deviation"] > 1e-3  # p of the previous evaluation
+
+
+@pytest.mark.parametrize("stored, expected", [(np.float64(1.4), 1.4), (np.float32(5 / 3), 5 / 3), (np.float64(2.0), 2.0)])
+def test_gadget4_config_gamma_is_the_files_adiabatic_index(tmp_path, stored, expected):
+    """GADGET-4 and AREPO write their compile-time options (GAMMA among them, when set) as
+    attributes of a Config group; the index is read from there, not taken from the problem."""
+    x, u, rho, p, e, m = exact_sod_particles()
+    f = tmp_path / "gadget4.hdf5"
+    write_gadget(f, x, u, m, rho, e, 0.01 * np.ones_like(x), 0.2, 1.0)
+    with h5py.File(f, "a") as h:
+        h.create_group("Config").attrs["GAMMA"] = stored
+    assert read_snapshot(f).gamma == expected
+    with h5py.File(f, "a") as h:
+        h["Config"].attrs["GAMMA"] = 1.0
+    with pytest.raises(SnapshotError, match="Config 'GAMMA'"):
+        read_snapshot(f)
+    with h5py.File(f, "a") as h:
+        del h["Config"].attrs["GAMMA"]
+    assert read_snapshot(f).gamma is None  # no GAMMA: the problem's default, said as such

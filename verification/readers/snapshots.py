@@ -9,7 +9,9 @@ Formats (read from their public documentation and real files, see ``formats.md``
   lengths are converted to our support radius: SWIFT's ``h`` times ``HydroScheme/Kernel
   gamma``; GADGET's and GIZMO's are support radii already. SWIFT's unit metadata
   (``Units`` group, per-dataset ``Conversion factor to CGS``) are kept in ``units``;
-  values stay in the file's internal units. Our own snapshots use this layout too. A
+  values stay in the file's internal units. The adiabatic index is SWIFT's
+  ``HydroScheme/Adiabatic index``, or GADGET-4's and AREPO's ``Config/GAMMA`` (their
+  compile-time options, written only when set). Our own snapshots use this layout too. A
   snapshot written in pieces (``NumFilesPerSnapshot`` > 1: GADGET-4's and SWIFT's
   ``NAME.K.hdf5``) is read whole from any of its pieces, which must lie side by side;
   SWIFT's ``Virtual`` file, whose datasets span the pieces, is read as one file.
@@ -486,6 +488,10 @@ def _read_hdf5(p, mass, h_factor):
                     _fail(p, f"HydroScheme 'Kernel gamma' is {factor}: it must be a positive number")
             kf = hs.get("Kernel function")
             kernel = kf.decode() if isinstance(kf, bytes) else (str(kf) if kf is not None else None)
+        elif "Config" in f and "GAMMA" in f["Config"].attrs:  # GADGET-4's and AREPO's compile-time options
+            gamma = _exact_fraction(f["Config"].attrs["GAMMA"], p, "Config 'GAMMA'")
+            if not (np.isfinite(gamma) and gamma > 1.0):
+                _fail(p, f"Config 'GAMMA' is {gamma}: it must be a number above 1")
         if h_factor is not None:
             factor = float(h_factor)
         dim = _dimension(p, hd["Dimension"], x) if "Dimension" in hd else _infer_dim(x)
