@@ -286,3 +286,18 @@ def test_assert_same_catches_what_the_committed_reports_must_not_change():
                   {**row, "orders": {"rho": {"order": 0.95, "local": [0.93]}}}):
         with pytest.raises(AssertionError):
             assert_same(row, other)
+
+
+def test_a_file_that_is_no_blast_is_said_to_be_none_when_judged_as_one(tmp_path):
+    """SWIFT's Sod tube judged as a Sedov blast: its ambient pressure is a third of the
+    exact shock's, which the pressureless solution assumes is none; a real blast's is not."""
+    from reference import runner, scenes
+    from verification.readers.snapshots import read_snapshot
+
+    tube = check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "sedov")
+    said = [n for n in tube.summary["notes"] if "post-shock pressure" in n]
+    assert len(said) == 1 and "does not describe this flow" in said[0], tube.summary["notes"]
+    sc = scenes.get_scene("sedov", dim=1, n=200, energy=0.5, rho0=0.7, p0=1e-5, t_end=0.05)
+    runner.run_scene(sc, runner.make_config(sc), out_dir=tmp_path, snapshots=1)
+    blast = check_snapshot(read_snapshot(sorted(tmp_path.glob("snapshot_*.hdf5"))[-1]), "sedov")
+    assert not [n for n in blast.summary["notes"] if "post-shock pressure" in n], blast.summary["notes"]

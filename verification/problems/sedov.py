@@ -21,7 +21,10 @@ the outermost tenth), the blast energy (the run's total energy, which the code
 conserves, less the ambient thermal energy; halved in 1-D for the half-space
 convention) and the centre (the excess-energy-weighted mean position, a circular mean
 in a periodic box). SWIFT's SedovBlast examples put E = 1 in the whole box: read from the
-file, a 1-D run is compared with E = 0.5, as Kamm & Timmes count it.
+file, a 1-D run is compared with E = 0.5, as Kamm & Timmes count it. The solution has
+no counter-pressure: where the file's ambient pressure exceeds 1% of the exact shock's
+post-shock pressure ``2 rho0 Rdot^2 / (gamma + 1)``, a note says that it does not describe
+the flow (a shock tube judged as a blast, say).
 """
 from __future__ import annotations
 
@@ -32,6 +35,9 @@ from verification.checks.verdict import Band, Check, fit_order
 from verification.problems.base import Problem, given_vector, parameter, register
 from verification.problems.shared import CONFIGS, SHOCK
 
+# the ambient pressure, as a fraction of the exact post-shock pressure, above which a
+# comparison with the pressureless solution says it does not apply
+COUNTER_PRESSURE = 0.01
 LEAPFROG = Band(1.7, 2.5, ("energy",), "kick-drift-kick leapfrog: energy error O(dt^2)")
 
 
@@ -114,8 +120,17 @@ class SedovFamily(Problem):
         sol = sedov.solve(gamma=gamma, nu=snap.dim, energy=float(params["energy"]), rho0=float(params["rho0"]))
         R = float(sol.shock_radius(t))
         rmax = 0.45 * float(np.min(snap.box)) if snap.box is not None else 1.2 * R
-        return radial_comparison(snap, params["centre"], lambda r: sol.profile(r, t), rmax, region, "v_r",
-                                  {"shock_radius": R})
+        info = {"shock_radius": R}
+        # the exact solution has no counter-pressure: it describes a blast only while the
+        # ambient pressure is a small part of the strong shock's, 2 rho0 Rdot^2 / (gamma + 1)
+        # with Rdot = 2 R / ((nu + 2) t)
+        p_shock = 2.0 * float(params["rho0"]) * (2.0 * R / ((snap.dim + 2) * t)) ** 2 / (gamma + 1.0)
+        ratio = float(params["p0"]) / p_shock if t > 0 and p_shock > 0 else 0.0
+        if ratio > COUNTER_PRESSURE:
+            info["notes"] = [f"the ambient pressure ({float(params['p0']):.4g}) is {ratio:.1%} of the exact "
+                             f"shock's post-shock pressure ({p_shock:.4g}): the Sedov-Taylor solution assumes "
+                             "none and does not describe this flow (is this a blast?)"]
+        return radial_comparison(snap, params["centre"], lambda r: sol.profile(r, t), rmax, region, "v_r", info)
 
     def snapshot_measures(self, snap, result, params):
         from verification.checks.errors import shock_position
