@@ -230,7 +230,9 @@ if _nb is not None:
     # into one set of sums; the threaded one (``threads`` > 1) gives each of ``threads``
     # equal slices of the list its own set and adds them in a fixed order, so a run is
     # the same bit for bit at the same thread count and equal to the serial sums to
-    # round-off (the additions are grouped differently).
+    # round-off (the additions are grouped differently). Each loop writes the kernel choice
+    # out (M4, else the table): an inlined helper taking the table's arrays made numba count
+    # references to them at every pair, and the loops ran up to 4x slower (2026-12-20).
 
     @_jit
     def _density_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, part, nu, gather, m4, b, n, coef, acc):

@@ -124,10 +124,10 @@ class SedovFamily(Problem):
         # the exact solution has no counter-pressure: it describes a blast only while the
         # ambient pressure is a small part of the strong shock's, 2 rho0 Rdot^2 / (gamma + 1)
         # with Rdot = 2 R / ((nu + 2) t)
+        p0 = float(params["p0"])
         p_shock = 2.0 * float(params["rho0"]) * (2.0 * R / ((snap.dim + 2) * t)) ** 2 / (gamma + 1.0)
-        ratio = float(params["p0"]) / p_shock if t > 0 and p_shock > 0 else 0.0
-        if ratio > COUNTER_PRESSURE:
-            info["notes"] = [f"the ambient pressure ({float(params['p0']):.4g}) is {ratio:.1%} of the exact "
+        if p_shock > 0 and p0 > COUNTER_PRESSURE * p_shock:
+            info["notes"] = [f"the ambient pressure ({p0:.4g}) is {p0 / p_shock:.1%} of the exact "
                              f"shock's post-shock pressure ({p_shock:.4g}): the Sedov-Taylor solution assumes "
                              "none and does not describe this flow (is this a blast?)"]
         return radial_comparison(snap, params["centre"], lambda r: sol.profile(r, t), rmax, region, "v_r", info)

@@ -293,6 +293,14 @@ def _exact_fraction(value, path, what) -> float:
     return v
 
 
+def _adiabatic_index(value, path, what) -> float:
+    """A file's adiabatic index (:func:`_exact_fraction`), refused unless a number above 1."""
+    gamma = _exact_fraction(value, path, what)
+    if not (np.isfinite(gamma) and gamma > 1.0):
+        _fail(path, f"{what} is {gamma}: it must be a number above 1")
+    return gamma
+
+
 def _coordinates(p, name, a, n=None):
     """A per-particle vector dataset as an (N, k) float array: a 0-d (scalar) dataset, or one
     whose row count differs from the coordinates', is a bad file, not something to reshape."""
@@ -479,9 +487,7 @@ def _read_hdf5(p, mass, h_factor):
         gamma = None
         if hs is not None:
             if "Adiabatic index" in hs:
-                gamma = _exact_fraction(hs["Adiabatic index"], p, "HydroScheme 'Adiabatic index'")
-                if not (np.isfinite(gamma) and gamma > 1.0):
-                    _fail(p, f"HydroScheme 'Adiabatic index' is {gamma}: it must be a number above 1")
+                gamma = _adiabatic_index(hs["Adiabatic index"], p, "HydroScheme 'Adiabatic index'")
             if "Kernel gamma" in hs:
                 factor = float(_scalar(hs["Kernel gamma"], p, "HydroScheme 'Kernel gamma'"))
                 if not (np.isfinite(factor) and factor > 0):
@@ -489,9 +495,7 @@ def _read_hdf5(p, mass, h_factor):
             kf = hs.get("Kernel function")
             kernel = kf.decode() if isinstance(kf, bytes) else (str(kf) if kf is not None else None)
         elif "Config" in f and "GAMMA" in f["Config"].attrs:  # GADGET-4's and AREPO's compile-time options
-            gamma = _exact_fraction(f["Config"].attrs["GAMMA"], p, "Config 'GAMMA'")
-            if not (np.isfinite(gamma) and gamma > 1.0):
-                _fail(p, f"Config 'GAMMA' is {gamma}: it must be a number above 1")
+            gamma = _adiabatic_index(f["Config"].attrs["GAMMA"], p, "Config 'GAMMA'")
         if h_factor is not None:
             factor = float(h_factor)
         dim = _dimension(p, hd["Dimension"], x) if "Dimension" in hd else _infer_dim(x)
