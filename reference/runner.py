@@ -36,8 +36,11 @@ def default_timesteps(scene) -> str:
     return "individual" if scene.name == "sedov" else "global"
 
 
+DEFAULT_CFL = 0.25  # dt = cfl h / v_sig, h the kernel's support radius
+
+
 def make_config(scene, *, kernel="cubic", viscosity: str | None = None, form="monaghan97",
-                formulation="entropy", cfl=0.25, eta=None, timesteps="global", cd_speed="cd2010", **kw) -> Config:
+                formulation="entropy", cfl=DEFAULT_CFL, eta=None, timesteps="global", cd_speed="cd2010", **kw) -> Config:
     """A :class:`Config` for ``scene``. ``viscosity`` is a switch name (``none``,
     ``balsara``, ``morris_monaghan``, ``cullen_dehnen``), ``off`` for no viscosity
     stage, or None for the scene's default (a constant-alpha viscosity where the scene

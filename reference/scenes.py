@@ -564,13 +564,16 @@ class Square(Scene):
     masses: the square's lattice is ``sqrt(rho_in)`` times finer (``rho_in`` 4: twice),
     ``n`` counting the outer gas per unit length. The exact solution is the initial state
     carried with the flow: any pressure blip at the contact and any rounding of the
-    square are the method's errors (standard SPH's spurious surface tension)."""
+    square are the method's errors (standard SPH's spurious surface tension).
+    ``offset`` translates the whole set-up by ``(offset, offset)`` in the periodic box: a
+    symmetry, so a translated run differs from the untranslated one by round-off alone."""
 
     n: int = 32
     rho_in: float = 4.0
     p0: float = 2.5
     gamma: float = 5.0 / 3.0
     velocity: float = 0.0
+    offset: float = 0.0
     t_end: float = 2.0
     dim: int = 2
     shocks = False
@@ -591,16 +594,18 @@ class Square(Scene):
 
     def inside(self, x, t):
         """Whether points are inside the square carried to time ``t`` (periodic)."""
-        shift = np.mod(np.asarray(x, float) - self.velocity * t, 1.0)
+        shift = np.mod(np.asarray(x, float) - self.velocity * t - self.offset, 1.0)
         return np.all((shift >= 0.25) & (shift < 0.75), axis=1)
 
     def initial_conditions(self):
         dom = Domain((0.0, 0.0), (1.0, 1.0), ("periodic", "periodic"))
         outer = _lattice([self.n] * 2, dom.lower, dom.upper)
-        outer = outer[~self.inside(outer, 0.0)]
+        outer = outer[~np.all((outer >= 0.25) & (outer < 0.75), axis=1)]
         side = math.isqrt(self.n_inner)
         inner = _lattice([side] * 2, (0.25, 0.25), (0.75, 0.75))
         x = np.concatenate([inner, outer])
+        if self.offset:
+            x = np.mod(x + self.offset, 1.0)
         N = x.shape[0]
         m = np.full(N, 1.0 / self.n**2)
         rho = np.where(self.inside(x, 0.0), self.rho_in, 1.0)
@@ -615,7 +620,7 @@ class Square(Scene):
         """Along x through the square's centre line is not a profile: the comparison is of
         every particle with the carried initial state (density by inside/outside)."""
         inside = self.inside(x, t)
-        s = np.mod(x[:, 0] - self.velocity * t, 1.0)
+        s = np.mod(x[:, 0] - self.velocity * t - self.offset, 1.0)
         rho = np.where(inside, self.rho_in, 1.0)
         return Comparison(s, v[:, 0] - self.velocity, rho, np.zeros(x.shape[0]), np.full(x.shape[0], self.p0),
                           np.ones(x.shape[0], bool), "x (comoving)", "v_x - v_square")

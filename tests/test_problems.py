@@ -288,16 +288,72 @@ def test_assert_same_catches_what_the_committed_reports_must_not_change():
             assert_same(row, other)
 
 
-def test_a_file_that_is_no_blast_is_said_to_be_none_when_judged_as_one(tmp_path):
+def test_a_file_that_is_no_blast_is_refused_when_judged_as_one(tmp_path):
     """SWIFT's Sod tube judged as a Sedov blast: its ambient pressure is a third of the
-    exact shock's, which the pressureless solution assumes is none; a real blast's is not."""
+    exact shock's, which the pressureless solution assumes is none, so it is refused, not
+    judged; a real blast's is not even noted."""
     from reference import runner, scenes
     from verification.readers.snapshots import read_snapshot
 
-    tube = check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "sedov")
-    said = [n for n in tube.summary["notes"] if "post-shock pressure" in n]
-    assert len(said) == 1 and "does not describe this flow" in said[0], tube.summary["notes"]
+    with pytest.raises(ValueError, match=r"not a sedov set-up.*31% of the exact shock's post-shock pressure"):
+        check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "sedov")
     sc = scenes.get_scene("sedov", dim=1, n=200, energy=0.5, rho0=0.7, p0=1e-5, t_end=0.05)
     runner.run_scene(sc, runner.make_config(sc), out_dir=tmp_path, snapshots=1)
     blast = check_snapshot(read_snapshot(sorted(tmp_path.glob("snapshot_*.hdf5"))[-1]), "sedov")
     assert not [n for n in blast.summary["notes"] if "post-shock pressure" in n], blast.summary["notes"]
+
+
+# -- a file that is not the problem's set-up is refused, not judged ----------------------------
+def _uniform(n, dim, v=None, rho=1.0, p=0.6, t=0.5):
+    x = _lattice(n, dim)
+    N = x.shape[0]
+    vel = np.zeros((N, dim)) if v is None else v(x)
+    return _snapshot(x, vel, np.full(N, rho / N), np.full(N, rho), np.full(N, p), dim=dim, box=[1.0] * dim, t=t)
+
+
+def test_a_still_box_is_no_sound_wave_and_a_wave_is_one():
+    with pytest.raises(ValueError, match="not a soundwave set-up.*no wave"):
+        check_snapshot(_uniform(64, 1), "soundwave")
+    c = np.sqrt(5 / 3 * 0.6)
+    wave = _uniform(64, 1, v=lambda x: 1e-4 * c * np.sin(2 * np.pi * x[:, :1]))
+    assert check_snapshot(wave, "soundwave").summary["l1_u"] >= 0
+
+
+def test_a_tube_without_a_jump_is_no_shock_tube():
+    x = (np.arange(400) + 0.5) / 200.0
+    snap = _snapshot(x, np.zeros(400), np.full(400, 1 / 200), np.ones(400), np.ones(400), dim=1, box=[2.0], t=0.2,
+                     gamma=1.4)
+    with pytest.raises(ValueError, match="not a sod set-up.*same"):
+        check_snapshot(snap, "sod")
+
+
+def test_a_vortex_turning_the_wrong_way_or_flowing_out_is_no_gresho_vortex():
+    from analytic import gresho
+
+    def vortex(sign):
+        def v(x):
+            d = x - 0.5
+            r = np.hypot(*d.T)
+            vphi = gresho.solve().profile(r)[1]
+            return sign * vphi[:, None] * np.stack([-d[:, 1], d[:, 0]], axis=1) / np.maximum(r, 1e-12)[:, None]
+        return v
+
+    assert check_snapshot(_uniform(32, 2, v=vortex(+1.0), p=5.0), "gresho").summary["l1_u"] >= 0
+    with pytest.raises(ValueError, match="not a gresho set-up.*anticlockwise"):
+        check_snapshot(_uniform(32, 2, v=vortex(-1.0), p=5.0), "gresho")
+
+
+def test_gas_flowing_out_is_no_noh_inflow():
+    x = _lattice(40, 2, 2.0) - 1.0
+    r = np.hypot(*x.T)
+    x, r = x[(r < 0.95) & (r > 0)], r[(r < 0.95) & (r > 0)]
+    v = x / r[:, None]  # outward at speed 1, cold
+    snap = _snapshot(x, v, np.full(len(r), (2 / 40) ** 2), np.ones(len(r)), np.full(len(r), 1e-6), dim=2, box=None,
+                     t=0.1)
+    with pytest.raises(ValueError, match="not a noh set-up"):
+        check_snapshot(snap, "noh")
+
+
+def test_a_box_without_a_dense_square_is_no_square_test():
+    with pytest.raises(ValueError, match="not a square set-up.*not denser"):
+        check_snapshot(_uniform(32, 2, p=2.5, t=0.0), "square")

@@ -26,10 +26,11 @@ PYSPH = DATA / "pysph" / "sod_shocktube_adke_720.npz"
 
 
 def fake_runs(problem, orders, ns=(100, 200, 400), c=1.0, momentum=1e-16, **extra):
-    """Runs whose L1 errors fall exactly at the given orders (rho, u, p)."""
+    """Runs whose L1 errors (and a sound wave's mode errors, which it is judged on) fall
+    exactly at the given orders (rho, u, p)."""
     runs = []
     for n in ns:
-        err = {f"l1_{q}": c * n ** -o for q, o in zip(("rho", "u", "p"), orders)}
+        err = {f"{kind}_{q}": c * n ** -o for q, o in zip(("rho", "u", "p"), orders) for kind in ("l1", "wave")}
         err.update(extra.get("errors", {}))
         runs.append({"problem": problem, "label": "default", "resolution": float(n), "n": n,
                      "errors": err, "conservation": {"momentum": momentum, "energy": 1e-5, "angular_momentum": 0.0},

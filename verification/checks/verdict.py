@@ -8,6 +8,18 @@ is accepted within ``min(2 se, 0.2)`` of its band (``se`` its standard error fro
 residuals; none with two resolutions), so a noisy three-point fit is judged at two
 standard errors but never more loosely than 0.2. Which band a problem expects, and why,
 is declared by that problem's module in :mod:`verification.problems`.
+
+An order below its band fails: the code converges more slowly than the physics allows.
+An order above it is its own verdict, ``above band``: a ladder still short of its
+asymptotic range, or errors of opposite sign cancelling, converges faster than the
+method's order for a while (Roache 1998, section 5.9), which is no defect of the code; a
+finer rung settles it, and only ``--strict`` fails it. A check that cannot decide
+(the signal sits at the code's arithmetic precision) is ``inconclusive``, with the
+numbers.
+
+The statuses of a check, from the worst: ``fail``, ``inconclusive``, ``not asymptotic``,
+``above band``, ``pass``; a row takes its worst check's. ``strict`` statuses
+(:data:`STRICT_FAILS`) fail a suite run with ``--strict``.
 """
 from __future__ import annotations
 
@@ -16,9 +28,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-__all__ = ["ORDER_SLACK", "fit_order", "local_orders", "Band", "Check", "RowVerdict", "combine"]
+__all__ = ["ORDER_SLACK", "STATUSES", "STRICT_FAILS", "fit_order", "local_orders", "Band", "Check", "RowVerdict",
+           "combine", "row_fails"]
 
 ORDER_SLACK = 0.2        # the most an order may lie outside its band (2 se when smaller)
+STATUSES = ("fail", "inconclusive", "not asymptotic", "above band", "pass")  # worst first
+STRICT_FAILS = ("inconclusive", "above band")  # what fails a run with --strict besides "fail"
 
 
 def fit_order(n, err):
@@ -64,35 +79,59 @@ class Band:
     source: str = ""
 
     def accepts(self, order, se) -> bool:
+        return self.status(order, se) == "pass"
+
+    def status(self, order, se) -> str:
+        """``pass`` inside the band (within ``min(2 se, 0.2)``), ``above band`` above it,
+        ``fail`` below it."""
         slack = 0.0 if se is None else min(2.0 * se, ORDER_SLACK)
-        return self.lo - slack <= order <= self.hi + slack
+        if order < self.lo - slack:
+            return "fail"
+        return "above band" if order > self.hi + slack else "pass"
 
 
 @dataclass
 class Check:
     name: str
-    status: str           # "pass", "fail" or "not asymptotic"
+    status: str           # one of STATUSES
     message: str
     value: float | None = None
+    cause: str | None = None  # why it is not a pass, where known: a code's property (cited) or a measured reason
 
 
 def combine(checks) -> str:
-    """A row's verdict from its checks: any failure fails it, else any "not asymptotic"."""
+    """A row's verdict from its checks: the worst of their statuses (:data:`STATUSES`)."""
     statuses = {c.status for c in checks}
-    return "fail" if "fail" in statuses else ("not asymptotic" if "not asymptotic" in statuses else "pass")
+    return next((s for s in STATUSES if s in statuses), "pass")
+
+
+def row_fails(verdict: str, strict: bool = False) -> bool:
+    """Whether a row's verdict fails a run (``strict``: also inconclusive and above band)."""
+    return verdict == "fail" or (strict and verdict in STRICT_FAILS)
 
 
 @dataclass
 class RowVerdict:
     problem: str
     label: str
-    verdict: str          # "pass", "fail" or "not asymptotic"
+    verdict: str          # one of STATUSES
     checks: list = field(default_factory=list)
     orders: dict = field(default_factory=dict)
+    stated_cause: str | None = None  # a code's own property that explains the row (its code file's [causes])
 
     def failures(self):
         return [c for c in self.checks if c.status == "fail"]
 
+    @property
+    def cause(self) -> str | None:
+        """Why the row is not a pass: the causes of its worst checks (joined), or None."""
+        if self.verdict == "pass":
+            return None
+        worst = [c for c in self.checks if c.status == self.verdict]
+        causes = list(dict.fromkeys([self.stated_cause] + [c.cause for c in worst]))
+        causes = [c for c in causes if c]
+        return "; ".join(causes) if causes else None
+
     def as_dict(self):
-        return {"problem": self.problem, "label": self.label, "verdict": self.verdict, "orders": self.orders,
-                "checks": [c.__dict__ for c in self.checks]}
+        return {"problem": self.problem, "label": self.label, "verdict": self.verdict, "cause": self.cause,
+                "orders": self.orders, "checks": [c.__dict__ for c in self.checks]}

@@ -13,11 +13,24 @@ A code description is a small TOML file (read with :mod:`tomllib`; templates fil
     ic_file = "ics.hdf5"
     snapshots = "output_*.hdf5"       # a glob in the work directory, in time order by name
     gamma = 1.6666667                 # optional: the adiabatic index the build fixes
+    precision = "single"              # optional: the precision the code computes in (else
+                                      # inferred from its snapshots' dtypes)
+    cfl = 0.1                         # optional: the code's own CFL factor for the reference's
+                                      # default 0.25; $cfl is then scaled from it
     threads = 1
     timeout = 600                     # seconds per run in the quick tier
     timeout_full = 3600               # in the full tier (default: six times timeout)
     params_file = "params.yml"        # optional: written from params_template
     params_template = '''...$ic_file ... $t_end ... $delta_time ...'''
+
+    [placeholders]                    # optional: the file's own $names, with their values
+    eta = "1.2348"
+    [variants.eta15]                  # optional: a rerun of some problems with placeholders changed,
+    problems = ["soundwave2d"]        # a row of its own ("eta15@NAME"), to demonstrate a cause
+    placeholders = { eta = "1.5" }
+    note = "resolution_eta 1.5"
+    [causes]                          # optional: why a row of the code is not a pass, with its
+    "soundwave2d/default" = "..."     # citation and the variant that shows it ("problem/label")
 
     [executable]                      # per dimension (SWIFT fixes it at build time);
     1 = "$SWIFT_DIR/swift-1d/swift"   # environment variables are expanded
@@ -36,7 +49,8 @@ problem's runs (Phantom's Sedov set-up has its own files).
 
 Placeholders: ``executable``, ``executable_dir`` (its folder), ``n`` (the run's resolution), ``ic_file``, ``t_end``, ``delta_time`` (between outputs),
 ``output_count``, ``gamma``, ``dim``, ``box`` (lengths, space-separated), ``box_x``,
-``periodic`` (1 or 0), ``cfl``, ``threads``, ``basename`` (``output``), ``workdir``,
+``periodic`` (1 or 0), ``cfl`` (the code file's ``cfl`` times the run's CFL factor over the
+reference's default, or the run's own factor where the file gives none), ``threads``, ``basename`` (``output``), ``workdir``,
 ``python`` (this interpreter). A run that crashes, times out, writes no snapshot, an
 unreadable one or one at the wrong time raises :class:`ExternalRunError` with one line
 naming the work directory and the code's last stderr line.
@@ -56,7 +70,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["CodeDescription", "ExternalRunError", "load_code", "run_code", "code_tag"]
+__all__ = ["CodeDescription", "ExternalRunError", "load_code", "run_code", "code_tag", "takes_cfl"]
 
 
 class ExternalRunError(RuntimeError):
@@ -76,6 +90,8 @@ class CodeDescription:
     params_file: str = ""
     params_template: str = ""
     gamma: float | None = None
+    precision: str | None = None      # "single" or "double": what the code computes in (None: inferred)
+    cfl: float | None = None          # the code's CFL factor for the reference's default one
     threads: int = 1
     timeout: float = 600.0
     timeout_full: float | None = None
@@ -83,7 +99,18 @@ class CodeDescription:
     setup: str = "ic"                 # "ic": ours, written in ic_format; "own": the code's set-up
     resolutions: dict = field(default_factory=dict)  # setup = "own": problem -> resolutions
     problem: dict = field(default_factory=dict)      # problem -> the keys its runs override
+    placeholders: dict = field(default_factory=dict)  # the file's own $names -> values
+    variants: dict = field(default_factory=dict)      # name -> {problems, placeholders, note}
+    causes: dict = field(default_factory=dict)        # "problem/label" -> why that row is not a pass
     text: str = ""
+
+    def for_variant(self, name) -> "CodeDescription":
+        """The description as a variant's runs use it (its placeholders applied)."""
+        from dataclasses import replace
+
+        if not name:
+            return self
+        return replace(self, placeholders={**self.placeholders, **self.variants[name].get("placeholders", {})})
 
     def for_problem(self, name) -> "CodeDescription":
         """The description as it runs ``name`` (its ``[problem.NAME]`` table applied)."""
@@ -115,9 +142,10 @@ class CodeDescription:
 
 
 _KEYS = {"name": str, "command": str, "ic_format": str, "ic_file": str, "snapshots": str, "prepare": str,
-         "params_file": str, "params_template": str, "gamma": float, "threads": int, "timeout": float,
+         "params_file": str, "params_template": str, "gamma": float, "precision": str, "cfl": float,
+         "threads": int, "timeout": float,
          "timeout_full": float, "executable": (dict, str), "env": dict, "setup": str, "resolutions": dict,
-         "problem": dict}
+         "problem": dict, "placeholders": dict, "variants": dict, "causes": dict}
 # what a [problem.NAME] table may override
 _PER_PROBLEM = ("command", "prepare", "params_file", "params_template", "snapshots", "gamma", "threads", "timeout",
                 "timeout_full")
@@ -166,7 +194,7 @@ def load_code(path) -> CodeDescription:
                 raise ValueError(f"--code {path}: [problem.{name}] '{key}' has the wrong type ({type(val).__name__})")
             if isinstance(val, str):
                 try:
-                    string.Template(val).substitute(_placeholders_probe())
+                    string.Template(val).substitute(_placeholders_probe(doc.get("placeholders")))
                 except (KeyError, ValueError) as exc:
                     raise ValueError(f"--code {path}: [problem.{name}] '{key}' uses an unknown or malformed "
                                      f"placeholder ({exc})") from None
@@ -174,6 +202,10 @@ def load_code(path) -> CodeDescription:
     exe = {"all": exe} if isinstance(exe, str) else {str(k): v for k, v in exe.items()}
     if doc.get("ic_format", "swift") not in FORMATS:
         raise ValueError(f"--code {path}: ic_format must be one of {', '.join(FORMATS)}")
+    if doc.get("precision", "double") not in ("single", "double"):
+        raise ValueError(f"--code {path}: precision must be 'single' or 'double' (what the code computes in)")
+    if "cfl" in doc and isinstance(doc["cfl"], (int, float)) and not 0 < doc["cfl"] < 10:
+        raise ValueError(f"--code {path}: 'cfl' must be the code's CFL factor, in (0, 10)")
     if doc.get("setup", "ic") not in ("ic", "own"):
         raise ValueError(f"--code {path}: setup must be 'ic' (ours, written for the code) or 'own' (the code's)")
     if doc.get("setup") == "own":
@@ -198,17 +230,60 @@ def load_code(path) -> CodeDescription:
                 raise ValueError(f"--code {path}: {where}'{key}' must be positive")
         if "gamma" in table and isinstance(table["gamma"], (int, float)) and not 1 < table["gamma"] < 1e6:
             raise ValueError(f"--code {path}: {where}'gamma' must be an adiabatic index above 1")
+    _check_extras(path, doc)
     try:
         for tmpl in (doc["command"], doc.get("prepare", ""), doc.get("params_template", "")):
-            string.Template(tmpl).substitute(_placeholders_probe())
+            string.Template(tmpl).substitute(_placeholders_probe(doc.get("placeholders")))
     except (KeyError, ValueError) as exc:
         raise ValueError(f"--code {path}: a template uses an unknown or malformed placeholder ({exc})") from None
     return CodeDescription(path=str(p.resolve()), executables=exe, text=text, **doc)
 
 
-def _placeholders_probe():
-    return {k: "x" for k in ("executable", "executable_dir", "n", "ic_file", "t_end", "delta_time", "output_count", "gamma", "dim", "box",
-                             "box_x", "periodic", "cfl", "threads", "basename", "workdir", "python")}
+def _check_extras(path, doc):
+    """The file's own placeholders, its variants and its causes, checked (ValueError, one line)."""
+    from verification import problems
+
+    own = doc.get("placeholders") or {}
+    builtin = set(_placeholders_probe())
+    for k, v in own.items():
+        if k in builtin or not k.isidentifier():
+            raise ValueError(f"--code {path}: [placeholders] {k!r} " + ("is a built-in placeholder" if k in builtin
+                                                                       else "is not a name"))
+        if not isinstance(v, (str, int, float)) or isinstance(v, bool):
+            raise ValueError(f"--code {path}: [placeholders] {k} must be a string or a number")
+    doc["placeholders"] = {k: str(v) for k, v in own.items()}
+    for name, var in (doc.get("variants") or {}).items():
+        if not isinstance(var, dict) or not name.isidentifier() or name == "default":
+            raise ValueError(f"--code {path}: [variants.{name}] must be a table named like a configuration")
+        bad = sorted(set(var) - {"problems", "placeholders", "note"})
+        if bad:
+            raise ValueError(f"--code {path}: [variants.{name}] cannot set {', '.join(bad)}; it may set problems, "
+                             "placeholders, note")
+        names = var.get("problems")
+        if not (isinstance(names, list) and names and all(isinstance(n, str) and n in problems.REGISTRY
+                                                          for n in names)):
+            raise ValueError(f"--code {path}: [variants.{name}] problems must list registered problems")
+        sets = var.get("placeholders") or {}
+        unknown = sorted(set(sets) - set(own))
+        if unknown or not isinstance(sets, dict):
+            raise ValueError(f"--code {path}: [variants.{name}] sets placeholders the file does not declare: "
+                             f"{', '.join(unknown)}")
+        var["placeholders"] = {k: str(v) for k, v in sets.items()}
+    for key, text in (doc.get("causes") or {}).items():
+        prob = key.partition("/")[0]
+        if prob not in problems.REGISTRY or not isinstance(text, str) or not text.strip():
+            raise ValueError(f"--code {path}: [causes] {key!r} must name a registered problem (problem/label) and "
+                             "say why in text")
+
+
+def _placeholders_probe(own=None):
+    return {**{k: "x" for k in (own or {})}, **{k: "x" for k in ("executable", "executable_dir", "n", "ic_file", "t_end", "delta_time", "output_count", "gamma", "dim", "box",
+                             "box_x", "periodic", "cfl", "threads", "basename", "workdir", "python")}}
+
+
+def takes_cfl(code: CodeDescription) -> bool:
+    """Whether the code's templates take the CFL factor (so a time-step ladder can be run)."""
+    return "$cfl" in code.command + code.params_template + code.prepare
 
 
 def code_tag(code: CodeDescription, dims=(1, 2, 3)) -> str:
@@ -248,6 +323,7 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
     scene's frame) and the IC's parameters. A code with its own set-up is given the
     resolution ``n`` and the scene's end time and adiabatic index; its snapshots come back
     as the code wrote them (``meta`` then holds only what it was told)."""
+    from reference.runner import DEFAULT_CFL
     from reference.scenes import end_time
 
     from verification.codes.ic import write_ic
@@ -272,8 +348,10 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
               "ic_file": code.ic_file, "t_end": repr(t_end),
               "delta_time": repr(t_end / outputs), "output_count": str(outputs), "gamma": repr(meta["gamma"]),
               "dim": str(scene.dim), "box": " ".join(repr(b) for b in meta["box"]), "box_x": repr(meta["box"][0]),
-              "periodic": "1" if meta["periodic"] else "0", "cfl": repr(cfl), "threads": str(code.threads),
+              "periodic": "1" if meta["periodic"] else "0",
+              "cfl": repr(cfl if code.cfl is None else code.cfl * cfl / DEFAULT_CFL), "threads": str(code.threads),
               "basename": "output", "workdir": str(work), "python": sys.executable}
+    values = {**code.placeholders, **values}
     if code.params_file:
         (work / code.params_file).write_text(string.Template(code.params_template).substitute(values))
     env = {**os.environ, **{k: os.path.expandvars(str(v)) for k, v in code.env.items()}}

@@ -102,7 +102,7 @@ def run(args):
             sd = "" if o["se"] is None else f" ± {o['se']:.2f}"
             loc = ", ".join("-" if v is None else f"{v:.2f}" for v in o["local"])
             mark = "" if q not in quantities else ("  FAIL" if study.messages(q, "order")
-                                                  else "  pass")
+                                                  else "  " + (study.status or {}).get(q, "pass"))
             print(f"  order_{q} = {o['order']:.3f}{sd} (local {loc}){mark}")
         for m in study.messages():
             print(f"  FAIL: {m}")
@@ -110,7 +110,7 @@ def run(args):
             print(f"  note: {n}")
         if args.out:
             print(f"  report in {args.out}/index.md")
-        print(f"verdict: {'pass' if study.passed else 'FAIL'}")
+        print(f"verdict: {study.verdict if study.passed else 'FAIL'}")
     return 0 if study.passed else 1
 
 

@@ -7,6 +7,7 @@ import os
 import sys
 import time
 
+from verification.checks.verdict import STRICT_FAILS
 from verification.cli import UsageError, parse_integer, parse_number
 
 DEFAULT_OUT = os.path.join("runs", "suite-{tier}")
@@ -41,6 +42,9 @@ def add_parser(sub):
     p.add_argument("--timeout", default=None,
                    help="seconds an adapter's run may take before it fails and the others go on (default 600 in "
                         "the quick tier, 3600 in the full; a code file gives its own code's timeout)")
+    p.add_argument("--strict", action="store_true",
+                   help="also fail on rows that are 'above band' (faster than the method's order: pre-asymptotic) or "
+                        "'inconclusive' (a signal at the code's precision); by default only 'fail' fails")
     p.add_argument("--json", action="store_true", help="print results.json to stdout")
     p.add_argument("--no-progress", action="store_true")
     p.set_defaults(handler=run)
@@ -141,13 +145,15 @@ def run(args):
         results += runs
     comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
     doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
-                       adapter=args.adapter, baseline=comparisons)
+                       adapter=args.adapter, baseline=comparisons, strict=args.strict)
     if args.junit:
         cases = []
         for v in doc["verdicts"]:
-            fails = [c["message"] for c in v["checks"] if c["status"] == "fail"]
-            waits = [c["message"] for c in v["checks"] if c["status"] == "not asymptotic"]
+            bad = ("fail",) + (STRICT_FAILS if args.strict else ())
+            fails = [c["message"] for c in v["checks"] if c["status"] in bad]
+            waits = [c["message"] for c in v["checks"] if c["status"] in ("not asymptotic", "inconclusive")]
             body = "\n".join(f"{c['name']}: {c['status']}: {c['message']}" for c in v["checks"])
+            body += f"\ncause: {v['cause']}" if v.get("cause") else ""
             status = "fail" if fails else ("skip" if waits else "pass")
             cases.append(Case(f"{v['problem']}/{v['label']}", status, "; ".join(fails or waits[:1]), body))
         for c in comparisons or []:
@@ -163,8 +169,10 @@ def run(args):
             txt = f"order {order['order']:.2f}" if order.get("order") is not None else ""
             print(f"  {v['problem'] + '/' + v['label']:32s} {txt:12s} {v['verdict'].upper() if v['verdict'] == 'fail' else v['verdict']}")
             for c in v["checks"]:
-                if c["status"] == "fail":
+                if c["status"] in ("fail", "inconclusive", "above band"):
                     print(f"      {c['name']}: {c['message']}")
+            if v.get("cause"):
+                print(f"      cause: {v['cause']}")
         for c in comparisons or []:
             if c["status"] == "fail":
                 print(f"  REGRESSION {c['name']}: {c['message']}")

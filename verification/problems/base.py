@@ -29,15 +29,17 @@ from verification.checks.timesteps import LIMITER_BOUND
 from verification.checks.verdict import Band, Check, RowVerdict, combine, fit_order, local_orders
 
 __all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Problem", "REGISTRY", "register", "unregister", "parameter",
-           "given_vector", "finest_with",
-           "MOMENTUM_TOL", "INDIVIDUAL_MOMENTUM_TOL", "REST_TOL"]
+           "given_vector", "finest_with", "run_parameter",
+           "INTEGRATOR_BAND", "REST_TOL"]
 
 VERSION = 13  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list; 13: the grad-h factor predicted, the limiter watched)
 
-MOMENTUM_TOL = 1e-10     # round-off accumulated over up to ~1e4 steps
 # individual time steps: a pair's kicks act on its two particles at different times, so
-# momentum is conserved to the integrator's error (SWIFT's Sod drifts ~1e-6 here)
-INDIVIDUAL_MOMENTUM_TOL = 1e-5
+# momentum is conserved only to the integrator's error, which a second-order (kick-drift-
+# kick) integrator makes fall as dt^2; 1.6 allows for a ladder of three CFL factors, and
+# an order above 2 is no defect (the error can fall faster before its asymptotic range)
+INTEGRATOR_BAND = Band(1.6, 2.4, ("momentum",), "a second-order (leapfrog/KDK) integrator's global error falls as "
+                       "dt^2 (Hairer, Lubich & Wanner 2006; SWIFT, Gadget, Phantom all integrate so)")
 REST_TOL = 1e-12
 
 
@@ -49,10 +51,12 @@ class RunSpec:
     config: tuple = ()    # make_config keyword pairs
     label: str = "default"
     resolution: float = 0.0  # the ladder coordinate (n per unit length)
+    variant: str = ""     # an external code's variant (a code file's [variants.NAME]), or none
 
     def key(self, adapter: str | None = None) -> str:
         """Cache key: the spec (and the adapter's ``module:object``, when one runs it)."""
-        parts = [VERSION, self.scene, self.params, self.config] + ([adapter] if adapter else [])
+        parts = ([VERSION, self.scene, self.params, self.config] + ([adapter] if adapter else [])
+                 + ([self.variant] if self.variant else []))
         blob = json.dumps(parts, sort_keys=True, default=str)
         return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -140,6 +144,12 @@ class Problem:
         """The measures taken during a run (``ids``: the particles' ids when the state
         carries none, as an adapter's driver keeps the scene's order)."""
         return None
+
+    def for_code(self, params: dict, precision: str | None) -> dict:
+        """The scene parameters an external code computing in ``precision`` (``single``,
+        ``double`` or None: undeclared) runs: ``params``, or a set-up it can resolve (a
+        sound wave's amplitude above single-precision round-off)."""
+        return params
 
     def measures(self, scene, state, comparison, record: dict) -> dict:
         """Errors beyond the L1s, from the final state (``record``: the run's measures
@@ -263,38 +273,97 @@ class Problem:
                 reason = (f"{self.resolved} spans fewer than {self.min_supports:g} kernel support radii "
                           f"in all but {len(fit_runs)} run(s) ({spans})")
         for q in band.quantities:
-            pts = [(r["resolution"], self.value(r, q)) for r in fit_runs if self.value(r, q) is not None]
+            floors = {id(r): self.precision_floor(r, q) for r in fit_runs}
+            resolved = [r for r in fit_runs if floors[id(r)] is None]
+            pts = [(r["resolution"], self.value(r, q)) for r in resolved if self.value(r, q) is not None]
             n, err = [p[0] for p in pts], [p[1] for p in pts]
             order, se = fit_order(n, err) if len(pts) >= 2 else (None, None)
             orders[q] = {"order": order, "se": se, "local": local_orders(n, err), "resolutions": n,
                          "band": [band.lo, band.hi]}
+            at_floor = [f"n={r['resolution']:g}: {floors[id(r)]}" for r in fit_runs if floors[id(r)] is not None]
+            dropped = f"; left out at the precision floor: {'; '.join(at_floor)}" if at_floor else ""
             if reason is not None:
                 checks.append(Check(f"order_{q}", "not asymptotic", reason))
+            elif order is None and at_floor:
+                checks.append(Check(f"order_{q}", "inconclusive",
+                                    f"fewer than two runs above the precision floor ({'; '.join(at_floor)})",
+                                    cause="inconclusive: precision: the error is not resolved above the noise "
+                                          "the particles carry (the order checks give the numbers)"))
             elif order is None:
                 checks.append(Check(f"order_{q}", "fail", "fewer than two runs with a finite, positive error"))
             else:
                 sd = "" if se is None else f" ± {se:.2f}"
-                checks.append(Check(f"order_{q}", "pass" if band.accepts(order, se) else "fail",
-                                    f"order {order:.2f}{sd}, expected [{band.lo:g}, {band.hi:g}] ({band.source})",
-                                    order))
+                status = band.status(order, se)
+                cause = None
+                if status == "above band":
+                    finer = self.resolution_text(2 * max(n))
+                    cause = (f"above band: faster than the method's order over this ladder (pre-asymptotic, or "
+                             f"errors of opposite sign cancelling); a finer rung (n = {finer}) would settle it")
+                checks.append(Check(f"order_{q}", status,
+                                    f"order {order:.2f}{sd}, expected [{band.lo:g}, {band.hi:g}] ({band.source})"
+                                    + dropped, order, cause=cause))
         return orders
 
+    def precision_floor(self, run, q) -> str | None:
+        """Why run ``run``'s error in ``q`` sits at the code's precision floor (and is left
+        out of the fit), or None where it is resolved. Problems whose signal can approach
+        round-off (a small-amplitude wave) say so from their measures."""
+        return None
+
     def _conservation_checks(self, r) -> list:
+        """Momentum (and, in an open domain, angular momentum) within the round-off of the
+        code's arithmetic over its steps (:func:`verification.checks.precision.round_off_bound`).
+        With individual time steps a pair's two kicks act at different times, so no exact
+        law holds; a drift above round-off must then converge with the time step at the
+        integrator's order (:meth:`_momentum_in_dt`)."""
+        from verification.checks.precision import describe, round_off_bound, run_precision
+
         c, n, out = r.get("conservation", {}), f"n={r['resolution']:g}", []
+        prec, _ = run_precision(r)
+        steps, counted = (r["steps"], "steps") if r.get("steps") else (r.get("steps_estimate") or 1, "steps, estimated")
+        bound = max(round_off_bound(prec, steps), FILE_ROUND_OFF * float(r.get("file_precision") or 0.0))
+        why = f"round-off of {describe(r)} over {steps:.0f} {counted}: <= {bound:.1e}"
         if self.momentum and c.get("momentum") is not None:
             v = c["momentum"]
-            # individual time steps, the reference's or an external code's (SWIFT, Phantom, GADGET use them)
-            individual = (dict(map(tuple, r.get("spec", {}).get("config", ()))).get("timesteps") == "individual"
-                          or "code_file" in r)
-            tol, kind = ((INDIVIDUAL_MOMENTUM_TOL, "individual steps, integrator error") if individual
-                         else (MOMENTUM_TOL, "round-off"))
-            out.append(Check(f"momentum {n}", "pass" if v <= tol else "fail",
-                             f"momentum drift {v:.2e} ({kind}: <= {tol:.0e} of sum m(|v| + c))", v))
+            individual = _config(r).get("timesteps") == "individual" or "code_file" in r
+            if v <= bound or not individual:
+                out.append(Check(f"momentum {n}", "pass" if v <= bound else "fail",
+                                 f"momentum drift {v:.2e} of sum m(|v| + c) ({why})", v))
+            else:
+                out.append(self._momentum_in_dt(r, n, v, why))
         if self.angular_momentum and c.get("angular_momentum") is not None:
-            v, tol = c["angular_momentum"], round_off(r, MOMENTUM_TOL)
-            out.append(Check(f"angular momentum {n}", "pass" if v <= tol else "fail",
-                             f"angular momentum drift {v:.2e} (round-off in an open domain: <= {tol:.0e})", v))
+            v = c["angular_momentum"]
+            out.append(Check(f"angular momentum {n}", "pass" if v <= bound else "fail",
+                             f"angular momentum drift {v:.2e} (open domain; {why})", v))
         return out
+
+    def _momentum_in_dt(self, r, n, v, why) -> Check:
+        """A momentum drift above round-off under individual time steps, judged by its
+        convergence in the time step: the same run at CFL factors 1, 1/2 and 1/4
+        (``momentum_dt``, made by the suite where the code takes ``$cfl``) must show the
+        drift falling at the order of a second-order integrator (:data:`INTEGRATOR_BAND`),
+        or reaching round-off at the smallest step."""
+        ladder = r.get("momentum_dt")
+        if not ladder or len(ladder.get("cfl", [])) < 2:
+            return Check(f"momentum {n}", "inconclusive",
+                         f"momentum drift {v:.2e} above {why.split(': ')[-1]} with individual time steps, and no "
+                         "time-step ladder to judge its convergence (the code file's templates do not take $cfl)", v,
+                         cause="no exact law holds for momentum under individual time steps; a CFL ladder is needed")
+        cfl, drift = np.asarray(ladder["cfl"], float), np.asarray(ladder["drift"], float)
+        text = ", ".join(f"{d:.1e}" for d in drift)
+        bound = float(ladder.get("bound", 0.0))
+        if drift[-1] <= bound:
+            return Check(f"momentum {n}", "pass",
+                         f"momentum drift {v:.2e} with individual time steps falls to round-off ({drift[-1]:.1e} <= "
+                         f"{bound:.1e}) as the CFL factor halves twice (drifts {text})", v)
+        order, se = fit_order(1.0 / cfl, drift)
+        status = "fail" if order is None else INTEGRATOR_BAND.status(order, se)
+        status = "pass" if status == "above band" else status
+        shown = "none" if order is None else f"{order:.2f}" + ("" if se is None else f" ± {se:.2f}")
+        return Check(f"momentum {n}", status,
+                     f"momentum drift {v:.2e} with individual time steps converges in dt at order {shown} "
+                     f"(drifts {text} at CFL x 1, 1/2, 1/4; expected >= {INTEGRATOR_BAND.lo:g}: "
+                     f"{INTEGRATOR_BAND.source})", order)
 
     # -- the report ------------------------------------------------------------------
     def resolution_text(self, resolution) -> str:
@@ -332,6 +401,14 @@ class Problem:
         ``{name: (value, source)}``. A given value that disagrees with the file beyond
         the file's precision is used, with a warning appended to ``notes``."""
         raise NotImplementedError
+
+    def setup_mismatch(self, snap, t, gamma, params: dict) -> str | None:
+        """Why ``snap`` is not this problem's set-up, so that its exact solution cannot apply
+        (what the file shows against what the theory assumes: a blast's counter-pressure,
+        a shock tube without a jump, a vortex that does not turn), or None. ``check``,
+        ``converge`` and the suite refuse such a file with that one line instead of judging
+        it against the wrong theory."""
+        return None
 
     def compare_snapshot(self, snap, t, gamma, params: dict, region):
         """``(s, u, exact_rho, exact_u, exact_p, mask, curve, info)`` of ``snap`` against
@@ -436,6 +513,12 @@ def _show(v):
     return f"{float(v):.6g}"
 
 
+def run_parameter(run, key, default=None):
+    """A scene parameter a run was made with: the one it was run at (``run_params``, where
+    a code's build or precision changed it), else its spec's."""
+    return (run.get("run_params") or {}).get(key, dict(run.get("spec", {}).get("params", ())).get(key, default))
+
+
 def given_vector(given, name, dim):
     """A vector option (``--centre``) as a tuple of ``dim`` values, or None when not given;
     a vector of another length is bad input."""
@@ -457,11 +540,4 @@ def finest_with(by_label, key) -> dict:
     return out
 
 
-FILE_ROUND_OFF = 32  # a quantity summed from a code's snapshots is known to this many units of their precision
-
-
-def round_off(run, tol) -> float:
-    """A round-off tolerance for ``run``: ``tol``, or the precision of the snapshots an
-    external code wrote when that is coarser (float32 velocities: 3.8e-6), since a
-    file cannot show what it does not store."""
-    return max(tol, FILE_ROUND_OFF * float(run.get("file_precision") or 0.0))
+FILE_ROUND_OFF = 2  # a total summed from stored values is off by at most their precision times its scale, in each of two snapshots

@@ -135,6 +135,18 @@ class Gresho(Problem):
                               "the background pressure")
         return out
 
+    def setup_mismatch(self, snap, t, gamma, params):
+        r, ur, vphi = radial(snap, params["centre"])
+        core = r < 0.4
+        if np.count_nonzero(core) < 5:
+            return "no particles within r < 0.4 of the centre: the vortex is not there"
+        if not float(np.mean(vphi[core])) > 0 or float(np.sqrt(np.mean(ur[core] ** 2))) > float(
+                np.sqrt(np.mean(vphi[core] ** 2))):
+            return (f"the gas within r < 0.4 does not turn anticlockwise about the centre (mean v_phi "
+                    f"{float(np.mean(vphi[core])):.3g}, rms v_r {float(np.sqrt(np.mean(ur[core] ** 2))):.3g}): the Gresho "
+                    "vortex is a steady anticlockwise rotation")
+        return None
+
     def compare_snapshot(self, snap, t, gamma, params, region):
         from analytic import gresho
 

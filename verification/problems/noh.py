@@ -60,6 +60,16 @@ class NohFamily(Problem):
                                     None if centre is None else tuple(centre), tuple(c0), 1e-3, notes,
                                     "the centre of the inflow")}
 
+    def setup_mismatch(self, snap, t, gamma, params):
+        r, ur, _ = radial(snap, params["centre"])
+        cold = _cold(snap, ur)
+        if np.count_nonzero(cold) < 5:
+            return ("no cold gas flows in: the Noh solution's pre-shock inflow is absent (has the shock swept the "
+                    "whole domain, or is this another problem?)")
+        if not float(np.median(-ur[cold])) > 0:
+            return "the cold gas flows outward, not in: the Noh problem is a converging inflow"
+        return None
+
     def compare_snapshot(self, snap, t, gamma, params, region):
         from analytic import noh
 

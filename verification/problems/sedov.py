@@ -36,8 +36,11 @@ from verification.problems.base import Problem, given_vector, parameter, registe
 from verification.problems.shared import CONFIGS, SHOCK
 
 # the ambient pressure, as a fraction of the exact post-shock pressure, above which a
-# comparison with the pressureless solution says it does not apply
+# comparison with the pressureless solution says it does not apply (a note), and above
+# which it is refused: at 10% the shock's speed is off by several per cent (the strong-shock
+# jump conditions hold to O(p0 / p_shock)), more than the quick tier's errors
 COUNTER_PRESSURE = 0.01
+REFUSED_COUNTER_PRESSURE = 0.1
 LEAPFROG = Band(1.7, 2.5, ("energy",), "kick-drift-kick leapfrog: energy error O(dt^2)")
 
 
@@ -113,6 +116,23 @@ class SedovFamily(Problem):
             notes.append("the file's total energy does not exceed the ambient thermal energy: the blast energy "
                          "defaults to 1")
         return out
+
+    def _post_shock_pressure(self, snap, t, gamma, params):
+        """The exact shock's post-shock pressure ``2 rho0 Rdot^2 / (gamma + 1)``,
+        ``Rdot = 2 R / ((nu + 2) t)``."""
+        from analytic import sedov
+
+        sol = sedov.solve(gamma=gamma, nu=snap.dim, energy=float(params["energy"]), rho0=float(params["rho0"]))
+        R = float(sol.shock_radius(t))
+        return 2.0 * float(params["rho0"]) * (2.0 * R / ((snap.dim + 2) * t)) ** 2 / (gamma + 1.0)
+
+    def setup_mismatch(self, snap, t, gamma, params):
+        p0, p_shock = float(params["p0"]), self._post_shock_pressure(snap, t, gamma, params)
+        if p_shock > 0 and p0 > REFUSED_COUNTER_PRESSURE * p_shock:
+            return (f"the ambient pressure ({p0:.4g}) is {p0 / p_shock:.0%} of the exact shock's post-shock pressure "
+                    f"({p_shock:.4g}); the Sedov-Taylor solution assumes none (above {REFUSED_COUNTER_PRESSURE:.0%} "
+                    "it does not describe the flow: a shock tube or a weak blast?)")
+        return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):
         from analytic import sedov  # scipy.integrate: imported only for blasts

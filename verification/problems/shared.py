@@ -53,8 +53,8 @@ CONFIGS = {  # the small set of configurations compared on each problem
 GLASS = {"glass": ("default", {}), "wendland6_ngb100_glass": ("wendland6_ngb100", {"kernel": "wendland6", "eta": 5.64})}
 
 # configurations an adapter can run (the protocol has one viscosity on/off and entropy)
-# (and the square test's constant-alpha pair at rest and moving: viscosity on/off is in the protocol)
-ADAPTER_LABELS = ("default", "viscous", "moving")
+# (and the square test's constant-alpha runs at rest, moving and translated: viscosity on/off is in the protocol)
+ADAPTER_LABELS = ("default", "viscous", "moving", "shifted")
 
 SHOCK = Band(0.6, 1.2, ("rho", "u", "p"),
              "first order at discontinuities (Godunov; Price 2012; Borrow et al. 2022 measure ~0.85 for SPHENIX)")

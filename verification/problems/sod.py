@@ -153,6 +153,14 @@ class SodFamily(Problem):
                      (xc, "the box centre" if periodic else "the tube's middle"))
         return out
 
+    def setup_mismatch(self, snap, t, gamma, params):
+        left, right = np.asarray(params["left"], float), np.asarray(params["right"], float)
+        scale = np.maximum(np.abs(left), np.abs(right)) + 1e-300
+        if np.all(np.abs(left - right) <= 8.0 * snap.precision * scale + 1e-12 * np.max(scale)):
+            return (f"the left and right states are the same ({', '.join(f'{v:.4g}' for v in left)}): a shock tube "
+                    "needs a jump between them")
+        return None
+
     def compare_snapshot(self, snap, t, gamma, params, region):
         from analytic import riemann
 

@@ -16,6 +16,32 @@ error ~2.6 A^2 c in v, which at A = 1e-4 floored the 1-D velocity error at n = 1
 the kernel's density bias on a lattice, which does not scale with A (~1.5e-7 for the
 2-D cubic spline at eta 2.3718; it would dominate a 2-D wave of amplitude 1e-6).
 
+**What is judged is the wave** (:func:`wave_errors`). Density, velocity and pressure are
+each fitted, by least squares over the particles, with a constant, the wave's mode and
+its first two harmonics; the constant is the code's own mean state, which the wave
+rides on and which is removed. The judged error of ``q`` is the complex distance of
+the fitted mode from the exact one's (fitted the same way at the same points), over the
+exact mode's amplitude: ``|z_q - z_q,exact| / |z_q,exact|``, which holds the wave's
+amplitude error (its damping) and its phase error (its sound speed), and nothing else.
+Not in it: the lattice bias of the code's density estimate (the fitted constant against
+the box's mean density, a choice of kernel and eta that does not scale with the wave,
+reported as ``lattice_bias_rho``), the O(A^2) harmonics of the wave's steepening, and the
+particles' noise. In 1-D on a lattice the mode error falls at second order (the kernel's
+dispersion error); it is what the particle L1 of ``rho`` measured too wherever the mean
+state was unbiased.
+
+**Precision.** The residual of that fit, the particles' scatter about the fitted wave, is
+the noise the mode is measured through (a single-precision code's round-off in ``rho`` and
+``u``, a glass's disorder); it gives the mode's standard error from the fit's own
+covariance, and ``wave_*_floor`` is three of those over the exact amplitude. A run whose
+wave error is within :data:`FLOOR_MARGIN` (3) times its floor is left out of the fitted
+order (the noise could move its error by a third, its order by 0.4): the order is
+judged on the resolved runs, and a row with fewer than two is *inconclusive: precision*,
+with the numbers. A code that computes in single precision is run at a resolvable
+amplitude (:data:`AMPLITUDE_FOR`, 1e-3: the mode's nonlinear change after one period,
+``1 - 2 J1(b)/b ~ b^2/8`` with ``b = pi (gamma+1) A``, is 1e-5 of it, far below the
+finest run's error), where the reference, in double, keeps 1e-6.
+
 Foreign snapshots (a periodic box of side L): the file determines the mean density (the
 box's mass over its volume), the mean pressure, the direction and the wavelength (of the
 candidates along x with 1 to 4 wavelengths per box and along the box's diagonal, the one
@@ -31,29 +57,68 @@ import math
 import numpy as np
 
 from verification.checks.check import SnapshotComparison
-from verification.problems.base import Problem, parameter, register
+from verification.checks.precision import FLOOR_MARGIN
+from verification.problems.base import Problem, parameter, register, run_parameter
 from verification.problems.shared import CONFIGS, SMOOTH_1D, SMOOTH_MULTID
 
 WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4, 3: 1e-4}
 
 
+# the amplitude a code computing in single precision is run at, per dimension (its error
+# must stand clear of float32 round-off; see the module docstring)
+AMPLITUDE_FOR = {"single": {1: 1e-3, 2: 1e-3, 3: 1e-3}}
+
+
+def mode_fit(s, q, wavelength) -> dict:
+    """Least-squares fit of ``q(s)`` with a constant, the mode ``a sin(ks) + b cos(ks)``
+    and two harmonics: ``mean``, ``z = b + i a``, the standard error ``se`` of ``z``
+    (from the residuals and the fit's covariance) and ``resid`` (rms)."""
+    k = 2 * np.pi / wavelength
+    s, q = np.asarray(s, float), np.asarray(q, float)
+    cols = [np.ones_like(s)]
+    for j in (1, 2, 3):
+        cols += [np.sin(j * k * s), np.cos(j * k * s)]
+    A = np.stack(cols, axis=1)
+    coef, *_ = np.linalg.lstsq(A, q, rcond=None)
+    resid = q - A @ coef
+    dof = max(q.size - A.shape[1], 1)
+    sigma2 = float(resid @ resid) / dof
+    cov = sigma2 * np.linalg.pinv(A.T @ A)
+    return {"mean": float(coef[0]), "z": complex(coef[2], coef[1]), "se": float(np.sqrt(cov[1, 1] + cov[2, 2])),
+            "resid": float(np.sqrt(sigma2))}
+
+
+def wave_errors(s, values, exact, wavelength) -> dict:
+    """The wave's errors of a state (``values`` and ``exact``: ``rho``, ``u``, ``p`` at
+    the particles' coordinate ``s`` along the wave): per quantity the mode error
+    ``wave_q``, its noise floor ``wave_q_floor``, and the code's mean state against the
+    exact one (``lattice_bias_rho``: the density estimate's bias on the lattice; also
+    for ``p``); with the velocity's amplitude ratio (damping) and phase error (sound
+    speed: a lag ``dphi`` after time ``t`` means ``c_measured / c = 1 - dphi / (k c t)``)."""
+    out = {}
+    for q in ("rho", "u", "p"):
+        got, want = mode_fit(s, values[q], wavelength), mode_fit(s, exact[q], wavelength)
+        scale = abs(want["z"])
+        out[f"wave_{q}"] = float(abs(got["z"] - want["z"]) / scale)
+        out[f"wave_{q}_floor"] = float(3.0 * got["se"] / scale)
+        out[f"wave_{q}_scatter"] = float(got["resid"] / scale)  # the particles' rms scatter about the fit
+        if q != "u":
+            out[f"lattice_bias_{q}"] = float(got["mean"] / want["mean"] - 1.0)
+        else:
+            out["amplitude_ratio"] = float(abs(got["z"]) / scale)
+            out["phase_error"] = float(np.angle(got["z"] / want["z"]))
+    return out
+
+
 def wave_phase_and_damping(s, u, u_exact, wavelength) -> dict:
-    """A sound wave's error split in two: the particles' velocity and the exact one are each
-    fitted with ``a sin(ks) + b cos(ks)`` (least squares); the amplitude ratio measures the
-    damping, the phase difference the sound-speed error (a phase lag ``dphi`` after time
-    ``t`` means ``c_measured / c = 1 - dphi / (k c t)``)."""
-    z, z0 = _fit(s, u, wavelength), _fit(s, u_exact, wavelength)
-    return {"amplitude_ratio": float(abs(z) / abs(z0)), "phase_error": float(np.angle(z / z0))}
+    """The velocity's amplitude ratio and phase error alone (see :func:`wave_errors`)."""
+    got, want = mode_fit(s, u, wavelength)["z"], mode_fit(s, u_exact, wavelength)["z"]
+    return {"amplitude_ratio": float(abs(got) / abs(want)), "phase_error": float(np.angle(got / want))}
 
 
 def _fit(s, q, wavelength) -> complex:
-    """``b + i a`` of the least-squares fit ``q ~ a sin(ks) + b cos(ks)``."""
-    k = 2 * np.pi / wavelength
-    basis = np.stack([np.sin(k * s), np.cos(k * s)], axis=1)
-    a, b = np.linalg.lstsq(basis, q, rcond=None)[0]
-    return complex(b, a)
-
-
+    """``b + i a`` of the fitted mode of ``q`` (:func:`mode_fit`)."""
+    return mode_fit(s, q, wavelength)["z"]
 
 
 class SoundWaveFamily(Problem):
@@ -73,25 +138,66 @@ class SoundWaveFamily(Problem):
 
     def measures(self, scene, state, comparison, record):
         c = comparison
-        return wave_phase_and_damping(c.s, c.u, c.u_exact, scene.wavelength)
+        return wave_errors(c.s, {"rho": state.rho, "u": c.u, "p": state.P},
+                           {"rho": c.rho_exact, "u": c.u_exact, "p": c.p_exact}, scene.wavelength)
+
+    def value(self, run, q):
+        """The judged error: the wave's mode error (:func:`wave_errors`), not the particle L1."""
+        return run.get("errors", {}).get(f"wave_{q}")
+
+    def precision_floor(self, run, q):
+        e = run.get("errors", {})
+        err, floor = e.get(f"wave_{q}"), e.get(f"wave_{q}_floor")
+        if err is None or floor is None or err > FLOOR_MARGIN * floor:
+            return None
+        from verification.checks.precision import describe
+
+        from verification.checks.precision import EPS, run_precision
+
+        amp = float(run_parameter(run, "amplitude", 0.0) or 0.0)
+        scatter = e.get(f"wave_{q}_scatter")
+        text = (f"wave error {err:.2e} within {FLOOR_MARGIN:g}x its noise floor {floor:.2e} ({describe(run)}, "
+                f"amplitude {amp:g}")
+        if scatter is not None and amp > 0:
+            # the scatter in units of the arithmetic's round-off of the field (|rho| ~ rho0, |u| ~ A c)
+            unit = EPS[run_precision(run)[0]] / (amp if q != "u" else 1.0)
+            text += (f"; the particles scatter about the wave by {scatter:.1e} of its amplitude, "
+                     f"{scatter / unit:.1e} round-off units: "
+                     + ("round-off itself" if scatter <= 100 * unit else "disorder grown from round-off or noise"))
+        return text + ")"
+
+    def for_code(self, params, precision):
+        """A code computing in ``precision`` runs the wave at a resolvable amplitude."""
+        amp = AMPLITUDE_FOR.get(precision or "double", {}).get(self.dim)
+        return params if amp is None else {**params, "amplitude": max(float(params.get("amplitude", 0)), amp)}
 
     def report_section(self, by_label, plots):
         waves = [(label, r) for label, runs in sorted(by_label.items()) for r in runs
                  if "amplitude_ratio" in r.get("errors", {})]
         if not waves:
             return []
-        lines = ["### Phase and damping", "",
-                 "The particles' velocity and the exact one are each fitted with `a sin(ks) + b cos(ks)` after one "
-                 "period: the amplitude ratio measures the damping, the phase difference the sound-speed error "
-                 "(a phase error dphi after one period is a relative sound-speed error of about dphi / 2 pi). In 2-D "
-                 "along a lattice axis the compressed lattice's density bias shifts the sound speed by ~2% whatever "
-                 "the resolution; along the diagonal the shift is smaller and falls with resolution.", "",
-                 "| configuration | n | amplitude ratio | phase error (rad) | ~ relative sound-speed error |",
-                 "|---|---|---|---|---|"]
+        lines = ["### The wave: mode error, phase, damping and the lattice's bias", "",
+                 "Density, velocity and pressure are each fitted with a constant, the wave's mode and two harmonics "
+                 "after one period; the judged error is the fitted mode's distance from the exact one's over its "
+                 "amplitude (`wave_rho`, `wave_u`: damping and phase together), with the code's own mean state "
+                 "removed. The velocity's amplitude ratio measures the damping, its phase difference the "
+                 "sound-speed error (a phase error dphi after one period is a relative sound-speed error of about "
+                 "dphi / 2 pi). The lattice bias is the fitted mean density against the box's: the density "
+                 "estimate's zeroth-order error on the lattice, set by the kernel and eta, reported and not charged "
+                 "to the wave. The floor is three standard errors of the mode from the particles' scatter about "
+                 "the fit (round-off, disorder): a run within 3x its floor is left out of the order. In 2-D along "
+                 "a lattice axis the compressed lattice's density bias shifts the sound speed by ~2% whatever the "
+                 "resolution; along the diagonal the shift is smaller and falls with resolution.", "",
+                 "| configuration | n | amplitude | wave rho (floor) | wave u (floor) | amplitude ratio | "
+                 "phase error (rad) | lattice bias rho |",
+                 "|---|---|---|---|---|---|---|---|"]
         for label, r in waves:
             e = r["errors"]
-            lines.append(f"| {label} | {r['resolution']:g} | {e['amplitude_ratio']:.6f} | "
-                         f"{e['phase_error']:+.2e} | {abs(e['phase_error']) / (2 * np.pi):.1e} |")
+            amp = run_parameter(r, "amplitude", float("nan"))
+            lines.append(f"| {label} | {r['resolution']:g} | {amp:g} | {e.get('wave_rho', float('nan')):.2e} "
+                         f"({e.get('wave_rho_floor', float('nan')):.0e}) | {e.get('wave_u', float('nan')):.2e} "
+                         f"({e.get('wave_u_floor', float('nan')):.0e}) | {e['amplitude_ratio']:.6f} | "
+                         f"{e['phase_error']:+.2e} | {e.get('lattice_bias_rho', float('nan')):+.2e} |")
         return lines + [""]
 
     # -- foreign snapshots ----------------------------------------------------------------
@@ -130,6 +236,16 @@ class SoundWaveFamily(Problem):
                 "amplitude": parameter("amplitude", given.get("amplitude"), rounded, 1e-4, 0.5 * (rounded or 0.0),
                                        notes, "the amplitude")}
 
+    def setup_mismatch(self, snap, t, gamma, params):
+        lo = snap.box_lower if snap.box_lower is not None else np.zeros(snap.dim)
+        e = _unit(params["direction"], snap.dim)
+        amp_v = abs(_fit((snap.x - lo) @ e, snap.v @ e, float(params["wavelength"])))
+        c0 = math.sqrt(gamma * float(params["p0"]) / float(params["rho0"]))
+        if not amp_v > 100.0 * snap.precision * c0:
+            return (f"the velocity has no wave along {params['direction']} (fitted amplitude {amp_v:.2e}, against a "
+                    f"sound speed of {c0:.3g}): a travelling sound wave moves the gas")
+        return None
+
     def compare_snapshot(self, snap, t, gamma, params, region):
         from analytic import soundwave
 
@@ -151,8 +267,12 @@ class SoundWaveFamily(Problem):
 
     def snapshot_measures(self, snap, result, params):
         reg = result.region
-        return wave_phase_and_damping(result.s[reg], result.values["u"][reg], result.exact["u"][reg],
-                                      float(params["wavelength"]))
+        return wave_errors(result.s[reg], {k: np.asarray(v)[reg] for k, v in result.values.items()},
+                           {k: np.asarray(v)[reg] for k, v in result.exact.items()}, float(params["wavelength"]))
+
+    def converge_quantities(self):
+        """``converge`` fits the wave's mode errors, as the suite judges them."""
+        return ("wave_rho", "wave_u", "wave_p")
 
 
 def _unit(direction, dim):

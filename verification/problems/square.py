@@ -20,12 +20,23 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
-from verification.problems.base import Monitor, Problem, finest_with, parameter, register, round_off
+from verification.problems.base import Monitor, Problem, finest_with, parameter, register
 from verification.problems.measures import at_times
 from verification.problems.shared import CONFIGS
 
 SAMPLES = 5               # blip and deformation at t = 0 and this many equal intervals
-GALILEAN_TOL = 1e-8       # round-off, amplified by the flow's chaos over the first half of the run
+# Galilean invariance is judged against round-off (see galilean_checks): the larger of
+# K_GALILEAN eps sqrt(N) and SPREAD_MARGIN times the code's own spread between two runs that
+# differ by an exact symmetry (the square at rest, and translated)
+K_GALILEAN = 16.0
+SPREAD_MARGIN = 10.0
+VIOLATION = 0.1           # what a scheme that is not Galilean invariant shows (advection error, absolute-velocity viscosity)
+
+
+def shift_of(n) -> float:
+    """The translation of the ``shifted`` square at resolution ``n``: a third of a lattice
+    spacing, so that no particle lands on the square's edge."""
+    return 1.0 / (3.0 * n)
 
 
 def square_measures(inside, P, p0, mine) -> dict:
@@ -57,13 +68,36 @@ class SquareHistory(Monitor):
         return {"square_history": self.history}
 
 
-def galilean_checks(moving, rest) -> list:
+def _history_difference(a, b, t_half) -> tuple:
+    """The largest differences of blip and deformation between two histories up to ``t_half``."""
+    pairs = [(h, g) for h, g in zip(a["square_history"], b["square_history"]) if h["t"] <= t_half * (1 + 1e-9)]
+    return (max(abs(h["pressure_blip"] - g["pressure_blip"]) for h, g in pairs),
+            max(abs(h["deformation"] - g["deformation"]) for h, g in pairs))
+
+
+def galilean_checks(moving, rest, shifted=()) -> list:
     """The moving square against the square at rest (both with the viscosity on), at each
     resolution both ran: blip and deformation in the comoving frame must agree to
-    round-off. Judged over the run's first half, before the flow's chaos amplifies
-    round-off (measured 2e-14 at t = 0.4, 2e-11 at t = 1, n = 32); a scheme with an
-    advection error or a viscosity of absolute velocities differs at O(0.1)."""
+    round-off over the run's first half. A scheme with an advection error or a viscosity
+    of absolute velocities differs at O(0.1) (:data:`VIOLATION`).
+
+    **The round-off bound.** The two runs do different arithmetic (the moving one rounds
+    ``x + V t`` and ``V + dv``), so they differ from the first step by a few units of the
+    code's ``eps``, which grow as a random walk over ``N`` steps (``eps sqrt(N)``) and then
+    as the flow amplifies them: the square's corners shed small vortices, so the
+    amplification rises with time and resolution (the reference, in double: 5.8e-15 at
+    n = 32 and t = 0.5, 2.0 ``eps sqrt(N)``; 7.3e-12 at n = 64 and t = 1, ~900 of it). No
+    formula gives that amplification for every code, so it is measured on the code
+    itself: the square at rest translated by a third of a spacing (``shifted``, an exact
+    symmetry of the equations in a periodic box) differs from the untranslated one by the
+    same kind of round-off, amplified by the same flow. The bound is the larger of
+    ``K_GALILEAN eps sqrt(N)`` (16: eight times the reference's measured ratio) and
+    ``SPREAD_MARGIN`` (10) times that spread. Where the bound reaches a tenth of
+    :data:`VIOLATION` the check cannot tell round-off from a violation: inconclusive."""
+    from verification.checks.precision import EPS, describe, run_precision
+
     at_rest = {r["resolution"]: r for r in rest if "square_history" in r}
+    translated = {r["resolution"]: r for r in shifted if "square_history" in r}
     checks = []
     for r in moving:
         b = at_rest.get(r["resolution"])
@@ -74,13 +108,28 @@ def galilean_checks(moving, rest) -> list:
                                 f"the moving square's run failed where the square at rest ran: {r.get('failed', '?')}"))
             continue
         t_half = 0.5 * max(h["t"] for h in r["square_history"])
-        pairs = [(h, g) for h, g in zip(r["square_history"], b["square_history"]) if h["t"] <= t_half * (1 + 1e-9)]
-        d_blip = max(abs(h["pressure_blip"] - g["pressure_blip"]) for h, g in pairs)
-        d_def = max(abs(h["deformation"] - g["deformation"]) for h, g in pairs)
-        worst, tol = max(d_blip, d_def), round_off(r, GALILEAN_TOL)
-        checks.append(Check(f"Galilean invariance n={r['resolution']:g}", "pass" if worst <= tol else "fail",
+        d_blip, d_def = _history_difference(r, b, t_half)
+        worst = max(d_blip, d_def)
+        prec, _ = run_precision(r)
+        steps = r.get("steps") or r.get("steps_estimate") or 1
+        floor = K_GALILEAN * EPS[prec] * float(steps) ** 0.5
+        spread, spread_text = 0.0, "no translated run"
+        t = translated.get(r["resolution"])
+        if t is not None:
+            spread = max(_history_difference(t, b, t_half))
+            spread_text = f"translated at rest {spread:.1e}"
+        tol = max(floor, SPREAD_MARGIN * spread)
+        why = (f"round-off: <= {tol:.1e}, the larger of {K_GALILEAN:g} eps sqrt(N) = {floor:.1e} ({describe(r)}, "
+               f"N = {steps:.0f}) and {SPREAD_MARGIN:g} x the code's spread ({spread_text})")
+        status = "pass" if worst <= tol else "fail"
+        cause = None
+        if tol >= 0.1 * VIOLATION:
+            status = "inconclusive"
+            cause = (f"the code's round-off, amplified by the flow, reaches {tol:.1e}: a Galilean violation "
+                     f"(~{VIOLATION:g}) cannot be told from it at this resolution")
+        checks.append(Check(f"Galilean invariance n={r['resolution']:g}", status,
                             f"moving square against the square at rest up to t = {t_half:.3g}: blip differs by "
-                            f"{d_blip:.1e}, deformation by {d_def:.1e} (round-off: <= {tol:.0e})", worst))
+                            f"{d_blip:.1e}, deformation by {d_def:.1e} ({why})", worst, cause=cause))
     if not checks:
         checks.append(Check("Galilean invariance", "fail", "no resolution with both a moving and a resting square"))
     return checks
@@ -115,15 +164,20 @@ class Square(Problem):
         # with the viscosity on, at rest and moving along the diagonal at speed 1 (Mach ~0.8
         # in the outer gas): SPH is Galilean invariant, so blip and deformation must match
         # (a grid's would not; nor would a viscosity of absolute velocities)
+        # and translated at rest, an exact symmetry: its difference from the square at rest
+        # is the code's own round-off, amplified by the flow (the yardstick of the moving one)
         return specs + [self.spec(label, CONFIGS["viscous"], n=n, t_end=t_end, **kw)
-                        for label, kw in (("viscous", {}), ("moving", {"velocity": 1.0})) for n in ladder]
+                        for n in ladder for label, kw in (("viscous", {}), ("moving", {"velocity": 1.0}),
+                                                          ("shifted", {"offset": shift_of(n)}))]
 
     def monitor(self, scene, ids=None):
         return SquareHistory(scene, ids)
 
     def extra_checks(self, label, runs, by_label):
         base, at, code = label.partition("@")  # an external code's rows: "moving@CODE" against "viscous@CODE"
-        return galilean_checks(runs, by_label.get("viscous" + at + code, [])) if base == "moving" else []
+        if base != "moving":
+            return []
+        return galilean_checks(runs, by_label.get("viscous" + at + code, []), by_label.get("shifted" + at + code, []))
 
     def report_section(self, by_label, plots):
         squares = finest_with(by_label, "square_history")
@@ -160,6 +214,12 @@ class Square(Problem):
                                     0.25, notes, "the square's density"),
                 "velocity": parameter("velocity", given.get("velocity"), vel, 0.0,
                                       prec + float(np.std(snap.v[:, 0])), notes, "the square's velocity")}
+
+    def setup_mismatch(self, snap, t, gamma, params):
+        if not float(params["rho_in"]) > 1.0:
+            return (f"the square is not denser than the gas around it (density ratio {float(params['rho_in']):.3g}): "
+                    "the square test has a dense square in pressure equilibrium")
+        return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):
         vel, p0 = float(params["velocity"]), float(params["p0"])

@@ -63,6 +63,9 @@ def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=Non
     notes = []
     found = prob.snapshot_parameters(snap, given, t, g, notes)
     params = {k: v for k, (v, _) in found.items()}
+    mismatch = prob.setup_mismatch(snap, t, g, params)
+    if mismatch:
+        raise ValueError(f"{snap.path}: not a {prob.family} set-up, so not judged: {mismatch}")
     cmp = prob.compare_snapshot(snap, t, g, params, region)
     info = dict(cmp.info)
     notes += info.pop("notes", [])

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from verification.checks.precision import FLOOR_MARGIN
 from verification.checks.verdict import Band, fit_order, local_orders
 from verification.studies.check import check_series, check_snapshot, problem_for
 
@@ -51,10 +52,21 @@ class ConvergenceStudy:
     results: list      # the CheckResult of each file (the last of each series), for plots
     notes: list
     measured: tuple = L1S  # every quantity with an order
+    status: dict = None    # per judged quantity: pass, above band, inconclusive or fail
 
     @property
     def passed(self) -> bool:
         return not self.failures
+
+    @property
+    def verdict(self) -> str:
+        """The worst status of the judged quantities (:data:`verification.checks.verdict.STATUSES`)."""
+        from verification.checks.verdict import STATUSES
+
+        if self.failures:
+            return "fail"
+        held = set((self.status or {}).values())
+        return next((s for s in STATUSES if s in held), "pass")
 
     def messages(self, quantity=None, kind=None) -> list:
         return [f["message"] for f in self.failures
@@ -69,7 +81,7 @@ class ConvergenceStudy:
             d[f"local_orders_{q}"] = o.get("local")
         d.update(expect_order=[self.band.lo, self.band.hi], band_source=self.band_source,
                  quantities=list(self.quantities), max_l1=self.max_l1 or None,
-                 verdict="pass" if self.passed else "fail", failures=self.messages(), notes=self.notes,
+                 verdict=self.verdict, status=self.status, failures=self.messages(), notes=self.notes,
                  resolution_definition="particles per unit length in the comparison region, "
                                        "(N_region / V_region)^(1/dim)")
         return d
@@ -166,7 +178,8 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=None, max_l
     files = []
     for extra, snap, res in entries:
         sm = res.summary
-        values = {quantity_key(q): (sm[quantity_key(q)] if q in L1S else extra.get(q)) for q in measured}
+        values = {quantity_key(q): (sm[quantity_key(q)] if q in L1S else extra.get(q, sm.get(q))) for q in measured}
+        values.update({f"{q}_floor": sm[f"{q}_floor"] for q in measured if sm.get(f"{q}_floor") is not None})
         files.append({"file": str(snap.path), "code": snap.code, "n": int(sm["n"]), "n_total": int(sm["n_total"]),
                       "resolution": _resolution(res, snap), "time": sm["time"], "gamma": sm["gamma"],
                       "dim": snap.dim, **values})
@@ -181,20 +194,37 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=None, max_l
     if band is None:
         band = prob.converge_band(snaps[0].dim)
         source = f"the suite's band for {prob.name} in {snaps[0].dim}-D: {band.source}"
-    orders, failures = {}, []
+    orders, failures, status = {}, [], {}
     for q in measured:
-        errs = [f[quantity_key(q)] for f in files]
-        o, se = fit_order(resolutions, errs)
-        orders[q] = {"order": o, "se": se, "local": local_orders(resolutions, errs)}
+        # a file whose error sits within FLOOR_MARGIN of its noise floor (where the problem
+        # measures one: a wave's mode) is left out of the fit, as in the suite
+        resolved = [k for k, f in enumerate(files) if f.get(f"{q}_floor") is None
+                    or f[quantity_key(q)] > FLOOR_MARGIN * f[f"{q}_floor"]]
+        res_q = [resolutions[k] for k in resolved]
+        errs = [files[k][quantity_key(q)] for k in resolved]
+        o, se = fit_order(res_q, errs) if len(resolved) >= 2 else (None, None)
+        orders[q] = {"order": o, "se": se, "local": local_orders(res_q, errs), "resolved_files": len(resolved)}
+        if len(resolved) < len(files):
+            notes.append(f"{q}: {len(files) - len(resolved)} file(s) left out of the fit, their error within "
+                         f"{FLOOR_MARGIN:g}x its noise floor (the code's precision)")
     for q in quantities:
         o, se = orders[q]["order"], orders[q]["se"]
-        if o is None:
+        if o is None and orders[q]["resolved_files"] < 2 and len(files) >= 2:
+            status[q] = "inconclusive"
+            notes.append(f"order_{q}: inconclusive: precision: fewer than two files resolve the error above the "
+                         "noise floor")
+        elif o is None:
             failures.append({"quantity": q, "kind": "order",
                              "message": f"order_{q}: no order (an error is zero or not finite)"})
-        elif not band.accepts(o, se):
+        else:
+            status[q] = band.status(o, se)
             sd = "" if se is None else f" ± {se:.2f}"
-            failures.append({"quantity": q, "kind": "order",
-                             "message": f"order_{q} = {o:.2f}{sd} outside the expected [{band.lo:g}, {band.hi:g}]"})
+            if status[q] == "fail":
+                failures.append({"quantity": q, "kind": "order", "message":
+                                 f"order_{q} = {o:.2f}{sd} below the expected [{band.lo:g}, {band.hi:g}]"})
+            elif status[q] == "above band":
+                notes.append(f"order_{q} = {o:.2f}{sd} is above the expected [{band.lo:g}, {band.hi:g}]: "
+                             "pre-asymptotic or errors cancelling; a finer file would settle it (not a failure)")
     for q, limit in (max_l1 or {}).items():
         for f in files:
             if not f[quantity_key(q)] <= limit:
@@ -203,7 +233,7 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=None, max_l
     if len(files) == 2:
         notes.append("two files give an order without an uncertainty; three or more give its standard error")
     return ConvergenceStudy(prob.name, files, orders, band, source, quantities, dict(max_l1 or {}), failures,
-                            results, notes, measured)
+                            results, notes, measured, status)
 
 
 # -- the reference's ladder in the same set-up --------------------------------------------
@@ -258,7 +288,7 @@ def plot_convergence(study, path, reference=None):
         ax.set_title(f"{q}" + (" (judged)" if q in study.quantities else ""), fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
-    verdict = "PASS" if study.passed else "FAIL"
+    verdict = study.verdict.upper() if study.passed else "FAIL"
     fig.suptitle(f"{study.problem}: error against resolution, {verdict} (grey: expected slopes "
                  f"{study.band.lo:g} and {study.band.hi:g}; dotted: fit)", fontsize=10)
     return save_png(fig, path, dpi=110)
@@ -294,7 +324,7 @@ def write_converge_report(study, out_dir, reference=None):
     plot_profiles(study, plots / "profiles.png")
     d = study.as_dict()
     lines = [f"# sphverify converge: {study.problem}", "",
-             f"Verdict: **{'pass' if study.passed else 'FAIL'}**. Expected order [{study.band.lo:g}, "
+             f"Verdict: **{study.verdict if study.passed else 'FAIL'}**. Expected order [{study.band.lo:g}, "
              f"{study.band.hi:g}] for {', '.join(study.quantities)} ({study.band_source}); an order is accepted "
              "within min(2 se, 0.2) of the band.", "",
              "Resolution: particles per unit length in the comparison region, (N_region / V_region)^(1/dim). "

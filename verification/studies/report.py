@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from verification import problems
-from verification.checks.verdict import local_orders
+from verification.checks.verdict import local_orders, row_fails
 from verification.output.figures import (orders_of, plot_conservation, plot_l1_convergence, plot_profiles,
                                          plot_work_precision)
 from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
@@ -126,7 +126,22 @@ def _header(results, tier, wall_s, jobs, executor, adapter, command):
             f"this invocation took {wall_s:.0f} s with {jobs} job(s) ({executor} executor)"
             + (f" and reused {n_cached} cached runs" if n_cached else "") + "."
             + (f" {len(redone)} runs were recomputed because their cache entries could not be trusted "
-               f"({'; '.join(why)})." if redone else ""), ""]
+               f"({'; '.join(why)})." if redone else ""), ""] + _code_header_lines(results)
+
+
+def _code_header_lines(results):
+    """Per external code: its runs' wall and CPU time and the precision it is judged at."""
+    from verification.checks.precision import run_precision
+
+    lines = []
+    for name in sorted({r["code"] for r in results if r.get("code_file")}):
+        runs = [r for r in results if r.get("code") == name and r.get("code_file")]
+        prec = sorted({"%s (%s)" % run_precision(r) for r in runs if "errors" in r or "conservation" in r})
+        lines.append(f"* **{name}**: {len(runs)} runs, {sum(r.get('wall_s', 0.0) for r in runs):.0f} s of wall and "
+                     f"{sum(r.get('cpu_s') or 0.0 for r in runs):.0f} s of CPU time (whole processes; a time-step "
+                     f"ladder's extra runs are not counted), {sum('failed' in r for r in runs)} failed; judged in "
+                     f"{', '.join(prec) or 'an unknown precision'} arithmetic")
+    return lines + ([""] if lines else [])
 
 
 DEFINITIONS = [
@@ -157,7 +172,7 @@ def _summary(verdicts, by):
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
     summary = {}
     for v in verdicts:
-        mark = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic"}.get(v.verdict, v.verdict)
+        mark = MARK.get(v.verdict, v.verdict)
         if v.problem not in by:  # a study without runs: the consistency of the estimates
             o = {k: val.get("order") for k, val in v.orders.items()}
             summary[f"{v.problem}/{v.label}"] = {f"order_{k}": val for k, val in o.items()} | {"verdict": v.verdict}
@@ -193,15 +208,30 @@ def _summary(verdicts, by):
     return lines, summary
 
 
+MARK = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic", "above band": "above band",
+        "inconclusive": "inconclusive"}
+
+
 def _verdict_lines(verdicts):
     failing = [v for v in verdicts if v.verdict == "fail"]
     waiting = [v for v in verdicts if v.verdict == "not asymptotic"]
+    other = [v for v in verdicts if v.verdict in ("above band", "inconclusive")]
     lines = ["", "## Verdicts", "",
              f"{sum(v.verdict == 'pass' for v in verdicts)} rows pass, {len(failing)} fail, "
-             f"{len(waiting)} not asymptotic." + ("" if failing else " No row fails."), ""]
+             f"{len(waiting)} not asymptotic, {sum(v.verdict == 'above band' for v in verdicts)} above band, "
+             f"{sum(v.verdict == 'inconclusive' for v in verdicts)} inconclusive."
+             + ("" if failing else " No row fails."), ""]
     for v in failing:
         for c in v.failures():
             lines.append(f"* **FAIL** {v.problem} / {v.label}: {c.name}: {c.message}")
+        if v.cause:
+            lines.append(f"  * cause: {v.cause}")
+    for v in other:
+        for c in v.checks:
+            if c.status == v.verdict:
+                lines.append(f"* {v.verdict}: {v.problem} / {v.label}: {c.name}: {c.message}")
+        if v.cause:
+            lines.append(f"  * cause: {v.cause}")
     for v in waiting:
         reasons = sorted({c.message for c in v.checks if c.status == "not asymptotic"})
         lines.append(f"* not asymptotic: {v.problem} / {v.label}: {'; '.join(reasons)}")
@@ -250,7 +280,7 @@ def _codes_lines(verdicts):
     if not codes:
         return []
     cell = {(v.problem, v.label): v.verdict for v in verdicts}
-    mark = {"pass": "pass", "fail": "**FAIL**", "not asymptotic": "not asymptotic", None: "-"}
+    mark = {**MARK, None: "-"}
     lines = ["", "## Codes against problems", "",
              "The verdict of each problem's default row, for the reference and for every code run from files "
              "(`--code`; their rows, `default@CODE`, are judged by the same bands and checks).", "",
@@ -414,7 +444,7 @@ def consistency_lines(judged, more, plots, name="consistency.png") -> list:
     return lines
 
 
-def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None):
+def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None, strict=False):
     """``index.md``, ``results.json`` and plots of a suite; returns the results document
     (with ``verdicts``, ``baseline`` comparisons and ``passed``)."""
     out_dir = Path(out_dir)
@@ -426,7 +456,7 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
         verdicts += consistency_verdicts(consistency[0])
     codes = sorted({(r["code"], _shown_path(r["code_file"])) for r in results if r.get("code_file")})
     command = (f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
-               + "".join(f" --code {path}" for _, path in codes))
+               + "".join(f" --code {path}" for _, path in codes) + (" --strict" if strict else ""))
     summary_lines, summary = _summary(verdicts, by)
     lines = _header(results, tier, wall_s, jobs, executor, adapter, command) + DEFINITIONS + summary_lines
     lines += _verdict_lines(verdicts) + _codes_lines(verdicts) + _baseline_lines(baseline) + _other_code_lines(by)
@@ -442,13 +472,13 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     lines += ["## Reproduce", "", f"`{command} --out {out_dir}` "
               "(finished runs are cached in `cache/` and reused; delete it to recompute)."]
     atomic_write_text(out_dir / "index.md", "\n".join(lines) + "\n")
-    failing = [v for v in verdicts if v.verdict == "fail"]
+    failing = [v for v in verdicts if row_fails(v.verdict, strict)]
     slim = [{k: v for k, v in r.items() if k not in ("profile", "exact_profile", "from_cache", "recomputed")} for r in results]
     doc = {"tier": tier, "wall_s": wall_s, "solver_s": sum(r.get("wall_s", 0.0) for r in results),
            "cached_runs": sum(bool(r.get("from_cache")) for r in results),
            "recomputed_runs": [{"run": f"{r['problem']}/{r['label']} n={r['resolution']:g}", "why": r["recomputed"]}
                                for r in results if r.get("recomputed")], "jobs": jobs, "executor": executor,
-           "adapter": adapter, "orders": summary, "runs": slim,
+           "adapter": adapter, "strict": strict, "orders": summary, "runs": slim,
            "verdicts": [v.as_dict() for v in verdicts], "baseline": baseline,
            "passed": not failing and not any(c["status"] == "fail" for c in (baseline or [])),
            "other_codes": {k: [dict(code=c, particles=n, l1_rho=v) for c, n, v in rows]

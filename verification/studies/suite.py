@@ -43,7 +43,7 @@ class ExternalCode:
     run_key: str = ""
 
     def at(self, run) -> "ExternalCode":
-        return ExternalCode(self.description, self.work_root, self.tag, run.key(self.tag))
+        return ExternalCode(self.description.for_variant(run.variant), self.work_root, self.tag, run.key(self.tag))
 
 
 def study(tier="quick", problem_names=None) -> list[RunSpec]:
@@ -124,8 +124,15 @@ def runs_for_code(description, tier="quick", problem_names=None) -> list[RunSpec
             out += [RunSpec(name, base.scene, tuple(sorted({**params, "n": n}.items())), base.config, base.label,
                             float(n)) for n in ladder]
         return out
-    takes_cfl = "$cfl" in description.command + description.params_template + description.prepare
-    return [s for s in code_study(tier, problem_names) if takes_cfl or not problems.get(s.problem).ladder_is_cfl]
+    from verification.codes.external import takes_cfl
+
+    cfl = takes_cfl(description)
+    out = [s for s in code_study(tier, problem_names) if cfl or not problems.get(s.problem).ladder_is_cfl]
+    # the code file's variants: its default runs of the problems each names, with its placeholders
+    for name, var in description.variants.items():
+        out += [replace(s, label=name, variant=name) for s in out
+                if s.label == "default" and s.problem in var["problems"] and not s.variant]
+    return out
 
 
 def _snapshot_state(snap, gamma):
@@ -139,11 +146,51 @@ def _snapshot_state(snap, gamma):
     return state
 
 
-def _run_external(problem, scene, cfg, code, tier):
-    from reference.kernels import get_kernel
+def momentum_drift(rec, state) -> float:
+    """The largest drift of a momentum component over a run, relative to the momentum
+    scale of the forces ``sum m(|v| + c)`` at the end: round-off in the pressure forces
+    gives impulses ~ eps m c whatever the flow speed (a 1e-6 sound wave has sum m|v| ~
+    1e-6 sum m c, against which a code's round-off looked like a drift)."""
+    scale = max(float(np.sum(state.m * (np.abs(state.v).sum(1) + state.c))), 1e-300)
+    return float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("px", "py", "pz")) / scale)
+
+
+def _code_totals(snaps, gamma, domain):
     from reference.simulation import conserved
 
+    states = [_snapshot_state(sn, gamma) for sn in snaps]
+    totals = [conserved(st, domain) for st in states]
+    rec = {key: np.array([t[key] for t in totals]) for key in totals[0]}
+    rec["t"] = np.array([st.t for st in states])
+    return states, rec
+
+
+DT_LADDER = (0.5, 0.25)  # the CFL factors (of the run's) of a momentum drift's time-step ladder
+
+
+def _momentum_ladder(problem, scene, cfg, code, tier, drift, bound, domain) -> dict:
+    """A code's momentum drift at CFL factors 1, 1/2 and 1/4 of the run's (each a run of
+    its own, in a folder beside the run's): made only where the drift exceeds round-off
+    under individual time steps, so that its convergence in dt can be judged."""
     from verification.codes.external import run_code
+
+    cfls, drifts = [cfg.cfl], [drift]
+    for f in DT_LADDER:
+        work = Path(code.work_root) / f"{code.run_key}-cfl{f:g}"
+        snaps, _, _, meta = run_code(code.description, scene, work, outputs=problem.external_outputs,
+                                     cfl=cfg.cfl * f, tier=tier, ic=scene.initial_conditions(), problem=problem.name,
+                                     resolution=scene.n)
+        states, rec = _code_totals(snaps, meta["gamma"], domain)
+        cfls.append(cfg.cfl * f)
+        drifts.append(momentum_drift(rec, states[-1]))
+    return {"cfl": cfls, "drift": drifts, "bound": bound}
+
+
+def _run_external(problem, scene, cfg, code, tier):
+    from reference.kernels import get_kernel
+
+    from verification.checks.precision import round_off_bound, run_precision, steps_estimate
+    from verification.codes.external import run_code, takes_cfl
 
     own = code.description.setup == "own"
     ic = None if own else scene.initial_conditions()
@@ -165,17 +212,27 @@ def _run_external(problem, scene, cfg, code, tier):
         domain = SimpleNamespace(lower=x.min(axis=0), upper=x.max(axis=0))
     else:
         judged, domain = None, ic.domain
-    states = [_snapshot_state(sn, gamma) for sn in snaps]
+    states, rec = _code_totals(snaps, gamma, domain)
     mon = problem.monitor(scene)
     for st in states if mon is not None else ():
         mon.observe(st)
-    totals = [conserved(st, domain) for st in states]
-    rec = {key: np.array([t[key] for t in totals]) for key in totals[0]}
-    rec["t"] = np.array([st.t for st in states])
+    declared = code.description.for_problem(problem.name).precision
+    stated = {k: v for k, v in code.description.causes.items() if k.partition("/")[0] == problem.name}
     extra = {"code": code.description.name, "code_file": code.description.path, "cpu_s": cpu,
              "file_precision": max(sn.precision for sn in snaps),
+             "steps_estimate": steps_estimate(states, states[-1].t),
              "workdir": str(Path(code.work_root) / code.run_key), "snapshots": len(snaps),
+             **({"stated_causes": stated} if stated else {}),
              **({} if mon is None else mon.result())}
+    if declared is not None:
+        extra["precision"] = {"value": declared, "source": "declared in the code file"}
+    else:
+        extra["precision"] = {"value": run_precision(extra)[0], "source": "inferred from the snapshots' dtypes"}
+    if problem.momentum and not own and takes_cfl(code.description):
+        drift = momentum_drift(rec, states[-1])
+        bound = round_off_bound(extra["precision"]["value"], extra["steps_estimate"])
+        if drift > bound:
+            extra["momentum_dt"] = _momentum_ladder(problem, scene, cfg, code, tier, drift, bound, domain)
     if judged is not None:
         extra["judged"] = (judged, snaps[-1])
     return states[-1], rec, None, wall, extra, None, float(get_kernel("cubic", scene.dim).eta)
@@ -235,6 +292,8 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     fixed_gamma = None if code is None else code.description.for_problem(run.problem).gamma
     if fixed_gamma is not None:  # the build (or the code's set-up) fixes it: the problem is run at the code's
         params["gamma"] = fixed_gamma
+    if code is not None:  # a set-up the code's arithmetic can resolve
+        params = problem.for_code(params, code.description.for_problem(run.problem).precision)
     scene = scenes.get_scene(run.scene, **params)
     # one thread per run: the suite runs its runs side by side (``--jobs``), so threads
     # within a run would only compete for the same cores; and one backend for all runs
@@ -251,6 +310,9 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
            "resolution": run.resolution}
     if adapter:
         out["adapter"] = adapter
+    changed = {k: v for k, v in params.items() if dict(run.params).get(k, v) != v}
+    if changed:  # what the code was run at instead of the spec's (its gamma, a resolvable amplitude)
+        out["run_params"] = changed
     t0 = time.perf_counter()
     try:
         if code is not None:
@@ -266,13 +328,10 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     judged = extra.pop("judged", None)
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
     out["support_radius"] = eta / float(params.get("n", 1))  # the lattice's kernel support radius
-    # the momentum scale of the forces, not of the flow: round-off in the pressure forces
-    # gives impulses ~ eps m c, whatever the flow speed (a 1e-6 sound wave has sum m|v| ~
-    # 1e-6 sum m c, against which a code's round-off looked like a drift)
-    scale_p = max(float(np.sum(s.m * (np.abs(s.v).sum(1) + s.c))), 1e-300)
+    scale_p = max(float(np.sum(s.m * (np.abs(s.v).sum(1) + s.c))), 1e-300)  # as momentum_drift's
     out["conservation"] = {
         "mass": float(abs(rec["mass"][-1] - rec["mass"][0]) / rec["mass"][0]),
-        "momentum": float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("px", "py", "pz")) / scale_p),
+        "momentum": momentum_drift(rec, s),
         "angular_momentum": float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("Lx", "Ly", "Lz")) / scale_p),
         "energy": float(np.abs(rec["E_tot"] - rec["E_tot"][0]).max() / abs(rec["E_tot"][0])),
     }

@@ -36,12 +36,29 @@ def judge_all(results) -> list:
     for prob in problems.REGISTRY.values():
         if prob.name in by:
             rows += [prob.judge(label, runs, by[prob.name]) for label, runs in prob.rows(by[prob.name])]
+    for row in rows:
+        row.stated_cause = _stated_cause(row, by)
     for name in sorted(set(by) - set(problems.REGISTRY)):
         for label in sorted(by[name]):
             rows.append(RowVerdict(name, label, "fail", [Check("registered", "fail",
                                                                f"problem {name!r} ran but is not registered: "
                                                                "nothing knows how to judge it")]))
     return rows
+
+
+def _stated_cause(row, by) -> str | None:
+    """The cause a code's file states for a row of that code (its ``[causes]``, keyed
+    ``problem/label`` or ``problem``, carried by each run as ``stated_causes``), where the
+    row is not a pass; None otherwise."""
+    base, at, _ = row.label.partition("@")
+    if not at or row.verdict == "pass":
+        return None
+    for r in by.get(row.problem, {}).get(row.label, []):
+        causes = r.get("stated_causes") or {}
+        text = causes.get(f"{row.problem}/{base}") or causes.get(row.problem)
+        if text:
+            return text
+    return None
 
 
 DRIFT_FLOOR = 1e-12     # drifts below this are round-off, never a regression
