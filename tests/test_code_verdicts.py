@@ -102,10 +102,16 @@ def test_momentum_under_individual_steps_must_converge_in_dt():
     second = _run(drift, steps=None, **code, momentum_dt={"cfl": [0.25, 0.125, 0.0625],
                                                           "drift": [drift, drift / 4, drift / 16], "bound": 1e-30})
     assert prob._conservation_checks(second)[0].status == "pass"
+    first = _run(drift, steps=None, **code, momentum_dt={"cfl": [0.25, 0.125, 0.0625],
+                                                         "drift": [drift, drift / 2.2, drift / 4.4], "bound": 1e-30})
+    assert prob._conservation_checks(first)[0].status == "pass"   # first order, as SWIFT's (1.0-1.5)
     flat = _run(drift, steps=None, **code, momentum_dt={"cfl": [0.25, 0.125, 0.0625],
                                                         "drift": [drift, drift / 1.4, drift / 2], "bound": 1e-30})
     c = prob._conservation_checks(flat)[0]
     assert c.status == "fail" and "order 0.50" in c.message   # a drift that barely falls is no integrator error
+    still = _run(drift, steps=None, **code, momentum_dt={"cfl": [0.25, 0.125, 0.0625],
+                                                         "drift": [drift, drift * 1.01, drift], "bound": 1e-30})
+    assert prob._conservation_checks(still)[0].status == "fail"   # an asymmetric force: no fall at all
     reached = _run(drift, steps=None, **code, momentum_dt={"cfl": [0.25, 0.125, 0.0625],
                                                            "drift": [drift, drift / 2, bound / 2], "bound": bound})
     assert prob._conservation_checks(reached)[0].status == "pass"
@@ -326,3 +332,36 @@ def test_a_stated_cause_is_attached_to_the_codes_row_that_is_not_a_pass():
     assert rows["default@X"].verdict == "fail" and rows["default@X"].cause == "X's kernel is biased (x.c:10)"
     rows = {v.label: v for v in judge_all([run(n, 1e-2 * (16 / n) ** 2) for n in (16, 32, 64)])}
     assert rows["default@X"].verdict == "pass" and rows["default@X"].cause is None
+
+
+# -- power kept: broken variants against the new bounds -----------------------------------------
+def test_an_asymmetric_force_fails_the_round_off_bound_in_either_precision():
+    """On a glass (no lattice symmetry to cancel the pairs' imbalance) the broken force
+    drifts by ~6e-4 of sum m(|v| + c) in 88 steps: eleven orders of magnitude above the
+    double-precision bound and hundreds of times above the single-precision one."""
+    from verification.studies import suite as suite_mod
+
+    prob = problems.get("gresho")
+    spec = prob.spec("glass", {}, n=16, lattice="glass", t_end=0.5)
+    good = suite_mod.execute(spec)
+    bad = suite_mod.execute(spec, "verification.broken:asymmetric_force")
+    assert prob._conservation_checks(good)[0].status == "pass"
+    assert prob._conservation_checks(bad)[0].status == "fail"
+    single = dict(bad, precision={"value": "single", "source": "declared in the code file"})
+    assert single["conservation"]["momentum"] > 100 * round_off_bound("single", bad["steps"])
+    assert prob._conservation_checks(single)[0].status == "fail"
+
+
+def test_removing_the_mean_state_keeps_a_misnormalised_kernel_caught():
+    """A kernel normalised 5% high biases every density by 5%: reported as the lattice
+    bias, not charged to the wave, yet the wave still fails, through its sound speed
+    (c ~ rho^((gamma-1)/2): 1.6% fast, a phase error that does not fall with n)."""
+    from verification.studies import suite as suite_mod
+    from verification.studies.verdicts import judge_all
+
+    prob = problems.get("soundwave1d")
+    specs = [s for s in prob.runs("quick") if s.label == "default"][:3]
+    runs = [suite_mod.execute(s, "verification.broken:kernel_misnormalised") for s in specs]
+    assert all(r["errors"]["lattice_bias_rho"] == pytest.approx(0.05, rel=0.02) for r in runs)
+    row = next(v for v in judge_all(runs) if v.label == "default")
+    assert row.verdict == "fail" and any(c.name == "order_u" and c.status == "fail" for c in row.checks)

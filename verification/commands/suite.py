@@ -145,7 +145,7 @@ def run(args):
         results += runs
     comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
     doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
-                       adapter=args.adapter, baseline=comparisons, strict=args.strict)
+                       adapter=args.adapter, baseline=comparisons, strict=args.strict, problems_asked=problems)
     if args.junit:
         cases = []
         for v in doc["verdicts"]:

@@ -50,14 +50,14 @@ def ladder_axis(ax, labels):
     ax.set_xlabel("n (particles per unit length)")
 
 
-def plot_l1_convergence(title, labels, path):
-    """L1 of density, velocity and pressure against resolution, a line per configuration
-    with its fitted slope (dotted)."""
+def plot_l1_convergence(title, labels, path, keys=("l1_rho", "l1_u", "l1_p"), what="volume-weighted"):
+    """L1 of density, velocity and pressure (or the errors ``keys``) against resolution, a
+    line per configuration with its fitted slope (dotted)."""
     plt = pyplot()
     fig, axes = plt.subplots(1, 3, figsize=(13, 3.6), constrained_layout=True)
-    for ax, key in zip(axes, ("l1_rho", "l1_u", "l1_p")):
+    for ax, key in zip(axes, keys):
         for k, (label, runs) in enumerate(sorted(labels.items())):
-            ok = [r for r in runs if "errors" in r]
+            ok = [r for r in runs if "errors" in r and r["errors"].get(key) is not None]
             if not ok:
                 continue
             n = np.array([r["resolution"] for r in ok])
@@ -73,7 +73,7 @@ def plot_l1_convergence(title, labels, path):
             ax.set_ylim(min(ys) / 3, max(ys) * 3)
             ax.yaxis.set_minor_formatter(pyplot().NullFormatter())
         ladder_axis(ax, labels)
-        ax.set_ylabel(key.replace("_", " ") + " (volume-weighted)")
+        ax.set_ylabel(key.replace("_", " ") + f" ({what})")
         if ax.get_legend_handles_labels()[0]:  # (every run failed: nothing to label)
             ax.legend(fontsize=7)
         ax.grid(True, which="both", alpha=0.3)

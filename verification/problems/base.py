@@ -35,11 +35,17 @@ __all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Problem", "REGISTRY", "regi
 VERSION = 13  # bump to invalidate caches when results change (7: numba by default; 8: momentum scale; 10: Gresho E0; 11: wave phase and 3-D waves; 12: individual time steps, cell list; 13: the grad-h factor predicted, the limiter watched)
 
 # individual time steps: a pair's kicks act on its two particles at different times, so
-# momentum is conserved only to the integrator's error, which a second-order (kick-drift-
-# kick) integrator makes fall as dt^2; 1.6 allows for a ladder of three CFL factors, and
-# an order above 2 is no defect (the error can fall faster before its asymptotic range)
-INTEGRATOR_BAND = Band(1.6, 2.4, ("momentum",), "a second-order (leapfrog/KDK) integrator's global error falls as "
-                       "dt^2 (Hairer, Lubich & Wanner 2006; SWIFT, Gadget, Phantom all integrate so)")
+# momentum is conserved only to the time integration's error, which must vanish with dt.
+# Kick-drift-kick with time bins is second order where the bins stay fixed (Hairer, Lubich
+# & Wanner 2006), but a step cut short when a neighbour wakes a particle (Saitoh & Makino
+# 2009's limiter) and the first-order prediction of inactive particles' velocities make
+# the pairs' impulse mismatch first order in dt wherever steps change (SWIFT SPHENIX
+# measured here: 1.0-1.5 over CFL x 1, 1/2, 1/4). The check is that the drift falls at
+# first order or better; a drift that does not fall with dt (an asymmetric force: order ~0)
+# fails, and an order above the band is no defect
+INTEGRATOR_BAND = Band(0.8, 2.4, ("momentum",), "first order or better in dt: kick-drift-kick with time bins is "
+                       "second order with fixed bins (Hairer, Lubich & Wanner 2006) and first order where a limiter "
+                       "cuts steps (Saitoh & Makino 2009)")
 REST_TOL = 1e-12
 
 
@@ -341,8 +347,8 @@ class Problem:
         """A momentum drift above round-off under individual time steps, judged by its
         convergence in the time step: the same run at CFL factors 1, 1/2 and 1/4
         (``momentum_dt``, made by the suite where the code takes ``$cfl``) must show the
-        drift falling at the order of a second-order integrator (:data:`INTEGRATOR_BAND`),
-        or reaching round-off at the smallest step."""
+        drift falling at first order or better (:data:`INTEGRATOR_BAND`), or reaching
+        round-off at the smallest step."""
         ladder = r.get("momentum_dt")
         if not ladder or len(ladder.get("cfl", [])) < 2:
             return Check(f"momentum {n}", "inconclusive",

@@ -166,6 +166,14 @@ class SoundWaveFamily(Problem):
                      + ("round-off itself" if scatter <= 100 * unit else "disorder grown from round-off or noise"))
         return text + ")"
 
+    def plot_convergence(self, by_label, path):
+        """The judged errors: the wave's mode error of density, velocity and pressure."""
+        from verification.output.figures import plot_l1_convergence
+
+        plot_l1_convergence(self.title + " (mode error, mean state removed)", by_label, path,
+                            keys=("wave_rho", "wave_u", "wave_p"), what="mode error")
+        return True
+
     def for_code(self, params, precision):
         """A code computing in ``precision`` runs the wave at a resolvable amplitude."""
         amp = AMPLITUDE_FOR.get(precision or "double", {}).get(self.dim)

@@ -111,6 +111,24 @@ def _shown_path(path) -> str:
     return path if rel.startswith("..") else rel
 
 
+def _build_variables(paths) -> str:
+    """``NAME=... `` for each environment variable the code files' executables name (the
+    builds' folders, which the command needs to find them), or nothing."""
+    import re
+
+    from verification.codes.external import load_code
+
+    names = []
+    for path in sorted(set(paths)):
+        try:
+            exes = load_code(path).executables.values()
+        except (ValueError, OSError):
+            continue
+        for exe in exes:
+            names += re.findall(r"\$\{?([A-Za-z_][A-Za-z0-9_]*)\}?", str(exe))
+    return "".join(f"{n}=<path> " for n in dict.fromkeys(names))
+
+
 def _header(results, tier, wall_s, jobs, executor, adapter, command):
     who = f"the adapter `{adapter}`" if adapter else "the reference solver"
     codes = sorted({r["code"] for r in results if r.get("code_file")})
@@ -186,6 +204,8 @@ def _summary(verdicts, by):
                 else by[v.problem].get(v.label, []))
         ok = [r for r in runs if "errors" in r]
         o = {k: orders_of(ok, f"l1_{k}") for k in ("rho", "u", "p")} if profiled else {}
+        if prob is not None and type(prob).value is not problems.Problem.value:  # judged on its own errors
+            o = {k: (v.orders.get(k, {}).get("order"), v.orders.get(k, {}).get("se")) for k in o}
         summary[f"{v.problem}/{v.label}"] = {f"order_{k}": val[0] for k, val in o.items()} | \
             {f"order_{k}_se": val[1] for k, val in o.items()} | {"verdict": v.verdict}
         wall = sum(r.get("wall_s", 0) for r in runs)
@@ -444,7 +464,8 @@ def consistency_lines(judged, more, plots, name="consistency.png") -> list:
     return lines
 
 
-def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None, strict=False):
+def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None, strict=False,
+                 problems_asked=None):
     """``index.md``, ``results.json`` and plots of a suite; returns the results document
     (with ``verdicts``, ``baseline`` comparisons and ``passed``)."""
     out_dir = Path(out_dir)
@@ -455,7 +476,9 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     if consistency is not None:
         verdicts += consistency_verdicts(consistency[0])
     codes = sorted({(r["code"], _shown_path(r["code_file"])) for r in results if r.get("code_file")})
-    command = (f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
+    command = (_build_variables([r["code_file"] for r in results if r.get("code_file")])
+               + f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
+               + (f" --problems {','.join(problems_asked)}" if problems_asked else "")
                + "".join(f" --code {path}" for _, path in codes) + (" --strict" if strict else ""))
     summary_lines, summary = _summary(verdicts, by)
     lines = _header(results, tier, wall_s, jobs, executor, adapter, command) + DEFINITIONS + summary_lines
