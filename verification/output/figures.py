@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from verification.checks.precision import FLOOR_MARGIN
+
 from verification.checks.verdict import fit_order
 from verification.output.plotting import pyplot, save_png
 
@@ -62,11 +64,19 @@ def plot_l1_convergence(title, labels, path, keys=("l1_rho", "l1_u", "l1_p"), wh
                 continue
             n = np.array([r["resolution"] for r in ok])
             e = np.array([r["errors"][key] for r in ok])
-            order, se = orders_of(ok, key)
+            # a run whose error sits within FLOOR_MARGIN of its noise floor (where one is
+            # measured) is drawn hollow and left out of the fitted slope, as the verdict does
+            floor = np.array([r["errors"].get(f"{key}_floor") or 0.0 for r in ok])
+            resolved = e > FLOOR_MARGIN * floor
+            order, se = orders_of([r for r, keep in zip(ok, resolved) if keep], key)
             txt = f"{label}: order {order:.2f}" if order is not None else label
-            ax.loglog(n, e, "o-", color=f"C{k}", label=txt)
+            ax.loglog(n, e, "-", color=f"C{k}")
+            ax.loglog(n[resolved], e[resolved], "o", color=f"C{k}", label=txt)
+            if not resolved.all():
+                ax.loglog(n[~resolved], e[~resolved], "o", mfc="none", color=f"C{k}")
             if order is not None:
-                ref = e[-1] * (n / n[-1]) ** (-order)
+                last = np.flatnonzero(resolved)[-1]
+                ref = e[last] * (n / n[last]) ** (-order)
                 ax.loglog(n, ref, ":", color=f"C{k}", lw=1)
         ys = [r["errors"][key] for runs in labels.values() for r in runs if "errors" in r and r["errors"].get(key)]
         if ys and max(ys) < 3 * min(ys):  # a flat error: show it flat over a decade, not as a zoom on round-off
@@ -77,7 +87,10 @@ def plot_l1_convergence(title, labels, path, keys=("l1_rho", "l1_u", "l1_p"), wh
         if ax.get_legend_handles_labels()[0]:  # (every run failed: nothing to label)
             ax.legend(fontsize=7)
         ax.grid(True, which="both", alpha=0.3)
-    fig.suptitle(f"{title}: error against resolution (dotted: fitted slope)", fontsize=10)
+    hollow = any(r["errors"].get(f"{key}_floor") is not None for runs in labels.values() for r in runs
+                 if "errors" in r for key in keys)
+    fig.suptitle(f"{title}: error against resolution (dotted: fitted slope"
+                 + (f"; hollow: within {FLOOR_MARGIN:g}x the noise floor, left out of the fit" if hollow else "") + ")", fontsize=10)
     save_png(fig, path)
 
 
