@@ -29,10 +29,15 @@ FINDINGS = {
                                  "with the sound speed in alpha_loc instead, as Phantom has it, alpha reaches 1 at "
                                  "the shock and the row converges (the cullen_dehnen_sound row)"},
     'sedov2d': {label: _SEDOV2D for label in ("default", "energy", "individual", "balsara")},
+    # (the 2-D axis rows with the quintic and Wendland kernels pass since the wave is judged on
+    # its mode with the mean state removed: their density's lattice bias, a constant, had
+    # floored the particle L1)
     'soundwave2d': {label: _AXIS_FLOOR for label in ("quintic", "wendland6", "wendland6_ngb100")},
     'soundwave3d': {"default": _AXIS_FLOOR,
                 "wendland6_ngb200": "the Wendland C6 kernel at ~200 neighbours over-estimates the lattice's "
                                     "density by a fixed 5e-4 (Dehnen & Aly 2012 discuss this bias of Wendland "
-                                    "kernels), five times the wave's amplitude, so L1 rho floors; its velocity "
-                                    "error floors too, at 2.1e-6 (the cubic spline's 7.0e-6)"},
+                                    "kernels), five times the wave's amplitude: reported as its lattice bias, and "
+                                    "its density and pressure modes converge with it removed; its velocity's mode "
+                                    "error does not fall (order -0.30 over n = 12-32), the axis wave's "
+                                    "sound-speed floor"},
 }
