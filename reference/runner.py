@@ -33,7 +33,7 @@ def default_timesteps(scene) -> str:
     the bookkeeping and the rounding of steps down to powers of two only cost (Sod 450: CPU
     0.60 s against 0.30 s; Gresho 32^2: 256 steps against 171; Noh 2-D 32^2: 2.5 s against
     2.2 s at this size although 95 updates per particle against 313)."""
-    return "individual" if scene.name == "sedov" else "global"
+    return getattr(scene, "auto_timesteps", "global")
 
 
 DEFAULT_CFL = 0.25  # dt = cfl h / v_sig, h the kernel's support radius

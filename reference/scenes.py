@@ -169,11 +169,18 @@ class Scene:
     shocks = True
     fixed_h = False
     dims = (1, 2, 3)
+    # the time-step mode ``--timesteps auto`` picks (:func:`reference.runner.default_timesteps`)
+    auto_timesteps = "global"
 
     def __post_init__(self):
         _check_common(self)
         if self.dim not in self.dims:
             raise ValueError(f"{self.name}: dim must be one of {self.dims}, got {self.dim}")
+
+    def particle_estimate(self) -> int:
+        """The particle count the set-up makes, estimated without making it (``n`` per unit
+        length on the unit box), for the memory check before a run."""
+        return int(self.n**self.dim)
 
     def params(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
@@ -206,6 +213,10 @@ class Sod(Scene):
     dim: int = 1
     n: int = 400
     gamma: float = 1.4
+
+    def particle_estimate(self) -> int:
+        # n per unit length in the dense state over a tube of ~2.3 such lengths, times the cross-section
+        return int(self.n**self.dim * 2.3 * (self.width ** (self.dim - 1) if self.dim > 1 else 1.0)) + 1
     left: tuple = (1.0, 0.0, 1.0)
     right: tuple = (0.125, 0.0, 0.1)
     t_end: float = 0.2
@@ -313,6 +324,7 @@ class Sedov(_Radial):
     support ``deposit`` lattice spacings. Ambient pressure ``p0`` (the exact solution's
     is zero). ``t_end`` defaults to the time when the shock reaches r = 0.3."""
 
+    auto_timesteps = "individual"  # the hot centre's steps are orders of magnitude shorter (see runner)
     dim: int = 3
     n: int = 32
     gamma: float = 5.0 / 3.0
@@ -369,6 +381,9 @@ class Noh(_Radial):
     u_thermal: float = 1e-6
     t_end: float = 0.6
     lattice: str = "cubic"
+
+    def particle_estimate(self) -> int:
+        return int((2 * self.n) ** self.dim)  # the lattice fills [-1, 1]^dim before the ball is cut
 
     def exact(self):
         from analytic import noh as _noh

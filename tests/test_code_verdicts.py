@@ -365,3 +365,65 @@ def test_removing_the_mean_state_keeps_a_misnormalised_kernel_caught():
     assert all(r["errors"]["lattice_bias_rho"] == pytest.approx(0.05, rel=0.02) for r in runs)
     row = next(v for v in judge_all(runs) if v.label == "default")
     assert row.verdict == "fail" and any(c.name == "order_u" and c.status == "fail" for c in row.checks)
+
+
+def test_a_ladder_of_identical_runs_says_the_code_ignored_its_cfl():
+    """GIZMO reads CourantFac only when built with DEVELOPER_MODE: its three ladder runs
+    were one, and the check must say so rather than fail the code at order 0."""
+    prob = problems.get("sod")
+    r = _run(2e-4, steps=None, code_file="x.toml", steps_estimate=200.0,
+             precision={"value": "double", "source": "declared in the code file"},
+             momentum_dt={"cfl": [0.25, 0.125, 0.0625], "drift": [2e-4, 2e-4, 2e-4], "bound": 1e-14})
+    c = next(c for c in prob._conservation_checks(r) if c.name.startswith("momentum"))
+    assert c.status == "inconclusive" and "CFL factor" in c.cause
+
+
+def test_placeholders_by_dimension_variants_of_every_problem_and_boundaries(tmp_path):
+    from verification.studies.suite import code_cannot, runs_for_code
+
+    text = ('name = "Y"\ncommand = "$executable p"\nparams_file = "p"\nparams_template = "ngb $ngb"\n'
+            'boundaries = ["periodic"]\n[placeholders]\nmode = "a"\n[placeholders.ngb]\n1 = "4"\n2 = "18"\n'
+            '[variants.b]\nproblems = ["all"]\nplaceholders = { mode = "b" }\n'
+            '[executable]\n1 = "/opt/y-${mode}-1d/run"\n2 = "/opt/y-${mode}-2d/run"\n')
+    c = _load(tmp_path, text)
+    assert c.placeholders["ngb"] == {"1": "4", "2": "18"}
+    assert c.executable(1) == "/opt/y-a-1d/run" and c.for_variant("b").executable(2) == "/opt/y-b-2d/run"
+    cannot = code_cannot(c, "quick", ["sod", "noh1d"])
+    assert set(cannot) == {"noh1d"} and "open" in cannot["noh1d"]
+    specs = runs_for_code(c, "quick", ["sod", "noh1d"])
+    assert {s.problem for s in specs} == {"sod"} and {s.label for s in specs} == {"default", "b"}
+    with pytest.raises(ValueError, match="boundaries must list"):
+        _load(tmp_path, text.replace('["periodic"]', '["nowhere"]'))
+    with pytest.raises(ValueError, match="keyed by dimension"):
+        _load(tmp_path, text.replace('2 = "18"', '4 = "18"'))
+
+
+def test_a_placeholder_without_a_value_for_the_dimension_is_one_line(tmp_path):
+    from reference.scenes import get_scene
+    from verification.codes.external import ExternalRunError, run_code
+
+    text = ('name = "Z"\ncommand = "$python -c pass"\nparams_file = "p"\nparams_template = "ngb $ngb"\n'
+            '[placeholders.ngb]\n2 = "18"\n[executable]\n1 = "/bin/true"\n')
+    c = _load(tmp_path, text)
+    scene = get_scene("sod", n=50)
+    with pytest.raises(ExternalRunError, match=r"\$ngb has no value for 1-D"):
+        run_code(c, scene, tmp_path / "w", ic=scene.initial_conditions())
+
+
+def test_the_reference_ladder_beside_a_codes_has_the_files_resolution(monkeypatch, tmp_path):
+    """converge's reference ladder and its files share one resolution, (N / V)^(1/dim):
+    a 2-D set-up of 400 particles compared over a region of volume 0.25 is at 40 per unit
+    length, not N / length."""
+    from types import SimpleNamespace
+
+    from verification.studies import converge as conv
+    from verification.studies import suite as suite_mod
+
+    prob = SimpleNamespace(reference_setup=lambda study, snaps: [({"dim": 2, "n": 20}, 0.25)],
+                           spec=lambda label, cfg, **params: params)
+    monkeypatch.setattr(conv, "problem_for", lambda name, dim: prob)
+    monkeypatch.setattr(suite_mod, "run_suite", lambda specs, *a, **k: [
+        {"n": 400, "errors": {"n_compared": 400, "l1_rho": 1.0, "l1_u": 1.0, "l1_p": 1.0}}])
+    study = SimpleNamespace(problem="x")
+    out = conv.reference_ladder(study, [SimpleNamespace(dim=2)], tmp_path / "cache")
+    assert out[0]["resolution"] == pytest.approx(40.0)

@@ -35,8 +35,9 @@ def test_ic_round_trip_through_the_reader(tmp_path, fmt, name, params):
     assert np.all(snap.x >= 0) and np.all(snap.x < box)
     np.testing.assert_array_equal(snap.m, ic.m)
     np.testing.assert_array_equal(snap.ids, np.arange(1, snap.n + 1))
-    h_support = snap.h * (get_kernel("cubic", sc.dim).swift_gamma if fmt == "swift" else 1.0)
-    np.testing.assert_allclose(h_support, ic.h, rtol=1e-14)
+    # the reader knows SWIFT's initial conditions (no HydroScheme) and converts their h to the support radius
+    np.testing.assert_allclose(snap.h, ic.h, rtol=1e-14)
+    assert snap.code == ("SWIFT (initial conditions)" if fmt == "swift" else "GADGET")
     # the entropy of the set-up's density and the internal energy written are the same state
     np.testing.assert_allclose((ic.gamma - 1) * snap.u / snap.rho ** (ic.gamma - 1), ic.A, rtol=1e-13)
     side = json.loads((tmp_path / "ics.hdf5.json").read_text())
@@ -191,3 +192,22 @@ def test_a_problem_table_overrides_what_its_runs_use(tmp_path):
     desc, _ = _own(tmp_path, text)
     assert desc.gamma == 1.4 and desc.for_problem("sod").gamma == pytest.approx(5 / 3)
     assert desc.for_problem("sod").snapshots == "o/*.h5" and desc.for_problem("sedov3d") is desc
+
+
+def test_a_codes_snapshot_in_the_scenes_frame_keeps_its_fields_and_box_together():
+    """Particles reordered by their IDs carry their other fields (entropies, sound speeds)
+    with them, and the box's lower corner moves back with the coordinates' shift."""
+    from verification.codes.external import _in_scene_frame
+    from verification.readers.snapshots import Snapshot
+
+    ids = np.array([3, 1, 2])
+    snap = Snapshot(path="x", code="X", x=np.array([[0.75], [0.25], [0.5]]), v=np.zeros((3, 1)), m=np.ones(3),
+                    rho=np.array([3.0, 1.0, 2.0]), ids=ids, dim=1, box=np.array([1.0]), box_lower=np.zeros(1),
+                    extra={"A": np.array([30.0, 10.0, 20.0]), "c": np.array([0.3, 0.1, 0.2])})
+    out = _in_scene_frame(snap, {"particles": 3, "shift": [0.5]})
+    np.testing.assert_array_equal(out.ids, [1, 2, 3])
+    np.testing.assert_array_equal(out.rho, [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(out.extra["A"], [10.0, 20.0, 30.0])
+    np.testing.assert_array_equal(out.extra["c"], [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(out.x[:, 0], [-0.25, 0.0, 0.25])
+    np.testing.assert_allclose(out.box_lower, [-0.5])

@@ -17,6 +17,9 @@ A code description is a small TOML file (read with :mod:`tomllib`; templates fil
                                       # inferred from its snapshots' dtypes)
     cfl = 0.1                         # optional: the code's own CFL factor for the reference's
                                       # default 0.25; $cfl is then scaled from it
+    boundaries = ["periodic"]         # optional: the domains its builds can run (GADGET-4 fixes
+                                      # PERIODIC at build time); other problems are not run, the
+                                      # report says why
     threads = 1
     timeout = 600                     # seconds per run in the quick tier
     timeout_full = 3600               # in the full tier (default: six times timeout)
@@ -24,9 +27,10 @@ A code description is a small TOML file (read with :mod:`tomllib`; templates fil
     params_template = '''...$ic_file ... $t_end ... $delta_time ...'''
 
     [placeholders]                    # optional: the file's own $names, with their values
-    eta = "1.2348"
+    eta = "1.2348"                    # (or per dimension: ngb = { 1 = "4", 2 = "18", 3 = "60" })
     [variants.eta15]                  # optional: a rerun of some problems with placeholders changed,
-    problems = ["soundwave2d"]        # a row of its own ("eta15@NAME"), to demonstrate a cause
+    problems = ["soundwave2d"]        # a row of its own ("eta15@NAME"), to demonstrate a cause, or
+                                      # ["all"] (another build: executables may use $placeholders)
     placeholders = { eta = "1.5" }
     note = "resolution_eta 1.5"
     [causes]                          # optional: why a row of the code is not a pass, with its
@@ -92,6 +96,7 @@ class CodeDescription:
     gamma: float | None = None
     precision: str | None = None      # "single" or "double": what the code computes in (None: inferred)
     cfl: float | None = None          # the code's CFL factor for the reference's default one
+    boundaries: tuple = ("periodic", "open", "walls")  # the domains its builds can run
     threads: int = 1
     timeout: float = 600.0
     timeout_full: float | None = None
@@ -138,11 +143,13 @@ class CodeDescription:
                self.executables.get(str(dim)) or self.executables.get("all"))
         if not exe:
             raise ExternalRunError(f"{self.name}: no executable for {dim}-D in {self.path}")
-        return os.path.expandvars(os.path.expanduser(str(exe)))
+        # the file's own placeholders first (a variant's build: gizmo-${mode}-1d), then the environment
+        own = {k: (v.get(str(dim), "") if isinstance(v, dict) else v) for k, v in self.placeholders.items()}
+        return os.path.expandvars(os.path.expanduser(string.Template(str(exe)).safe_substitute(own)))
 
 
 _KEYS = {"name": str, "command": str, "ic_format": str, "ic_file": str, "snapshots": str, "prepare": str,
-         "params_file": str, "params_template": str, "gamma": float, "precision": str, "cfl": float,
+         "params_file": str, "params_template": str, "gamma": float, "precision": str, "cfl": float, "boundaries": list,
          "threads": int, "timeout": float,
          "timeout_full": float, "executable": (dict, str), "env": dict, "setup": str, "resolutions": dict,
          "problem": dict, "placeholders": dict, "variants": dict, "causes": dict}
@@ -202,6 +209,12 @@ def load_code(path) -> CodeDescription:
     exe = {"all": exe} if isinstance(exe, str) else {str(k): v for k, v in exe.items()}
     if doc.get("ic_format", "swift") not in FORMATS:
         raise ValueError(f"--code {path}: ic_format must be one of {', '.join(FORMATS)}")
+    if "boundaries" in doc:
+        kinds = doc["boundaries"]
+        if not kinds or not all(k in ("periodic", "open", "walls") for k in kinds):
+            raise ValueError(f"--code {path}: boundaries must list some of periodic, open, walls (the domains its "
+                             "builds can run)")
+        doc["boundaries"] = tuple(kinds)
     if doc.get("precision", "double") not in ("single", "double"):
         raise ValueError(f"--code {path}: precision must be 'single' or 'double' (what the code computes in)")
     if "cfl" in doc and isinstance(doc["cfl"], (int, float)) and not 0 < doc["cfl"] < 10:
@@ -249,9 +262,8 @@ def _check_extras(path, doc):
         if k in builtin or not k.isidentifier():
             raise ValueError(f"--code {path}: [placeholders] {k!r} " + ("is a built-in placeholder" if k in builtin
                                                                        else "is not a name"))
-        if not isinstance(v, (str, int, float)) or isinstance(v, bool):
-            raise ValueError(f"--code {path}: [placeholders] {k} must be a string or a number")
-    doc["placeholders"] = {k: str(v) for k, v in own.items()}
+        own[k] = _placeholder_value(path, k, v)
+    doc["placeholders"] = own
     for name, var in (doc.get("variants") or {}).items():
         if not isinstance(var, dict) or not name.isidentifier() or name == "default":
             raise ValueError(f"--code {path}: [variants.{name}] must be a table named like a configuration")
@@ -260,20 +272,34 @@ def _check_extras(path, doc):
             raise ValueError(f"--code {path}: [variants.{name}] cannot set {', '.join(bad)}; it may set problems, "
                              "placeholders, note")
         names = var.get("problems")
-        if not (isinstance(names, list) and names and all(isinstance(n, str) and n in problems.REGISTRY
-                                                          for n in names)):
-            raise ValueError(f"--code {path}: [variants.{name}] problems must list registered problems")
+        if not (isinstance(names, list) and names and (names == ["all"] or all(
+                isinstance(n, str) and n in problems.REGISTRY for n in names))):
+            raise ValueError(f"--code {path}: [variants.{name}] problems must list registered problems (or be "
+                             "[\"all\"])")
         sets = var.get("placeholders") or {}
         unknown = sorted(set(sets) - set(own))
         if unknown or not isinstance(sets, dict):
             raise ValueError(f"--code {path}: [variants.{name}] sets placeholders the file does not declare: "
                              f"{', '.join(unknown)}")
-        var["placeholders"] = {k: str(v) for k, v in sets.items()}
+        var["placeholders"] = {k: _placeholder_value(path, k, v) for k, v in sets.items()}
     for key, text in (doc.get("causes") or {}).items():
         prob = key.partition("/")[0]
         if prob not in problems.REGISTRY or not isinstance(text, str) or not text.strip():
             raise ValueError(f"--code {path}: [causes] {key!r} must name a registered problem (problem/label) and "
                              "say why in text")
+
+
+def _placeholder_value(path, key, value):
+    """A placeholder's value as text, or per dimension (a table keyed 1, 2, 3: the value a
+    build of that dimension takes, such as its neighbour number)."""
+    if isinstance(value, dict):
+        bad = sorted(set(value) - {"1", "2", "3"})
+        if bad or not value:
+            raise ValueError(f"--code {path}: [placeholders] {key}: a table must be keyed by dimension (1, 2, 3)")
+        return {d: _placeholder_value(path, key, v) for d, v in value.items()}
+    if not isinstance(value, (str, int, float)) or isinstance(value, bool):
+        raise ValueError(f"--code {path}: [placeholders] {key} must be a string, a number or a table by dimension")
+    return str(value)
 
 
 def _placeholders_probe(own=None):
@@ -290,9 +316,10 @@ def code_tag(code: CodeDescription, dims=(1, 2, 3)) -> str:
     """What identifies a code's runs in the cache: its description's text and the
     content of its executables (a rebuilt code is a new code)."""
     h = hashlib.sha256(code.text.encode())
-    for d in dims:
+    builds = [code] + [code.for_variant(v) for v in code.variants]  # a variant may run builds of its own
+    for d, build in ((d, b) for b in builds for d in dims):
         try:
-            exe = code.executable(d)
+            exe = build.executable(d)
         except ExternalRunError:
             continue
         target = Path(exe) if os.sep in exe else None
@@ -351,7 +378,14 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
               "periodic": "1" if meta["periodic"] else "0",
               "cfl": repr(cfl if code.cfl is None else code.cfl * cfl / DEFAULT_CFL), "threads": str(code.threads),
               "basename": "output", "workdir": str(work), "python": sys.executable}
-    values = {**code.placeholders, **values}
+    mine = {}  # the file's own placeholders, each for this dimension
+    for k, v in code.placeholders.items():
+        if isinstance(v, dict):
+            if str(scene.dim) not in v:
+                raise ExternalRunError(f"{code.name}: placeholder ${k} has no value for {scene.dim}-D in {code.path}")
+            v = v[str(scene.dim)]
+        mine[k] = v
+    values = {**mine, **values}
     if code.params_file:
         (work / code.params_file).write_text(string.Template(code.params_template).substitute(values))
     env = {**os.environ, **{k: os.path.expandvars(str(v)) for k, v in code.env.items()}}
@@ -406,5 +440,10 @@ def _in_scene_frame(snap, meta):
             val = getattr(snap, key)
             if val is not None:
                 setattr(snap, key, np.asarray(val)[order])
-    snap.x = snap.x - np.asarray(meta["shift"])[: snap.dim]
+        # the other stored fields (entropies, sound speeds) follow the particles
+        snap.extra = {k: (np.asarray(v)[order] if np.shape(v) == (snap.n,) else v) for k, v in snap.extra.items()}
+    shift = np.asarray(meta["shift"], float)[: snap.dim]
+    snap.x = snap.x - shift
+    if snap.box_lower is not None:  # the box moves with the particles back to the scene's frame
+        snap.box_lower = np.asarray(snap.box_lower, float) - shift
     return snap

@@ -2,7 +2,7 @@
 exact solution, with an exit status for CI (0 pass, 1 over threshold, 2 bad input)."""
 from __future__ import annotations
 
-from verification.cli import UsageError, parse_floats, parse_integer, parse_number
+from verification.commands.args import UsageError, parse_floats, parse_integer, parse_number
 
 
 HELP = "compare a snapshot (SWIFT, GADGET, GIZMO, PySPH, Phantom, ...) with an exact solution"

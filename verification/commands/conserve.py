@@ -1,7 +1,7 @@
 """``sphverify conserve SNAPSHOT...``: conservation across a time series, for CI."""
 from __future__ import annotations
 
-from verification.cli import UsageError, parse_floats, parse_number
+from verification.commands.args import UsageError, parse_floats, parse_number
 
 
 def add_parser(sub):

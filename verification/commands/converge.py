@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 
-from verification.cli import UsageError
+from verification.commands.args import UsageError
 from verification.commands.check import add_problem_options, parse_thresholds, problem_kwargs, reader_kwargs
 
 

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 import math
 
-from verification.cli import UsageError, parse_floats, parse_integer
+from verification.commands.args import UsageError, parse_floats, parse_integer
 
 HELP = "print an exact solution (riemann, sedov, noh)"  # NumPy is imported by the handlers only (``--help`` stays fast)
 

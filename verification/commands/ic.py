@@ -3,7 +3,7 @@ conditions the reference starts a problem from, in another code's format, with a
 the problem's parameters beside them (see :mod:`verification.codes.ic`)."""
 from __future__ import annotations
 
-from verification.cli import UsageError, parse_integer
+from verification.commands.args import UsageError, parse_integer
 
 
 def add_parser(sub):

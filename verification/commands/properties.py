@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from verification.cli import UsageError, parse_integer
+from verification.commands.args import UsageError, parse_integer
 
 
 def add_parser(sub):

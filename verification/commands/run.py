@@ -5,7 +5,7 @@ import os
 import sys
 from dataclasses import fields
 
-from verification.cli import UsageError, parse_integer, parse_number
+from verification.commands.args import UsageError, parse_integer, parse_number
 
 
 def add_parser(sub):
@@ -197,12 +197,8 @@ ADDRESS_SPACE_PER_PARTICLE = {1: 2.5e3, 2: 3.5e3, 3: 6.0e3}
 
 
 def _particles(scene) -> int:
-    n, dim = scene.n, scene.dim
-    if scene.name == "sod":
-        return int(n**dim * 2.3 * (scene.width ** (dim - 1) if dim > 1 else 1.0)) + 1
-    if scene.name == "noh":
-        return int((2 * n) ** dim)
-    return int(n**dim)
+    """The particles a scene makes (its own estimate: :meth:`reference.scenes.Scene.particle_estimate`)."""
+    return scene.particle_estimate()
 
 
 def _check_memory(scene, force=False):

@@ -1,7 +1,7 @@
 """``sphverify stress``: stability limits of the reference scheme (see :mod:`verification.stress`)."""
 from __future__ import annotations
 
-from verification.cli import UsageError
+from verification.commands.args import UsageError
 
 
 def add_parser(sub):

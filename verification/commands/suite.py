@@ -8,7 +8,7 @@ import sys
 import time
 
 from verification.checks.verdict import STRICT_FAILS
-from verification.cli import UsageError, parse_integer, parse_number
+from verification.commands.args import UsageError, parse_integer, parse_number
 
 DEFAULT_OUT = os.path.join("runs", "suite-{tier}")
 
@@ -106,7 +106,7 @@ def run(args):
         load_adapter(args.adapter)  # fails now, with one line, if it cannot be loaded
     codes = []
     if args.code:
-        from verification.codes.external import code_tag, load_code
+        from verification.codes.external import load_code
 
         if len(set(args.code)) < len(args.code):
             raise UsageError("--code: the same code file is given twice")
@@ -123,29 +123,15 @@ def run(args):
     t0 = time.perf_counter()
     results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
                         progress=not args.no_progress, adapter=args.adapter, timeout=timeout)
-    from pathlib import Path
+    from verification.studies.suite import run_codes
 
-    from verification.studies.suite import ExternalCode, runs_for_code
-
-    for c in codes:
-        runs = runs_for_code(c, tier, problems)
-        dims = sorted({registry.get(r.problem).dim for r in runs})
-        missing = c.missing(dims)
-        if missing:
-            what = "; ".join(f"{d}-D: {exe or 'none given'}" for d, exe in missing)
-            print(f"sphverify suite: {c.name}: no executable for {what} ({c.path}); those runs fail",
-                  file=sys.stderr)
-        ext = ExternalCode(c, str(Path(out).resolve() / "work" / c.name.replace(" ", "_")), code_tag(c))
-        runs = run_suite(runs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
-                         progress=not args.no_progress, code=ext, tier=tier)
-        for r in runs:
-            if "failed" in r:
-                print(f"sphverify suite: {r['problem']}/{r['label']} n={r['resolution']:g} failed: {r['failed']}",
-                      file=sys.stderr)
-        results += runs
+    code_runs, unsupported = run_codes(codes, out, tier=tier, problem_names=problems, jobs=jobs, executor=args.executor,
+                                       scheduler=args.scheduler, progress=not args.no_progress, log=sys.stderr)
+    results += code_runs
     comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
     doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
-                       adapter=args.adapter, baseline=comparisons, strict=args.strict, problems_asked=problems)
+                       adapter=args.adapter, baseline=comparisons, strict=args.strict, problems_asked=problems,
+                       unsupported=unsupported)
     if args.junit:
         cases = []
         for v in doc["verdicts"]:

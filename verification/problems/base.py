@@ -127,6 +127,8 @@ class Problem:
     resolved = "the shock radius"      # what that length is, for the reason
     other_codes: tuple = ()   # (code, particles, L1 rho) measured in the same set-up
     ranked: str | None = None  # the error key configurations are ranked by (multi-D tables)
+    ranked_text: str | None = None  # how the work-precision plot names it, when not an L1
+    region_per_file = False   # converge: each file's comparison region is its own (a tube's waves reach)
     individual_energy_factor: float | None = None  # individual steps: energy error at most this x global's
     cost_exponent = 1.0       # run time ~ resolution ** this, for scheduling the longest first
     full_only = False         # in the full tier, or when asked for
@@ -357,6 +359,12 @@ class Problem:
                          cause="no exact law holds for momentum under individual time steps; a CFL ladder is needed")
         cfl, drift = np.asarray(ladder["cfl"], float), np.asarray(ladder["drift"], float)
         text = ", ".join(f"{d:.1e}" for d in drift)
+        if np.all(np.abs(drift - drift[0]) <= 1e-12 * abs(drift[0])):
+            return Check(f"momentum {n}", "inconclusive",
+                         f"momentum drift {v:.2e} with individual time steps, the same to 12 digits at CFL x 1, 1/2, "
+                         f"1/4 ({text}): the three runs are one", v,
+                         cause="the code did not take the CFL factor from its parameter file (is the parameter "
+                               "read by this build?), so the drift's convergence in dt cannot be judged")
         bound = float(ladder.get("bound", 0.0))
         if drift[-1] <= bound:
             return Check(f"momentum {n}", "pass",
@@ -447,9 +455,10 @@ class Problem:
         return self.band
 
     def reference_setup(self, study, snaps):
-        """Scene parameters for the reference's own ladder beside a foreign one (the
-        same set-up at the same particle numbers), or None where the reference has no
-        such set-up."""
+        """``[(scene parameters, the comparison region's volume)]`` for the reference's own
+        ladder beside a foreign one (the same set-up at the same particle numbers; the
+        volume gives each run's resolution as the files', ``(N_region / V_region)^(1/dim)``),
+        or None where the reference has no such set-up."""
         return None
 
     def describe(self) -> str:

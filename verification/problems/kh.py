@@ -119,6 +119,7 @@ class KelvinHelmholtz(Problem):
     min_supports = 1.0
     resolved = "the shear layer's thickness"
     ranked = "growth_error"
+    ranked_text = "growth error, mean |ln M / M_linear|"
     cost_exponent = 2.3
     series = True
     external_outputs = KH_SAMPLES

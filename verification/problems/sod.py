@@ -100,6 +100,7 @@ class SodFamily(Problem):
     family = "sod"
     scene = "sod"
     dim = 1
+    region_per_file = True  # each file's region is where its own waves have reached (converge does not compare them)
     band = SHOCK
     default_gamma = 1.4
     options = {"left": "sod left state RHO,U,P (default: from the file where the waves have not arrived, else 1,0,1)",

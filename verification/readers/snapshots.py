@@ -496,9 +496,16 @@ def _read_hdf5(p, mass, h_factor):
             kernel = kf.decode() if isinstance(kf, bytes) else (str(kf) if kf is not None else None)
         elif "Config" in f and "GAMMA" in f["Config"].attrs:  # GADGET-4's and AREPO's compile-time options
             gamma = _adiabatic_index(f["Config"].attrs["GAMMA"], p, "Config 'GAMMA'")
+        dim = _dimension(p, hd["Dimension"], x) if "Dimension" in hd else _infer_dim(x)
+        if hs is None and _swift_initial_conditions(f, hd):
+            # SWIFT's initial conditions (its makeIC scripts', and `sphverify ic --format swift`'s)
+            # carry no HydroScheme: their h is SWIFT's, the cubic spline's (SWIFT's default
+            # kernel) support over its Kernel gamma (Dehnen & Aly 2012)
+            from reference.kernels import get_kernel
+
+            code, factor = "SWIFT (initial conditions)", float(get_kernel("cubic", dim).swift_gamma)
         if h_factor is not None:
             factor = float(h_factor)
-        dim = _dimension(p, hd["Dimension"], x) if "Dimension" in hd else _infer_dim(x)
         box = hd.get("BoxSize")
         box = None if box is None else _box_size(p, box, dim)
         lower = np.asarray(hd["BoxLower"], float)[:dim] if "BoxLower" in hd else (None if box is None else np.zeros(dim))
@@ -535,6 +542,18 @@ def _read_hdf5(p, mass, h_factor):
                         run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None,
                         precision=precision or float(np.finfo(float).eps),
                         scheme=None if hs is None or "Scheme" not in hs else _text(_scalar(hs["Scheme"], p, "HydroScheme Scheme")))
+
+
+def _swift_initial_conditions(f, hd) -> bool:
+    """Whether a file without SWIFT's HydroScheme is SWIFT's initial-conditions layout:
+    its ``Header`` has the ``Dimension`` attribute SWIFT's IC scripts write, and none of
+    GADGET's (a ``Redshift``, a ``Config`` or ``Parameters`` group, ``Flag_DoublePrecision``),
+    nor a ``Code`` naming another code."""
+    if not hasattr(hd, "get") or "Dimension" not in hd:
+        return False
+    if any(k in hd for k in ("Redshift", "Flag_DoublePrecision", "Code")) or "Config" in f or "Parameters" in f:
+        return False
+    return True
 
 
 def _pysph_arrays(p, arrays, mass, h_factor, t, code):

@@ -174,7 +174,7 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=None, max_l
                          "more (a series per resolution, told apart by their particle numbers)")
     lasts, results = [e[1] for e in entries], [e[2] for e in entries]
     slab = results[0].summary.get("coordinate") != "r"
-    _consistent(lasts, results, slab or prob.family == "sod")
+    _consistent(lasts, results, slab or prob.region_per_file)
     files = []
     for extra, snap, res in entries:
         sm = res.summary
@@ -250,11 +250,13 @@ def reference_ladder(study, snaps, cache_dir, progress=False):
     specs = [prob.spec("converge_reference", {}, **params) for params, _ in setups]
     runs = run_suite(specs, cache_dir.parent, jobs=1, progress=progress)
     out = []
-    for r, (_, region_length) in zip(runs, setups):
+    for r, (params, region_volume) in zip(runs, setups):
         if "errors" not in r:
             continue
         e = r["errors"]
-        out.append({"n": r["n"], "resolution": e["n_compared"] / region_length,
+        # as the files' resolution: particles per unit length in the region, (N / V)^(1/dim)
+        dim = int(params.get("dim", 1))
+        out.append({"n": r["n"], "resolution": (e["n_compared"] / region_volume) ** (1.0 / dim),
                     **{f"l1_{q}": e[f"l1_{q}"] for q in L1S}})
     return out
 

@@ -293,12 +293,24 @@ def _other_code_lines(by):
                     "run here in the same setups and measured with the same L1."]
 
 
-def _codes_lines(verdicts):
+def _codes_lines(verdicts, unsupported=None):
     """Codes against problems: the verdict of each problem's default row per code (the
-    reference and every external code, whose rows are labelled ``default@CODE``)."""
-    codes = sorted({v.label.partition("@")[2] for v in verdicts if "@" in v.label})
+    reference and every external code, whose rows are labelled ``default@CODE``), and why
+    a code did not run a problem it cannot (``unsupported``: code -> problem -> why)."""
+    unsupported = unsupported or {}
+    codes = sorted({v.label.partition("@")[2] for v in verdicts if "@" in v.label} | set(unsupported))
     if not codes:
         return []
+    # a code's variant that runs most problems (another build: GIZMO's methods) gets a column of its own
+    counts = {}
+    for v in verdicts:
+        base, at, code = v.label.partition("@")
+        if at and base != "default" and code in codes:
+            counts.setdefault((code, base), set()).add(v.problem)
+    for (code, base), names in sorted(counts.items()):
+        if len(names) >= 3:
+            codes.append(f"{base}@{code}")
+            unsupported.setdefault(f"{base}@{code}", unsupported.get(code, {}))
     cell = {(v.problem, v.label): v.verdict for v in verdicts}
     mark = {**MARK, None: "-"}
     lines = ["", "## Codes against problems", "",
@@ -306,9 +318,18 @@ def _codes_lines(verdicts):
              "(`--code`; their rows, `default@CODE`, are judged by the same bands and checks).", "",
              "| problem | reference | " + " | ".join(codes) + " |", "|---|---|" + "---|" * len(codes)]
     for name in dict.fromkeys(v.problem for v in verdicts):
-        row = [mark[cell.get((name, "default"))]] + [mark[cell.get((name, f"default@{c}"))] for c in codes]
+        row = [mark[cell.get((name, "default"))]] + [
+            "cannot run" if cell.get((name, _column(c))) is None and name in unsupported.get(c, {})
+            else mark[cell.get((name, _column(c)))] for c in codes]
         lines.append(f"| {name} | " + " | ".join(row) + " |")
-    return lines
+    notes = [f"* {c} cannot run {name}: {why}" for c in codes if "@" not in c
+             for name, why in sorted(unsupported.get(c, {}).items())]
+    return lines + (["", *notes] if notes else [])
+
+
+def _column(code) -> str:
+    """The row label of a codes-against-problems column: ``default@CODE``, or a variant's own."""
+    return code if "@" in code else f"default@{code}"
 
 
 def _asymptotic_lines(by):
@@ -397,8 +418,7 @@ def _problem_lines(name, labels, plots):
         lines += [f"![convergence](plots/convergence_{name}.png)", ""]
     if prob.wants_work_precision(labels):
         key = prob.ranked or "l1_rho"
-        plot_work_precision(name, labels, plots / f"work_precision_{name}.png", key,
-                            "growth error, mean |ln M / M_linear|" if key == "growth_error" else None)
+        plot_work_precision(name, labels, plots / f"work_precision_{name}.png", key, prob.ranked_text)
         lines += [f"![work-precision](plots/work_precision_{name}.png)", ""]
     return lines
 
@@ -465,7 +485,7 @@ def consistency_lines(judged, more, plots, name="consistency.png") -> list:
 
 
 def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None, strict=False,
-                 problems_asked=None):
+                 problems_asked=None, unsupported=None):
     """``index.md``, ``results.json`` and plots of a suite; returns the results document
     (with ``verdicts``, ``baseline`` comparisons and ``passed``)."""
     out_dir = Path(out_dir)
@@ -482,7 +502,8 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
                + "".join(f" --code {path}" for _, path in codes) + (" --strict" if strict else ""))
     summary_lines, summary = _summary(verdicts, by)
     lines = _header(results, tier, wall_s, jobs, executor, adapter, command) + DEFINITIONS + summary_lines
-    lines += _verdict_lines(verdicts) + _codes_lines(verdicts) + _baseline_lines(baseline) + _other_code_lines(by)
+    lines += (_verdict_lines(verdicts) + _codes_lines(verdicts, unsupported or {}) + _baseline_lines(baseline)
+              + _other_code_lines(by))
     lines += _asymptotic_lines(by) + _best_lines(by)
     profiled = {p: v for p, v in by.items() if _problem(p) is None or _problem(p).has_profile}
     plot_conservation(profiled, plots / "conservation.png")
@@ -501,7 +522,7 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
            "cached_runs": sum(bool(r.get("from_cache")) for r in results),
            "recomputed_runs": [{"run": f"{r['problem']}/{r['label']} n={r['resolution']:g}", "why": r["recomputed"]}
                                for r in results if r.get("recomputed")], "jobs": jobs, "executor": executor,
-           "adapter": adapter, "strict": strict, "orders": summary, "runs": slim,
+           "adapter": adapter, "strict": strict, "unsupported": unsupported or {}, "orders": summary, "runs": slim,
            "verdicts": [v.as_dict() for v in verdicts], "baseline": baseline,
            "passed": not failing and not any(c["status"] == "fail" for c in (baseline or [])),
            "other_codes": {k: [dict(code=c, particles=n, l1_rho=v) for c, n, v in rows]

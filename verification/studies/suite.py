@@ -29,7 +29,8 @@ from verification.problems.base import RunSpec, spec
 from verification.problems.measures import LimiterWatch
 from verification.problems.shared import ADAPTER_LABELS
 
-__all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "execute", "run_suite", "ExternalCode"]
+__all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "code_cannot", "run_codes",
+           "execute", "run_suite", "ExternalCode"]
 
 
 @dataclass(frozen=True)
@@ -124,14 +125,66 @@ def runs_for_code(description, tier="quick", problem_names=None) -> list[RunSpec
             out += [RunSpec(name, base.scene, tuple(sorted({**params, "n": n}.items())), base.config, base.label,
                             float(n)) for n in ladder]
         return out
-    from verification.codes.external import takes_cfl
-
-    cfl = takes_cfl(description)
-    out = [s for s in code_study(tier, problem_names) if cfl or not problems.get(s.problem).ladder_is_cfl]
+    cannot = code_cannot(description, tier, problem_names)
+    out = [s for s in code_study(tier, problem_names) if s.problem not in cannot]
     # the code file's variants: its default runs of the problems each names, with its placeholders
     for name, var in description.variants.items():
         out += [replace(s, label=name, variant=name) for s in out
-                if s.label == "default" and s.problem in var["problems"] and not s.variant]
+                if s.label == "default" and (var["problems"] == ["all"] or s.problem in var["problems"])
+                and not s.variant]
+    return out
+
+
+def run_codes(codes, out, *, tier="quick", problem_names=None, jobs=1, executor="local", scheduler=None, progress=True,
+              log=None):
+    """Run every described external code's runs (:func:`runs_for_code`) beside the
+    reference's, each code in its own work folder under ``OUT/work/``: returns ``(runs,
+    {code: {problem: why it cannot run it}})``. A missing executable and each failed run
+    are said in one line on ``log``; the other runs go on."""
+    from verification.codes.external import code_tag
+
+    runs_all, unsupported = [], {}
+    say = (lambda text: print(text, file=log)) if log is not None else (lambda text: None)
+    for c in codes:
+        unsupported[c.name] = code_cannot(c, tier, problem_names)
+        specs = runs_for_code(c, tier, problem_names)
+        missing = c.missing(sorted({problems.get(r.problem).dim for r in specs}))
+        if missing:
+            what = "; ".join(f"{d}-D: {exe or 'none given'}" for d, exe in missing)
+            say(f"sphverify suite: {c.name}: no executable for {what} ({c.path}); those runs fail")
+        ext = ExternalCode(c, str(Path(out).resolve() / "work" / c.name.replace(" ", "_")), code_tag(c))
+        runs = run_suite(specs, out, jobs=jobs, executor=executor, scheduler=scheduler, progress=progress, code=ext,
+                         tier=tier)
+        for r in runs:
+            if "failed" in r:
+                say(f"sphverify suite: {r['problem']}/{r['label']} n={r['resolution']:g} failed: {r['failed']}")
+        runs_all += runs
+    return runs_all, unsupported
+
+
+def code_cannot(description, tier="quick", problem_names=None) -> dict:
+    """``{problem: why}`` of the problems a described code cannot run: a domain its builds
+    do not have (``boundaries`` in its code file; GADGET-4 fixes PERIODIC at build time), or
+    a time-step ladder where its templates do not take ``$cfl``."""
+    from reference import scenes
+
+    from verification.codes.external import takes_cfl
+
+    if description.setup == "own":
+        return {}
+    out, seen = {}, set()
+    for s in code_study(tier, problem_names):
+        if s.problem in seen:
+            continue
+        seen.add(s.problem)
+        if problems.get(s.problem).ladder_is_cfl and not takes_cfl(description):
+            out[s.problem] = "a time-step ladder: the code file's templates do not take $cfl"
+            continue
+        kinds = set(scenes.get_scene(s.scene, **dict(s.params)).initial_conditions().domain.boundary)
+        missing = sorted(kinds - set(description.boundaries))
+        if missing:
+            out[s.problem] = (f"its domain is {'/'.join(missing)}, which the code's builds cannot run "
+                              f"(boundaries = {list(description.boundaries)} in its code file)")
     return out
 
 
@@ -409,7 +462,7 @@ PRESENTATION_ONLY = frozenset({"verification/studies/report.py", "verification/o
                                "verification/broken.py", "verification/adapter_tests.py",
                                "verification/pytest_plugin.py"} |
                               {f"verification/commands/{name}.py" for name in
-                               ("__init__", "check", "conserve", "converge", "exact", "ic", "properties", "run",
+                               ("__init__", "args", "check", "conserve", "converge", "exact", "ic", "properties", "run",
                                 "stress", "suite")})
 
 
