@@ -115,17 +115,25 @@ def test_artificial_conduction_is_what_fails_entropy_and_approach(name):
 
 def test_a_short_suite_through_pysph(tmp_path, capsys):
     """`sphverify suite --adapter` with PySPH: the 1-D sound wave converges at second order
-    at kernel_factor 1.0 (exit 0) and floors at PySPH's example 1.2, where M4's lattice
-    density bias (1.8e-3) exceeds the wave (exit 1): the report's finding."""
+    at kernel_factor 1.0, where the lattice density is exact; at PySPH's example 1.2 M4's
+    lattice density bias (1.76e-3, 1800 times the wave) is reported as the lattice bias and
+    not charged to the wave (its particle L1 floored at order 0 and failed the row), but the
+    sound speed it shifts bends the wave's local orders down (1.76 -> 1.32 by n = 128): the
+    report's finding."""
     import json
 
     from verification.cli import main
 
-    for adapter, expect in (("PySPHGasDLatticeExact", 0), ("PySPHGasD", 1)):
+    for adapter in ("PySPHGasDLatticeExact", "PySPHGasD"):
         out = tmp_path / adapter
         code = main(["suite", "--adapter", f"verification.adapters.pysph:{adapter}", "--problems", "soundwave1d",
                      "--out", str(out), "--no-progress", "--jobs", "1"])
-        assert code == expect, capsys.readouterr().out[-2000:]
+        assert code == 0, capsys.readouterr().out[-2000:]
         doc = json.loads((out / "results.json").read_text())
-        order = doc["verdicts"][0]["orders"]["rho"]["order"]
-        assert (1.6 <= order <= 2.4) if expect == 0 else (order < 0.5)
+        rho = doc["verdicts"][0]["orders"]["rho"]
+        bias = [r["errors"]["lattice_bias_rho"] for r in doc["runs"]]
+        if adapter == "PySPHGasDLatticeExact":
+            assert 1.9 <= rho["order"] <= 2.1 and all(abs(b) < 1e-12 for b in bias)
+        else:
+            assert all(b == pytest.approx(1.76e-3, rel=0.02) for b in bias)
+            assert rho["local"][-1] < rho["local"][0] - 0.3  # the bias's sound-speed floor bends the order

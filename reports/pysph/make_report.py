@@ -85,11 +85,15 @@ def main():
     parts += ["## Notes on the properties", ""] + [f"* **{k}**: {v}." for k, v in NOTES.items()] + [""]
     parts += ["## The suite through the adapter (harness kick-drift-kick, PySPH's derivatives)", "",
               suite_summary(HERE / "suite"), "",
-              "The sound wave (amplitude 1e-6) does not converge at PySPH's example `kernel_factor` 1.2: M4's "
-              "SPH density of a uniform 1-D lattice is biased by 1.8e-3 at a support of 2.4 spacings, a floor no "
-              "resolution removes and 1800 times the wave. At `kernel_factor` 1.0 (support 2 spacings, where the "
-              "lattice density is exact; `verification.adapters.pysph:PySPHGasDLatticeExact`) the same row converges "
-              "at second order:", "",
+              "The sound wave (amplitude 1e-6) is judged on its mode with the code's mean state removed. At "
+              "PySPH's example `kernel_factor` 1.2 M4's SPH density of a uniform 1-D lattice is biased by 1.76e-3 "
+              "(a support of 2.4 spacings), 1800 times the wave: that bias is reported as `lattice_bias_rho`, not "
+              "charged to the wave (the particle L1 it floored, order 0.00, failed the row before). It still shows "
+              "in the wave: a density 1.76e-3 high makes the sound speed about 6e-4 fast, a phase error of ~4e-3 "
+              "rad per period that no resolution removes, so the local orders fall from 1.76 to 1.32 by n = 128 "
+              "(fitted 1.62, inside the band at its edge). At `kernel_factor` 1.0 (support 2 spacings, where the "
+              "lattice density is exact; `verification.adapters.pysph:PySPHGasDLatticeExact`) the row converges at "
+              "second order throughout:", "",
               suite_summary(HERE / "suite_k1").replace("suite/index.md", "suite_k1/index.md"), ""]
     (HERE / "index.md").write_text("\n".join(parts))
     print(f"wrote {HERE / 'index.md'}")
