@@ -44,12 +44,17 @@ import math
 
 import numpy as np
 
-__all__ = ["EPS", "FLOOR_MARGIN", "K_CONSERVED", "CFL_LOW", "precision_name", "run_precision", "round_off_bound",
+__all__ = ["EPS", "FLOOR_MARGIN", "above_floor", "K_CONSERVED", "CFL_LOW", "precision_name", "run_precision", "round_off_bound",
            "steps_estimate", "describe"]
 
 # an error within this many times its measured noise floor is not resolved: the noise
 # (three standard errors) could move it by a third, and a local order by up to 0.4
 FLOOR_MARGIN = 3.0
+def above_floor(err, floor) -> bool:
+    """Whether an error is resolved above its measured noise floor (no floor: resolved)."""
+    return floor is None or err > FLOOR_MARGIN * floor
+
+
 EPS = {"single": float(np.finfo(np.float32).eps), "double": float(np.finfo(np.float64).eps)}
 K_CONSERVED = 2.0
 CFL_LOW = 0.1

@@ -117,6 +117,18 @@ class CodeDescription:
             return self
         return replace(self, placeholders={**self.placeholders, **self.variants[name].get("placeholders", {})})
 
+    def placeholders_for(self, dim) -> dict:
+        """The file's own placeholders as a build of ``dim`` dimensions takes them (a table
+        by dimension gives its entry); ExternalRunError where a table has none for ``dim``."""
+        out = {}
+        for k, v in self.placeholders.items():
+            if isinstance(v, dict):
+                if str(dim) not in v:
+                    raise ExternalRunError(f"{self.name}: placeholder ${k} has no value for {dim}-D in {self.path}")
+                v = v[str(dim)]
+            out[k] = v
+        return out
+
     def for_problem(self, name) -> "CodeDescription":
         """The description as it runs ``name`` (its ``[problem.NAME]`` table applied)."""
         from dataclasses import replace
@@ -144,7 +156,7 @@ class CodeDescription:
         if not exe:
             raise ExternalRunError(f"{self.name}: no executable for {dim}-D in {self.path}")
         # the file's own placeholders first (a variant's build: gizmo-${mode}-1d), then the environment
-        own = {k: (v.get(str(dim), "") if isinstance(v, dict) else v) for k, v in self.placeholders.items()}
+        own = self.placeholders_for(dim)
         return os.path.expandvars(os.path.expanduser(string.Template(str(exe)).safe_substitute(own)))
 
 
@@ -378,14 +390,7 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
               "periodic": "1" if meta["periodic"] else "0",
               "cfl": repr(cfl if code.cfl is None else code.cfl * cfl / DEFAULT_CFL), "threads": str(code.threads),
               "basename": "output", "workdir": str(work), "python": sys.executable}
-    mine = {}  # the file's own placeholders, each for this dimension
-    for k, v in code.placeholders.items():
-        if isinstance(v, dict):
-            if str(scene.dim) not in v:
-                raise ExternalRunError(f"{code.name}: placeholder ${k} has no value for {scene.dim}-D in {code.path}")
-            v = v[str(scene.dim)]
-        mine[k] = v
-    values = {**mine, **values}
+    values = {**code.placeholders_for(scene.dim), **values}
     if code.params_file:
         (work / code.params_file).write_text(string.Template(code.params_template).substitute(values))
     env = {**os.environ, **{k: os.path.expandvars(str(v)) for k, v in code.env.items()}}

@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from verification.checks.precision import FLOOR_MARGIN
+from verification.checks.precision import FLOOR_MARGIN, above_floor
 
 from verification.checks.verdict import fit_order
 from verification.output.plotting import pyplot, save_png
@@ -66,8 +66,7 @@ def plot_l1_convergence(title, labels, path, keys=("l1_rho", "l1_u", "l1_p"), wh
             e = np.array([r["errors"][key] for r in ok])
             # a run whose error sits within FLOOR_MARGIN of its noise floor (where one is
             # measured) is drawn hollow and left out of the fitted slope, as the verdict does
-            floor = np.array([r["errors"].get(f"{key}_floor") or 0.0 for r in ok])
-            resolved = e > FLOOR_MARGIN * floor
+            resolved = np.array([above_floor(r["errors"][key], r["errors"].get(f"{key}_floor")) for r in ok])
             order, se = orders_of([r for r, keep in zip(ok, resolved) if keep], key)
             txt = f"{label}: order {order:.2f}" if order is not None else label
             ax.loglog(n, e, "-", color=f"C{k}")

@@ -338,14 +338,14 @@ class Problem:
                 out.append(Check(f"momentum {n}", "pass" if v <= bound else "fail",
                                  f"momentum drift {v:.2e} of sum m(|v| + c) ({why})", v))
             else:
-                out.append(self._momentum_in_dt(r, n, v, why))
+                out.append(self._momentum_in_dt(r, n, v, bound))
         if self.angular_momentum and c.get("angular_momentum") is not None:
             v = c["angular_momentum"]
             out.append(Check(f"angular momentum {n}", "pass" if v <= bound else "fail",
                              f"angular momentum drift {v:.2e} (open domain; {why})", v))
         return out
 
-    def _momentum_in_dt(self, r, n, v, why) -> Check:
+    def _momentum_in_dt(self, r, n, v, round_off) -> Check:
         """A momentum drift above round-off under individual time steps, judged by its
         convergence in the time step: the same run at CFL factors 1, 1/2 and 1/4
         (``momentum_dt``, made by the suite where the code takes ``$cfl``) must show the
@@ -354,7 +354,7 @@ class Problem:
         ladder = r.get("momentum_dt")
         if not ladder or len(ladder.get("cfl", [])) < 2:
             return Check(f"momentum {n}", "inconclusive",
-                         f"momentum drift {v:.2e} above {why.split(': ')[-1]} with individual time steps, and no "
+                         f"momentum drift {v:.2e} above <= {round_off:.1e} with individual time steps, and no "
                          "time-step ladder to judge its convergence (the code file's templates do not take $cfl)", v,
                          cause="no exact law holds for momentum under individual time steps; a CFL ladder is needed")
         cfl, drift = np.asarray(ladder["cfl"], float), np.asarray(ladder["drift"], float)

@@ -57,7 +57,7 @@ import math
 import numpy as np
 
 from verification.checks.check import SnapshotComparison
-from verification.checks.precision import FLOOR_MARGIN
+from verification.checks.precision import FLOOR_MARGIN, above_floor
 from verification.problems.base import Problem, parameter, register, run_parameter
 from verification.problems.shared import CONFIGS, SMOOTH_1D, SMOOTH_MULTID
 
@@ -148,7 +148,7 @@ class SoundWaveFamily(Problem):
     def precision_floor(self, run, q):
         e = run.get("errors", {})
         err, floor = e.get(f"wave_{q}"), e.get(f"wave_{q}_floor")
-        if err is None or floor is None or err > FLOOR_MARGIN * floor:
+        if err is None or above_floor(err, floor):
             return None
         from verification.checks.precision import describe
 

@@ -94,7 +94,7 @@ def galilean_checks(moving, rest, shifted=()) -> list:
     ``K_GALILEAN eps sqrt(N)`` (16: eight times the reference's measured ratio) and
     ``SPREAD_MARGIN`` (10) times that spread. Where the bound reaches a tenth of
     :data:`VIOLATION` the check cannot tell round-off from a violation: inconclusive."""
-    from verification.checks.precision import EPS, describe, run_precision
+    from verification.checks.precision import describe, round_off_bound, run_precision
 
     at_rest = {r["resolution"]: r for r in rest if "square_history" in r}
     translated = {r["resolution"]: r for r in shifted if "square_history" in r}
@@ -112,7 +112,7 @@ def galilean_checks(moving, rest, shifted=()) -> list:
         worst = max(d_blip, d_def)
         prec, _ = run_precision(r)
         steps = r.get("steps") or r.get("steps_estimate") or 1
-        floor = K_GALILEAN * EPS[prec] * float(steps) ** 0.5
+        floor = round_off_bound(prec, steps, K_GALILEAN)
         spread, spread_text = 0.0, "no translated run"
         t = translated.get(r["resolution"])
         if t is not None:

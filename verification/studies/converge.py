@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from verification.checks.precision import FLOOR_MARGIN
+from verification.checks.precision import FLOOR_MARGIN, above_floor
 from verification.checks.verdict import Band, fit_order, local_orders
 from verification.studies.check import check_series, check_snapshot, problem_for
 
@@ -198,8 +198,7 @@ def converge(snaps, problem, *, band: Band | None = None, quantities=None, max_l
     for q in measured:
         # a file whose error sits within FLOOR_MARGIN of its noise floor (where the problem
         # measures one: a wave's mode) is left out of the fit, as in the suite
-        resolved = [k for k, f in enumerate(files) if f.get(f"{q}_floor") is None
-                    or f[quantity_key(q)] > FLOOR_MARGIN * f[f"{q}_floor"]]
+        resolved = [k for k, f in enumerate(files) if above_floor(f[quantity_key(q)], f.get(f"{q}_floor"))]
         res_q = [resolutions[k] for k in resolved]
         errs = [files[k][quantity_key(q)] for k in resolved]
         o, se = fit_order(res_q, errs) if len(resolved) >= 2 else (None, None)

@@ -110,11 +110,12 @@ def code_study(tier="quick", problem_names=None) -> list[RunSpec]:
     return [s for s in adapter_study(tier, problem_names) if problems.get(s.problem).has_profile]
 
 
-def runs_for_code(description, tier="quick", problem_names=None) -> list[RunSpec]:
-    """The runs a described code can do: :func:`code_study`, less a time-step ladder
-    when the code's templates do not take the CFL factor (its runs would all be one). A
-    code with its own set-up runs the default row of each problem its description lists,
-    at the resolutions it lists."""
+def runs_for_code(description, tier="quick", problem_names=None, cannot=None) -> list[RunSpec]:
+    """The runs a described code can do: :func:`code_study`, less the problems it cannot
+    run (``cannot``, :func:`code_cannot`'s answer where the caller has it: a time-step
+    ladder when its templates do not take the CFL factor, a domain its builds lack), with
+    its variants' runs. A code with its own set-up runs the default row of each problem
+    its description lists, at the resolutions it lists."""
     if description.setup == "own":
         out = []
         for name, ladder in description.resolutions.items():
@@ -125,7 +126,7 @@ def runs_for_code(description, tier="quick", problem_names=None) -> list[RunSpec
             out += [RunSpec(name, base.scene, tuple(sorted({**params, "n": n}.items())), base.config, base.label,
                             float(n)) for n in ladder]
         return out
-    cannot = code_cannot(description, tier, problem_names)
+    cannot = code_cannot(description, tier, problem_names) if cannot is None else cannot
     out = [s for s in code_study(tier, problem_names) if s.problem not in cannot]
     # the code file's variants: its default runs of the problems each names, with its placeholders
     for name, var in description.variants.items():
@@ -147,7 +148,7 @@ def run_codes(codes, out, *, tier="quick", problem_names=None, jobs=1, executor=
     say = (lambda text: print(text, file=log)) if log is not None else (lambda text: None)
     for c in codes:
         unsupported[c.name] = code_cannot(c, tier, problem_names)
-        specs = runs_for_code(c, tier, problem_names)
+        specs = runs_for_code(c, tier, problem_names, unsupported[c.name])
         missing = c.missing(sorted({problems.get(r.problem).dim for r in specs}))
         if missing:
             what = "; ".join(f"{d}-D: {exe or 'none given'}" for d, exe in missing)
@@ -180,6 +181,8 @@ def code_cannot(description, tier="quick", problem_names=None) -> dict:
         if problems.get(s.problem).ladder_is_cfl and not takes_cfl(description):
             out[s.problem] = "a time-step ladder: the code file's templates do not take $cfl"
             continue
+        if set(description.boundaries) >= {"periodic", "open", "walls"}:
+            continue  # every domain runs: no set-up to build to find out
         kinds = set(scenes.get_scene(s.scene, **dict(s.params)).initial_conditions().domain.boundary)
         missing = sorted(kinds - set(description.boundaries))
         if missing:
@@ -199,13 +202,17 @@ def _snapshot_state(snap, gamma):
     return state
 
 
+def force_scale(state) -> float:
+    """The momentum scale of the forces, ``sum m(|v| + c)``, that drifts are measured
+    against: round-off in the pressure forces gives impulses ~ eps m c whatever the flow
+    speed (a 1e-6 sound wave has sum m|v| ~ 1e-6 sum m c, against which a code's
+    round-off looked like a drift)."""
+    return max(float(np.sum(state.m * (np.abs(state.v).sum(1) + state.c))), 1e-300)
+
+
 def momentum_drift(rec, state) -> float:
-    """The largest drift of a momentum component over a run, relative to the momentum
-    scale of the forces ``sum m(|v| + c)`` at the end: round-off in the pressure forces
-    gives impulses ~ eps m c whatever the flow speed (a 1e-6 sound wave has sum m|v| ~
-    1e-6 sum m c, against which a code's round-off looked like a drift)."""
-    scale = max(float(np.sum(state.m * (np.abs(state.v).sum(1) + state.c))), 1e-300)
-    return float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("px", "py", "pz")) / scale)
+    """The largest drift of a momentum component over a run, over :func:`force_scale` at the end."""
+    return float(max(np.abs(rec[k] - rec[k][0]).max() for k in ("px", "py", "pz")) / force_scale(state))
 
 
 def _code_totals(snaps, gamma, domain):
@@ -381,7 +388,7 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     judged = extra.pop("judged", None)
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
     out["support_radius"] = eta / float(params.get("n", 1))  # the lattice's kernel support radius
-    scale_p = max(float(np.sum(s.m * (np.abs(s.v).sum(1) + s.c))), 1e-300)  # as momentum_drift's
+    scale_p = force_scale(s)
     out["conservation"] = {
         "mass": float(abs(rec["mass"][-1] - rec["mass"][0]) / rec["mass"][0]),
         "momentum": momentum_drift(rec, s),
