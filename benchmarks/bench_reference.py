@@ -25,7 +25,7 @@ from reference.domain import Domain
 from reference.forces import compute_derivatives
 from reference.kernels import get_kernel
 from reference.viscosity import Viscosity
-from verification.checks.errors import scene_errors
+from verification.studies.check import judge_result
 
 
 def lattice(N, dim, seed=0):
@@ -70,7 +70,7 @@ def sod_table():
     for n in (400, 800, 1600):
         sc = scenes.get_scene("sod", n=n)
         r = runner.run_scene(sc, runner.make_config(sc))
-        e = scene_errors(sc, r.state)
+        e = judge_result(sc, r).summary
         print(f"{n:9d} {r.state.n:6d} {r.steps:6d} {r.wall_s:7.2f} {e['l1_rho']:10.3e}")
 
 

@@ -65,29 +65,27 @@ def _drifts(res):
 
 def run_sod(n, backend, timesteps):
     from reference import runner, scenes
-    from verification.checks.errors import scene_errors
+    from verification.studies.check import judge_result
 
     scene = scenes.get_scene("sod", n=n, gamma=5.0 / 3.0)
     cfg = runner.make_config(scene, backend=backend, timesteps=timesteps, threads=THREADS["n"])
     c0 = cpu()
     res = runner.run_scene(scene, cfg)
     used = cpu() - c0
-    err = scene_errors(scene, res.state)["l1_rho"]
+    err = judge_result(scene, res).summary["l1_rho"]
     return _row(res, used, err, backend)
 
 
 def run_sedov(n, backend, timesteps):
     from reference import runner, scenes
-    from verification.checks.errors import binned_l1
+    from verification.studies.check import judge_result
 
     scene = scenes.get_scene("sedov", n=n, dim=3, gamma=5.0 / 3.0, energy=1.0, p0=1e-6, t_end=0.05)
     cfg = runner.make_config(scene, backend=backend, timesteps=timesteps, threads=THREADS["n"])
     c0 = cpu()
     res = runner.run_scene(scene, cfg)
     used = cpu() - c0
-    s = res.state
-    c = scene.compare(s.x, s.v, s.t)
-    err = binned_l1(c.s, s.rho, s.m / s.rho, lambda r: scene.exact_at(r, s.t)[0], c.region)
+    err = judge_result(scene, res).summary["binned_l1_rho"]
     return _row(res, used, err, backend)
 
 

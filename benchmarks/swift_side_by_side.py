@@ -91,14 +91,18 @@ def write_lattice_ic(path, n, gamma=5.0 / 3.0, p0=1e-6, energy=1.0):
                 np.ones(3), 3)
 
 
-def sedov_l1(n, x, rho, m, t):
-    """The binned L1 of the density at ``t`` as bench_work_precision judges ours."""
+def sedov_l1(n, path):
+    """The binned L1 of the density of the snapshot ``path``, as ``check`` judges it with
+    the set-up both codes ran (and as bench_work_precision judges ours)."""
     from reference import scenes
-    from verification.checks.errors import binned_l1
+    from verification import problems
+    from verification.readers.snapshots import read_snapshot
+    from verification.studies.check import check_snapshot
 
     scene = scenes.get_scene("sedov", n=n, dim=3, gamma=5.0 / 3.0, energy=1.0, p0=1e-6, t_end=0.05)
-    c = scene.compare(x, np.zeros_like(x), t)
-    return binned_l1(c.s, rho, m / rho, lambda r: scene.exact_at(r, t)[0], c.region)
+    problem = problems.get("sedov3d")
+    snap = read_snapshot(path)
+    return check_snapshot(snap, problem, gamma=scene.gamma, setup=problem.setup_options(scene)).summary["binned_l1_rho"]
 
 
 def child_run(cmd, cwd=None, env=None):
@@ -112,33 +116,23 @@ def child_run(cmd, cwd=None, env=None):
 
 
 def run_swift(swift, n, threads):
-    import h5py
-
     with tempfile.TemporaryDirectory() as tmp:
         write_lattice_ic(os.path.join(tmp, "sedov.hdf5"), n)
         Path(tmp, "params.yml").write_text(PARAMS)
         env = dict(os.environ, OMP_NUM_THREADS=str(threads))
         cpu, wall = child_run([swift, "--hydro", "--limiter", f"--threads={threads}", "params.yml"], cwd=tmp, env=env)
-        with h5py.File(os.path.join(tmp, "sedov_0001.hdf5"), "r") as f:
-            t = float(np.atleast_1d(f["Header"].attrs["Time"])[0])
-            p = f["PartType0"]
-            x, rho, m = p["Coordinates"][:], p["Densities"][:], p["Masses"][:]
-    return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": sedov_l1(n, x, rho, m, t)}
+        l1 = sedov_l1(n, os.path.join(tmp, "sedov_0001.hdf5"))
+    return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": l1}
 
 
 def run_ours(n, threads):
     """The reference as a whole process (``sphverify run``, the default backend and steps)."""
-    import h5py
-
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "verification.cli", "run", "sedov", "--dim", "3", "--n", str(n), "--gamma",
                str(5.0 / 3.0), "--t-end", "0.05", "--threads", str(threads), "--out", tmp, "--snapshots", "1"]
         cpu, wall = child_run(cmd)
-        with h5py.File(os.path.join(tmp, "snapshot_0001.hdf5"), "r") as f:
-            t = float(np.atleast_1d(f["Header"].attrs["Time"])[0])
-            p = f["PartType0"]
-            x, rho, m = p["Coordinates"][:], p["Densities"][:], p["Masses"][:]
-    return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": sedov_l1(n, x, rho, m, t)}
+        l1 = sedov_l1(n, os.path.join(tmp, "snapshot_0001.hdf5"))
+    return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": l1}
 
 
 def swift_commit(swift) -> str:

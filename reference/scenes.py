@@ -4,10 +4,11 @@ Each scene builds equal-mass initial conditions (density contrasts from spacing;
 smooth profile from masses) on a cubic lattice or, with ``lattice="glass"`` (sedov, noh,
 gresho, uniform, kh), a relaxed glass,
 declares what the solver needs (``shocks``: whether viscosity is needed at all;
-``fixed_h``), knows its end time, its exact solution from :mod:`analytic`, and how to
-compare a particle state with it (:meth:`Scene.compare`): the coordinate along which
-the exact solution is a profile, the particles' velocity component along it, and the
-comparison region.
+``fixed_h``), and knows its end time and its exact solution from :mod:`analytic`. A scene
+is initial conditions for the solver and nothing more: a run is judged by its problem
+(:mod:`verification.problems`) from its last state as from any code's snapshot, with the
+scene's set-up (``Problem.setup_options``), so that the suite and ``sphverify check``
+judge alike; the regions named below are those comparisons'.
 
 ``n`` is the number of particles per unit length along one dimension (for ``sod`` in
 the dense state, as SWIFT's SodShock_1D counts them).
@@ -24,7 +25,7 @@ import numpy as np
 
 from .domain import Domain
 
-__all__ = ["SCENES", "register", "get_scene", "Scene", "InitialConditions", "Comparison"]
+__all__ = ["SCENES", "register", "get_scene", "Scene", "InitialConditions"]
 
 SCENES: dict[str, type] = {}
 
@@ -77,21 +78,6 @@ class InitialConditions:
     A: np.ndarray
     gamma: float
     rho: np.ndarray | None = None  # the density the set-up intends (the entropy A is of it)
-
-
-@dataclass
-class Comparison:
-    """Particles' coordinate ``s``, velocity component ``u`` and the exact ``rho, u, p``
-    at ``s``; ``region`` selects the particles compared."""
-
-    s: np.ndarray
-    u: np.ndarray
-    rho_exact: np.ndarray
-    u_exact: np.ndarray
-    p_exact: np.ndarray
-    region: np.ndarray
-    coordinate: str
-    velocity: str
 
 
 def _lattice(n_per_dim, lower, upper):
@@ -163,7 +149,7 @@ def _h_guess(m, rho, dim, eta=2.4):
 
 @dataclass(frozen=True)
 class Scene:
-    """Base: subclasses define the fields, :meth:`initial_conditions`, :meth:`compare`."""
+    """Base: subclasses define the fields and :meth:`initial_conditions`."""
 
     name = "scene"
     shocks = True
@@ -184,13 +170,6 @@ class Scene:
 
     def params(self) -> dict:
         return {f.name: getattr(self, f.name) for f in fields(self)}
-
-    def exact_at(self, s, t):
-        """Exact ``rho, u, p`` at profile coordinates ``s`` (x or r, as :meth:`compare`
-        reports them) and time ``t``."""
-        rho, u, p = self.exact().profile(s, t)
-        return rho, u, p
-
 
 # ---------------------------------------------------------------------------------------
 @register("sod")
@@ -290,30 +269,9 @@ class Sod(Scene):
         P = np.where(left, self.left[2], self.right[2])
         return InitialConditions(dom, x, v, mm, _h_guess(mm, rho, self.dim), P / rho**self.gamma, self.gamma, rho=rho)
 
-    def exact_at(self, s, t):
-        rho, u, p, _ = self.exact().sample(s, t, x0=self.x0)
-        return rho, u, p
-
-    def compare(self, x, v, t) -> Comparison:
-        s = x[:, 0]
-        rho, u, p = self.exact_at(s, t)
-        half = 0.5 if self.layout == "periodic" else 0.4
-        region = np.abs(s - self.x0) <= half
-        return Comparison(s, v[:, 0], rho, u, p, region, "x", "v_x")
-
-
 @dataclass(frozen=True)
 class _Radial(Scene):
     """Common parts of the blast and implosion problems (centre of the box)."""
-
-    def compare_radial(self, x, v, t, centre, r_max) -> Comparison:
-        d = x - np.asarray(centre)
-        r = np.sqrt(np.einsum("nd,nd->n", d, d))
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ur = np.where(r > 0, np.einsum("nd,nd->n", v, d) / np.where(r > 0, r, 1.0), 0.0)
-        rho, u, p = self.exact_at(r, t)
-        return Comparison(r, ur, rho, u, p, r <= r_max, "r", "v_r")
-
 
 @register("sedov")
 @dataclass(frozen=True)
@@ -364,10 +322,6 @@ class Sedov(_Radial):
         A = (self.gamma - 1) * u / rho ** (self.gamma - 1)
         return InitialConditions(dom, x, np.zeros_like(x), m, _h_guess(m, rho, self.dim), A, self.gamma, rho=rho)
 
-    def compare(self, x, v, t):
-        return self.compare_radial(x, v, t, [0.5] * self.dim, 0.45)
-
-
 @register("noh")
 @dataclass(frozen=True)
 class Noh(_Radial):
@@ -402,10 +356,6 @@ class Noh(_Radial):
         rho = np.ones(N)
         A = (self.gamma - 1) * self.u_thermal * np.ones(N)
         return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma, rho=rho)
-
-    def compare(self, x, v, t):
-        return self.compare_radial(x, v, t, [0.0] * self.dim, 0.3)
-
 
 @register("gresho")
 @dataclass(frozen=True)
@@ -443,15 +393,6 @@ class Gresho(Scene):
         rho = np.ones(N)
         A = sol.pressure(r) / rho**self.gamma
         return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), A, self.gamma, rho=rho)
-
-    def compare(self, x, v, t):
-        d = x - 0.5
-        r = np.hypot(d[:, 0], d[:, 1])
-        with np.errstate(invalid="ignore", divide="ignore"):
-            vphi = np.where(r > 0, (d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0]) / np.where(r > 0, r, 1), 0.0)
-        rho, u, p = self.exact_at(r, t)
-        return Comparison(r, vphi, rho, u, p, r <= 0.5, "r", "v_phi")
-
 
 @register("soundwave")
 @dataclass(frozen=True)
@@ -525,14 +466,6 @@ class SoundWave(Scene):
         A = self.p0 / self.rho0**self.gamma * np.ones(N)  # isentropic
         return InitialConditions(dom, x, v, m, _h_guess(m, rho, self.dim), A, self.gamma, rho=rho)
 
-    def compare(self, x, v, t):
-        e = self.unit
-        s = np.mod(x @ e, self.wavelength)
-        rho, u, p = self.exact_at(s, t)
-        label = ("x", "v_x") if self.direction == "x" else ("distance along the diagonal", "v along the diagonal")
-        return Comparison(s, v @ e, rho, u, p, np.ones(x.shape[0], bool), *label)
-
-
 @register("uniform")
 @dataclass(frozen=True)
 class Uniform(Scene):
@@ -559,16 +492,6 @@ class Uniform(Scene):
         m = np.full(N, 1.0 / N)
         rho = np.ones(N)
         return InitialConditions(dom, x, np.zeros_like(x), m, _h_guess(m, rho, self.dim), np.ones(N), self.gamma, rho=rho)
-
-    def exact_at(self, s, t):
-        s = np.asarray(s, dtype=float)
-        return np.ones(s.shape), np.zeros(s.shape), np.ones(s.shape)
-
-    def compare(self, x, v, t):
-        s = x[:, 0]
-        rho, u, p = self.exact_at(s, t)
-        return Comparison(s, v[:, 0], rho, u, p, np.ones(x.shape[0], bool), "x", "v_x")
-
 
 @register("square")
 @dataclass(frozen=True)
@@ -627,20 +550,6 @@ class Square(Scene):
         v = np.full_like(x, self.velocity)
         return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), self.p0 / rho**self.gamma, self.gamma, rho=rho)
 
-    def exact_at(self, s, t):
-        s = np.asarray(s, dtype=float)
-        return np.ones(s.shape), np.zeros(s.shape), np.full(s.shape, self.p0)
-
-    def compare(self, x, v, t):
-        """Along x through the square's centre line is not a profile: the comparison is of
-        every particle with the carried initial state (density by inside/outside)."""
-        inside = self.inside(x, t)
-        s = np.mod(x[:, 0] - self.velocity * t - self.offset, 1.0)
-        rho = np.where(inside, self.rho_in, 1.0)
-        return Comparison(s, v[:, 0] - self.velocity, rho, np.zeros(x.shape[0]), np.full(x.shape[0], self.p0),
-                          np.ones(x.shape[0], bool), "x (comoving)", "v_x - v_square")
-
-
 @register("kh")
 @dataclass(frozen=True)
 class KelvinHelmholtz(Scene):
@@ -650,7 +559,7 @@ class KelvinHelmholtz(Scene):
     The smooth profile is sampled on an equally spaced lattice (or glass) with masses
     ``rho(y_i) / n^2`` (equal masses would need a lattice stretched by 2 in y across each
     layer). Judged in the linear phase: the seeded mode's amplitude ``M(t)`` (McNally et
-    al.'s measure) against the linear theory's, and its growth rate. ``compare`` gives
+    al.'s measure) against the linear theory's, and its growth rate. The comparison gives
     ``v_x`` against the initial shear profile along y (the flow's departure from it)."""
 
     n: int = 64
@@ -685,16 +594,6 @@ class KelvinHelmholtz(Scene):
         m = rho / x.shape[0]
         v = np.stack([sol.velocity(x[:, 1]), self.amplitude * np.sin(sol.k * x[:, 0])], axis=-1)
         return InitialConditions(dom, x, v, m, _h_guess(m, rho, 2), sol.p0 / rho**self.gamma, self.gamma, rho=rho)
-
-    def exact_at(self, s, t):
-        sol = self.exact()
-        s = np.asarray(s, dtype=float)
-        return sol.density(s), sol.velocity(s), np.full(s.shape, sol.p0)
-
-    def compare(self, x, v, t):
-        rho, u, p = self.exact_at(x[:, 1], t)
-        return Comparison(np.mod(x[:, 1], 1.0), v[:, 0], rho, u, p, np.ones(x.shape[0], bool), "y", "v_x")
-
 
 def end_time(scene) -> float:
     return float(getattr(scene, "end_time", None) or scene.t_end)

@@ -33,13 +33,13 @@ def test_bad_speed_is_refused():
 
 @pytest.mark.slow
 def test_sound_speed_form_converges_on_noh2d():
-    from verification.checks.errors import scene_errors
+    from verification.studies.check import judge_result
 
     l1 = {}
     for form in ("signal", "sound"):
         sc = scenes.get_scene("noh", dim=2, n=24)
-        s = runner.run_scene(sc, runner.make_config(sc, viscosity="cullen_dehnen", cd_speed=form)).state
-        l1[form] = scene_errors(sc, s, comparison=sc.compare(s.x, s.v, s.t))["l1_u"]
+        res = runner.run_scene(sc, runner.make_config(sc, viscosity="cullen_dehnen", cd_speed=form))
+        l1[form] = judge_result(sc, res).summary["l1_u"]
     assert l1["sound"] < 0.6 * l1["signal"]   # measured 0.156 against 0.361
 
 

@@ -4,7 +4,6 @@ import pytest
 
 from reference import fast, runner, scenes
 from verification.problems.square import square_measures as _measures
-from verification.problems.sod import contact_blip
 
 
 def _sim(scene, conduction, backend="numpy", **kw):
@@ -43,8 +42,11 @@ def test_conduction_conserves_energy_and_heats_the_cold_side():
 def test_conduction_removes_the_contact_blip():
     """Sod (n = 200): the pressure blip at the contact falls from 0.19 to 0.04 with
     conduction (measured); the check asks for half."""
+    from verification.studies.check import judge_result
+
     sc = scenes.get_scene("sod", n=200)
-    blips = [contact_blip(sc, runner.run_scene(sc, runner.make_config(sc, conduction=a)).state) for a in (0.0, 1.0)]
+    blips = [judge_result(sc, runner.run_scene(sc, runner.make_config(sc, conduction=a))).summary["contact_blip"]
+             for a in (0.0, 1.0)]
     assert blips[0] > 0.1 and blips[1] < 0.5 * blips[0], blips
 
 

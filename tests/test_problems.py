@@ -8,7 +8,7 @@ import pytest
 
 from verification import problems
 from verification.cli import main
-from verification.problems.base import Problem, register, unregister
+from verification.problems.base import Option, Problem, register, unregister
 from verification.problems.sod import SodFamily
 from verification.readers.snapshots import Snapshot
 from verification.studies.check import check_series, check_snapshot
@@ -25,7 +25,7 @@ def test_every_problem_declares_every_piece(name):
         assert runs and all(r.problem == name for r in runs)
         assert len({r.key() for r in runs}) == len(runs)
     assert type(p).compare_snapshot is not Problem.compare_snapshot
-    assert set(p.options) <= set(__import__("verification.problems.shared", fromlist=["x"]).OPTION_KINDS)
+    assert all(isinstance(o, Option) and o.help for o in p.options.values())
 
 
 def test_an_incomplete_problem_is_refused_at_registration():
@@ -357,3 +357,42 @@ def test_gas_flowing_out_is_no_noh_inflow():
 def test_a_box_without_a_dense_square_is_no_square_test():
     with pytest.raises(ValueError, match="not a square set-up.*not denser"):
         check_snapshot(_uniform(32, 2, p=2.5, t=0.0), "square")
+
+
+def _suite_run(name):
+    """A problem's cheapest quick-tier run of the reference (its default configuration)."""
+    runs = problems.get(name).runs("quick")
+    return min(runs, key=lambda r: (r.label != "default", r.resolution))
+
+
+@pytest.mark.parametrize("name", [n for n in problems.names() if problems.get(n).has_profile])
+def test_the_suite_judges_a_reference_run_as_check_judges_its_snapshot(name, tmp_path, capsys):
+    """One comparison per problem: the suite's numbers for a reference run are those of
+    ``sphverify check`` on the run's last snapshot (the set-up read from the file's record),
+    to the bit."""
+    from reference import runner, scenes
+
+    from verification.studies import suite
+
+    run = _suite_run(name)
+    out = suite.execute(run)
+    assert "failed" not in out, out.get("failed")
+    scene = scenes.get_scene(run.scene, **dict(run.params))
+    runner.run_scene(scene, suite.run_config(scene, run), out_dir=tmp_path, snapshots=1)
+    files = sorted(str(p) for p in tmp_path.glob("snapshot_*.hdf5"))
+    capsys.readouterr()
+    code = main(["check", *(files if problems.get(name).series else files[-1:]), "--problem", name, "--json"])
+    sm = json.loads(capsys.readouterr().out)
+    assert code == 0
+    errors = out["errors"]
+    judged = [k for k in errors if k.startswith(("l1_", "l2_", "linf_", "binned_l1_"))]
+    assert len(judged) >= 12 or name == "square"  # particle L1, L2, L-inf, count L1 of rho, u, p; binned
+    for k in judged:
+        assert sm[k] == errors[k], k
+    measured = problems.get(name).measures_from_check(sm)  # under the suite's names
+    assert measured or problems.get(name).family in ("gresho", "square", "kh", "noh")
+    for k, v in measured.items():
+        assert v == errors[k] or (v != v and errors[k] != errors[k]), k
+    assert errors["n_compared"] == sm["n"]
+    assert all(v["source"] != "default" for k, v in sm["parameters"].items() if k in problems.get(name).options
+               and k in problems.get(name).setup_options(scene))

@@ -7,7 +7,7 @@ from numpy.testing import assert_allclose
 from reference import runner, scenes
 from reference.simulation import Config, SimulationError
 from reference.viscosity import Viscosity
-from verification.checks.errors import scene_errors
+from verification.studies.check import judge_result
 
 
 def run(name, config=None, **kw):
@@ -70,7 +70,7 @@ def test_sod_l1_density_converges():
     errs = []
     for n in (100, 200, 400):
         sc, r = run("sod", n=n)
-        errs.append(scene_errors(sc, r.state)["l1_rho"])
+        errs.append(judge_result(sc, r).summary["l1_rho"])
     order = -np.polyfit(np.log([100, 200, 400]), np.log(errs), 1)[0]
     # shock-capturing schemes are first order at best on discontinuities; SPH
     # literature reports 0.8-1.0 for L1(rho) on Sod (e.g. Price 2008, SWIFT SPHENIX)
@@ -79,14 +79,14 @@ def test_sod_l1_density_converges():
 
 def test_sod_walls_layout_matches_exact():
     sc, r = run("sod", n=400, layout="walls", t_end=0.15)
-    e = scene_errors(sc, r.state)
+    e = judge_result(sc, r).summary
     assert e["l1_rho"] < 0.012 and e["l1_p"] < 0.015
 
 
 def test_sedov_shock_radius_within_few_percent():
     sc, r = run("sedov", dim=2, n=40)
     s = r.state
-    c = sc.compare(s.x, s.v, s.t)
+    c = judge_result(sc, r)
     R = sc.exact().shock_radius(s.t)
     # the shock position: where the binned density profile peaks
     edges = np.linspace(0, 0.45, 46)
@@ -133,7 +133,7 @@ def test_viscosity_stage_skipped_for_isentropic_scene_changes_nothing():
 def test_switches_run_sod_and_stay_accurate(switch):
     sc = scenes.get_scene("sod", n=200)
     r = runner.run_scene(sc, runner.make_config(sc, viscosity=switch))
-    e = scene_errors(sc, r.state)
+    e = judge_result(sc, r).summary
     assert e["l1_rho"] < 0.02
     assert np.all(r.state.A > 0)
 

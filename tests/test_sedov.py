@@ -206,3 +206,27 @@ def test_cli_sedov_singular_and_vacuum(capsys):
         assert out["family"] == family
         assert (out["vacuum_radius"] > 0) == (family == "vacuum")
     assert main(["exact", "sedov", "--omega", "3"]) == 2
+
+
+def test_a_boxless_blast_is_judged_against_the_set_ups_density_not_the_codes():
+    """Without a box the ambient density is the mass over the box the particles fill: a
+    code whose densities are all 1% high is charged that 1%, not excused by it."""
+    from reference import runner, scenes
+
+    from verification.problems.sedov import filled_box_volume
+    from verification.readers.snapshots import snapshot_of_state
+    from verification.studies.check import check_snapshot
+
+    x = (np.stack(np.meshgrid(*[np.arange(7) + 0.5] * 2, indexing="ij"), -1).reshape(-1, 2)) / 7
+    assert filled_box_volume(x) == pytest.approx(1.0, rel=1e-12)  # a cubic lattice: exact
+    sc = scenes.get_scene("sedov", dim=2, n=32)
+    res = runner.run_scene(sc, runner.make_config(sc))
+    snap = snapshot_of_state(res.state, res.simulation.domain, gamma=sc.gamma)
+    snap.box, snap.periodic = None, False
+    honest = check_snapshot(snap, "sedov2d").summary
+    assert honest["parameters"]["rho0"]["value"] == pytest.approx(1.0, rel=1e-3)
+    snap.rho = snap.rho * 1.01
+    snap.P = snap.P * 1.01
+    high = check_snapshot(snap, "sedov2d").summary
+    assert high["parameters"]["rho0"]["value"] == honest["parameters"]["rho0"]["value"]
+    assert high["l1_rho"] > honest["l1_rho"] + 0.005  # the 1% is charged (the ambient gas alone gives 0.01 x its share)

@@ -168,8 +168,8 @@ def test_reference_snapshots_round_trip(tmp_path):
     assert snap.code == "sphverify" and snap.periodic and snap.time == pytest.approx(0.2)
     assert np.allclose(snap.rho, r.state.rho) and np.allclose(snap.h, r.state.h)
     res = check_snapshot(snap, "sod")
-    from verification.checks.errors import scene_errors
-    assert res.summary["l1_rho"] == pytest.approx(scene_errors(sc, r.state)["l1_rho"], rel=1e-12)
+    from verification.studies.check import judge_result
+    assert res.summary["l1_rho"] == judge_result(sc, r).summary["l1_rho"]
     code = main(["conserve", *map(str, sorted(tmp_path.glob("snapshot_*.hdf5"))), "--tol-energy", "1e-4",
                  "--junit", str(tmp_path / "j.xml")])
     assert code == 0 and "<testsuite" in (tmp_path / "j.xml").read_text()

@@ -166,8 +166,10 @@ def test_diagonal_sound_wave_starts_on_the_exact_solution():
 
     sc = scenes.get_scene("soundwave", dim=2, n=16, amplitude=1e-4, direction="diagonal")
     sim = runner.make_simulation(sc, runner.make_config(sc))
-    c = sc.compare(sim.state.x, sim.state.v, 0.0)
-    assert np.max(np.abs(c.u - c.u_exact)) < 1e-15
-    assert np.max(np.abs(sim.state.rho / c.rho_exact - 1)) < 2e-5  # the SPH density of the displaced lattice
+    from verification.studies.check import judge_state
+
+    c = judge_state(sc, sim.state, sim.domain)
+    assert np.max(np.abs(c.values["u"] - c.exact["u"])) < 1e-15
+    assert np.max(np.abs(sim.state.rho / c.exact["rho"] - 1)) < 2e-5  # the SPH density of the displaced lattice
     with pytest.raises(ValueError, match="diagonal"):
         scenes.get_scene("soundwave", dim=1, direction="diagonal")

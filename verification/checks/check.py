@@ -12,6 +12,7 @@ its parameters the file determines) is declared in its module in
 """
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,8 +27,10 @@ __all__ = ["SnapshotComparison", "CheckResult", "radial", "radial_comparison", "
 class SnapshotComparison:
     """A problem's comparison of a snapshot: the particles' profile coordinate ``s`` and
     velocity component ``u``, the exact ``rho, u, p`` at ``s``, the ``region`` compared,
-    a fine exact ``curve`` (``s``, ``rho``, ``u``, ``p``) for plots, and ``info`` for the
-    summary (region, coordinate and velocity names, the set-up's geometry)."""
+    a fine exact ``curve`` (``s``, ``rho``, ``u``, ``p``) for plots, ``info`` for the
+    summary (region, coordinate and velocity names, the set-up's geometry), and ``profile``,
+    the exact ``(rho, u, p)`` as a function of ``s`` (the binned-profile L1s evaluate it at
+    the bin centres; None where the particles' binned mean has no exact profile in ``s``)."""
 
     s: np.ndarray
     u: np.ndarray
@@ -37,6 +40,7 @@ class SnapshotComparison:
     region: np.ndarray
     curve: dict
     info: dict = field(default_factory=dict)
+    profile: Callable | None = None
 
 
 @dataclass
@@ -47,6 +51,7 @@ class CheckResult:
     exact: dict        # exact rho, u, p at the particles
     region: np.ndarray
     curve: dict        # a fine exact profile for plotting: s, rho, u, p
+    profile: Callable | None = None  # the exact rho, u, p as a function of s
 
 
 def radial(snap: Snapshot, centre):
@@ -82,7 +87,7 @@ def radial_comparison(snap, centre, profile, rmax, region, velocity, info):
     cr, cu, cp = profile(fine)
     return SnapshotComparison(r, u, rho_e, u_e, p_e, (r >= lo) & (r <= hi), {"s": fine, "rho": cr, "u": cu, "p": cp},
                               {"centre": [float(c) for c in np.asarray(centre, float)], "region": [lo, hi],
-                               "coordinate": "r", "velocity": velocity, **info})
+                               "coordinate": "r", "velocity": velocity, **info}, profile)
 
 
 # Relations a code's files satisfy to their own precision, measured, so that they are judged

@@ -1,5 +1,5 @@
-"""Error measures against an exact solution, shared by ``sphverify run``, ``check`` and
-``suite``.
+"""Error measures against an exact solution, which ``check`` computes for every run it
+judges (:mod:`verification.studies.check`: the suite's, ``run``'s, another code's file).
 
 * Particle-wise, volume-weighted L1 (the headline figure):
   ``L1(q) = sum_i V_i |q_i - q_exact(x_i)| / sum_i V_i`` with ``V_i = m_i / rho_i``,
@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["particle_errors", "binned_l1", "scene_errors", "shock_position"]
+__all__ = ["particle_errors", "binned_l1", "shock_position"]
 
 
 def particle_errors(q, q_exact, V, region=None) -> dict:
@@ -59,15 +59,3 @@ def shock_position(r, rho, V, region, bins=64) -> float:
     centres, mean = _binned_mean(r, rho, V, region, bins, lo=0.0)
     return float(centres[int(np.nanargmax(mean))])
 
-
-def scene_errors(scene, state, comparison=None) -> dict:
-    """Errors of a final state of a :mod:`reference.scenes` scene (rho, u, p);
-    ``comparison`` is ``scene.compare(...)`` of that state when the caller has it."""
-    c = scene.compare(state.x, state.v, state.t) if comparison is None else comparison
-    V = state.m / state.rho
-    out = {}
-    for key, q, qe in (("rho", state.rho, c.rho_exact), ("u", c.u, c.u_exact), ("p", state.P, c.p_exact)):
-        for k, v in particle_errors(q, qe, V, c.region).items():
-            out[f"{k}_{key}"] = v
-    out["n_compared"] = int(np.count_nonzero(c.region))
-    return out

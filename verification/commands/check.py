@@ -28,7 +28,6 @@ def add_problem_options(p):
     ones, then every registered problem's parameters (each read from the file unless
     given; a problem refuses the ones it does not take)."""
     from verification import problems
-    from verification.problems.shared import OPTION_KINDS
 
     p.add_argument("--problem", required=True,
                    help="a problem: " + ", ".join(problems.names()) + "; or a family, for a snapshot of any "
@@ -46,12 +45,11 @@ def add_problem_options(p):
     box.add_argument("--open", dest="periodic", action="store_const", const=False,
                      help="treat the domain as open or walled, not periodic")
     helps = {}
-    for prob in problems.REGISTRY.values():
-        for name, text in prob.options.items():
-            helps.setdefault(name, text)
-    for name in OPTION_KINDS:
-        if name in helps:
-            p.add_argument(f"--{name.replace('_', '-')}", dest=f"opt_{name}", default=None, help=helps[name])
+    for prob in problems.REGISTRY.values():  # each problem's declared options (one flag per name)
+        for name, option in prob.options.items():
+            helps.setdefault(name, option.help)
+    for name, text in helps.items():
+        p.add_argument(f"--{name.replace('_', '-')}", dest=f"opt_{name}", default=None, help=text)
 
 
 def reader_kwargs(args) -> dict:
@@ -60,9 +58,9 @@ def reader_kwargs(args) -> dict:
 
 
 def _option(name, text):
-    from verification.problems.shared import OPTION_KINDS
+    from verification.problems.base import option_kinds
 
-    kind, flag = OPTION_KINDS[name], f"--{name.replace('_', '-')}"
+    kind, flag = option_kinds()[name], f"--{name.replace('_', '-')}"
     if isinstance(kind, tuple):
         if text not in kind:
             raise UsageError(f"{flag}: choose one of {', '.join(kind)}, got {text!r}")
@@ -165,7 +163,7 @@ def run(args):
         for key, item in sm.get("consistency", {}).items():
             flag = {None: "", True: "  pass", False: "  FAIL"}[item["passed"]]
             print(f"  thermodynamics: {item['message']}{flag}")
-        for key in MEASURES:
+        for key in sm.get("measured", ()):  # the problem's own measures of the snapshot
             if isinstance(sm.get(key), float):
                 print(f"  {key} = {sm[key]:.4g}")
         for key, val in (series or {}).items():
@@ -174,10 +172,6 @@ def run(args):
         for note in sm["notes"]:
             print(f"  note: {note}")
     return 1 if failed or not sm.get("consistent", True) else 0
-
-
-# the problems' own measures of a snapshot, printed when present
-MEASURES = ("shock_radius", "shock_radius_sph", "amplitude_ratio", "phase_error", "vmax")
 
 
 def _shown(v):

@@ -55,11 +55,23 @@ def add_parser(sub):
     p.set_defaults(handler=run)
 
 
+def _judged(scene, result):
+    """``check``'s judgement of the run's last state, where the scene is a problem's (a
+    file's initial conditions are judged by the problem that wrote them: ``sphverify check``)."""
+    from verification import problems
+    from verification.studies.check import judge_result
+
+    try:
+        problem = problems.resolve(scene.name, scene.dim)
+    except ValueError:
+        return None
+    return judge_result(scene, result, problem)
+
+
 def run(args):
     from reference import runner, scenes
     from reference.simulation import SimulationError
 
-    from verification.checks.errors import scene_errors
     from verification.output.jsonio import dumps
     from verification.output.progress import TimeBar
 
@@ -131,9 +143,9 @@ def run(args):
                "neighbour_builds": result.neighbour_builds,
                "h_unconverged_ids": [int(i) for i in result.unconverged_ids[:100]],
                "error_definition": "volume-weighted L1: sum V_i |q_i - q_exact| / sum V_i, V_i = m_i/rho_i"}
-    if hasattr(scene, "exact"):
-        errs = scene_errors(scene, result.state)
-        summary.update({k: errs[k] for k in ("l1_rho", "l1_u", "l1_p", "n_compared")})
+    judged = _judged(scene, result)
+    if judged is not None:
+        summary.update({k: judged.summary[k] for k in ("l1_rho", "l1_u", "l1_p")}, n_compared=judged.summary["n"])
     rec = result.record
     summary["energy_drift"] = float((rec["E_tot"][-1] - rec["E_tot"][0]) / abs(rec["E_tot"][0]))
     if args.json:

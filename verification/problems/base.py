@@ -28,7 +28,8 @@ import numpy as np
 from verification.checks.timesteps import LIMITER_BOUND
 from verification.checks.verdict import Band, Check, RowVerdict, combine, fit_order, local_orders
 
-__all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Problem", "REGISTRY", "register", "unregister", "parameter",
+__all__ = ["VERSION", "RunSpec", "spec", "Monitor", "Option", "OPTION_KINDS", "Problem", "REGISTRY", "register",
+           "unregister", "parameter", "option_kinds",
            "given_vector", "finest_with", "run_parameter",
            "INTEGRATOR_BAND", "REST_TOL"]
 
@@ -47,6 +48,25 @@ INTEGRATOR_BAND = Band(0.8, 2.4, ("momentum",), "first order or better in dt: ki
                        "second order with fixed bins (Hairer, Lubich & Wanner 2006) and first order where a limiter "
                        "cuts steps (Saitoh & Makino 2009)")
 REST_TOL = 1e-12
+
+# what a problem's option takes on the command line (a tuple: one of those words)
+OPTION_KINDS = ("number", "positive", "non_negative", "state", "vector")
+
+
+@dataclass(frozen=True)
+class Option:
+    """A problem's parameter as ``check``, ``converge`` and the suite's set-ups give it:
+    its ``kind`` (one of :data:`OPTION_KINDS`: a number, a positive or non-negative one,
+    a state ``RHO,U,P``, a vector of 1-3 coordinates; or a tuple of the words it takes)
+    and the ``help`` its flag prints (saying where the default comes from)."""
+
+    kind: str | tuple
+    help: str
+
+    def __post_init__(self):
+        if not (isinstance(self.kind, tuple) and self.kind or self.kind in OPTION_KINDS):
+            raise TypeError(f"an option's kind is one of {', '.join(OPTION_KINDS)} or a tuple of words, "
+                            f"got {self.kind!r}")
 
 
 @dataclass(frozen=True)
@@ -159,9 +179,10 @@ class Problem:
         sound wave's amplitude above single-precision round-off)."""
         return params
 
-    def measures(self, scene, state, comparison, record: dict) -> dict:
-        """Errors beyond the L1s, from the final state (``record``: the run's measures
-        so far, the monitor's among them)."""
+    def run_measures(self, scene, record: dict) -> dict:
+        """Measures of a run of ``scene`` taken while it ran (``record``: the run's measures
+        so far, its :meth:`monitor`'s among them), beside those of its last snapshot
+        (:meth:`snapshot_measures`)."""
         return {}
 
     # -- the verdict -----------------------------------------------------------------
@@ -416,6 +437,13 @@ class Problem:
         the file's precision is used, with a warning appended to ``notes``."""
         raise NotImplementedError
 
+    def setup_options(self, scene) -> dict:
+        """The ``check`` options that describe ``scene``'s set-up, and ``region`` where it
+        is compared on another region than the problem's default: how every run of the
+        scene is judged, by the suite (which passes them) and by ``check`` of a snapshot
+        that records its scene (sphverify's own), so that the two judge alike."""
+        raise NotImplementedError(f"{self.name} declares no set-up options")
+
     def setup_mismatch(self, snap, t, gamma, params: dict) -> str | None:
         """Why ``snap`` is not this problem's set-up, so that its exact solution cannot apply
         (what the file shows against what the theory assumes: a blast's counter-pressure,
@@ -435,9 +463,9 @@ class Problem:
         return {}
 
     def measures_from_check(self, summary) -> dict:
-        """:meth:`measures` of a suite run judged from its last snapshot (a code with its own
-        set-up), from ``check``'s summary of that snapshot, under the suite's names."""
-        return {}
+        """The suite's measures of a run, from ``check``'s summary of its last snapshot
+        (:meth:`snapshot_measures`'s, under the suite's names)."""
+        return {k: summary[k] for k in summary.get("measured", ())}
 
     def series_measures(self, snaps, results, params) -> dict:
         """A series problem's measures of a foreign run from its snapshots in time."""
@@ -489,12 +517,27 @@ def register(cls):
     for method in ("snapshot_parameters", "compare_snapshot"):
         if getattr(type(p), method) is getattr(Problem, method):
             missing.append(f"{method} (a foreign snapshot's comparison)")
+    if type(p).setup_options is Problem.setup_options:
+        missing.append("setup_options (its scene's set-up as check options)")
+    bad = [k for k, o in p.options.items() if not isinstance(o, Option)]
+    if bad:
+        missing.append(f"a kind and help for its options {', '.join(bad)} (Option)")
     if missing:
         raise TypeError(f"problem {cls.__name__} ({p.name or '?'}) is incomplete: it lacks {', '.join(missing)}")
+    kinds = option_kinds()
+    clash = [k for k, o in p.options.items() if k in kinds and kinds[k] != o.kind]
+    if clash:
+        raise TypeError(f"problem {p.name!r}: the option(s) {', '.join(clash)} take another kind in another "
+                        "problem (one flag, one kind)")
     if p.name in REGISTRY:
         raise TypeError(f"problem {p.name!r} is registered twice")
     REGISTRY[p.name] = p
     return cls
+
+
+def option_kinds() -> dict:
+    """``{option: kind}`` over the registered problems (one flag for each, one kind)."""
+    return {k: o.kind for p in REGISTRY.values() for k, o in p.options.items()}
 
 
 def unregister(name: str) -> None:

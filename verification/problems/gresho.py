@@ -25,7 +25,7 @@ import numpy as np
 
 from verification.checks.check import box_centre, radial, radial_comparison
 from verification.checks.verdict import Band
-from verification.problems.base import Monitor, Problem, finest_with, given_vector, parameter, register
+from verification.problems.base import Monitor, Option, Problem, finest_with, given_vector, parameter, register
 from verification.problems.measures import at_times, e0_of_simulation
 from verification.problems.shared import CONFIGS, GLASS
 
@@ -70,9 +70,9 @@ class Gresho(Problem):
     ranked = "l1_u"
     cost_exponent = 2
     time_positive = False
-    options = {"rho0": "density (default: the box's mass over its volume)",
-               "p0": "background pressure (default: from the file's pressure outside r = 0.4)",
-               "centre": "centre X,Y (default: the box centre)"}
+    options = {"rho0": Option("positive", "density (default: the box's mass over its volume)"),
+               "p0": Option("non_negative", "background pressure (default: from the file's pressure outside r = 0.4)"),
+               "centre": Option("vector", "centre X,Y (default: the box centre)")}
     coordinate_help = "r"
 
     def runs(self, tier):
@@ -115,6 +115,9 @@ class Gresho(Problem):
         return lines + ["", "![E0 over time](plots/gresho_e0.png)", ""]
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        return {"rho0": 1.0, "p0": scene.p0, "centre": (0.5, 0.5)}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         if snap.dim != 2:
             raise ValueError(f"{snap.path}: the Gresho vortex is 2-D, the file is {snap.dim}-D")

@@ -29,7 +29,7 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Band
-from verification.problems.base import Monitor, Problem, parameter, register
+from verification.problems.base import Monitor, Option, Problem, parameter, register
 from verification.problems.measures import Sampler
 from verification.problems.shared import CONFIGS
 
@@ -124,9 +124,11 @@ class KelvinHelmholtz(Problem):
     series = True
     external_outputs = KH_SAMPLES
     time_positive = False
-    options = {"amplitude": "Kelvin-Helmholtz seed amplitude (default: from the series' t = 0 snapshot)",
-               "layer": "Kelvin-Helmholtz layer thickness L (default: fitted to the t = 0 snapshot's density)",
-               "p0": "the pressure (default: the file's median)"}
+    options = {"amplitude": Option("positive",
+                                   "Kelvin-Helmholtz seed amplitude (default: from the series' t = 0 snapshot)"),
+               "layer": Option("positive",
+                               "Kelvin-Helmholtz layer thickness L (default: fitted to the t = 0 snapshot's density)"),
+               "p0": Option("non_negative", "the pressure (default: the file's median)")}
     coordinate_help = "y"
 
     def runs(self, tier):  # McNally et al. (2012): the seeded mode's growth against linear theory
@@ -146,7 +148,7 @@ class KelvinHelmholtz(Problem):
     def monitor(self, scene, ids=None):
         return ModeAmplitude(scene)
 
-    def measures(self, scene, state, comparison, record):
+    def run_measures(self, scene, record):
         if "kh" not in record:
             return {}
         return {"layer_thickness": float(scene.L), **{k: record["kh"][k] for k in JUDGED}}
@@ -213,6 +215,9 @@ class KelvinHelmholtz(Problem):
         return True
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        return {"amplitude": scene.amplitude, "layer": scene.L, "p0": float(scene.exact().p0)}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         if snap.dim != 2:
             raise ValueError(f"{snap.path}: the Kelvin-Helmholtz test is 2-D, the file is {snap.dim}-D")
@@ -252,7 +257,8 @@ class KelvinHelmholtz(Problem):
         return SnapshotComparison(y, snap.v[:, 0], sol.density(y), sol.velocity(y), np.full(snap.n, sol.p0), mask,
                                   {"s": fine, "rho": sol.density(fine), "u": sol.velocity(fine),
                                    "p": np.full(fine.shape, sol.p0)},
-                                  {"region": [0.0, 1.0], "coordinate": "y", "velocity": "v_x"})
+                                  {"region": [0.0, 1.0], "coordinate": "y", "velocity": "v_x"},
+                                  lambda q: (sol.density(q), sol.velocity(q), np.full(np.shape(q), sol.p0)))
 
     def series_measures(self, snaps, results, params):
         from analytic.kelvin_helmholtz import mode_amplitude

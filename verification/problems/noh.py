@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from verification.checks.check import box_centre, radial, radial_comparison
-from verification.problems.base import Problem, given_vector, parameter, register
+from verification.problems.base import Option, Problem, given_vector, parameter, register
 from verification.problems.shared import CONFIGS, SHOCK
 
 COLD = 1e-2  # pressure below this fraction of the largest: the unshocked inflow
@@ -30,10 +30,15 @@ class NohFamily(Problem):
     family = "noh"
     scene = "noh"
     band = SHOCK
-    options = {"rho0": "ambient density (default: from the file's unshocked gas)",
-               "u0": "noh inflow speed (default: from the file's unshocked gas)",
-               "centre": "centre X,Y[,Z] (default: where the inflow converges, else the box centre)"}
+    options = {"rho0": Option("positive", "ambient density (default: from the file's unshocked gas)"),
+               "u0": Option("positive", "noh inflow speed (default: from the file's unshocked gas)"),
+               "centre": Option("vector", "centre X,Y[,Z] (default: where the inflow converges, else the box centre)")}
     coordinate_help = "r"
+
+    def setup_options(self, scene):
+        # the inflow's speed and density are 1; compared inside r = 0.3, where the free
+        # outer edge (at r = 1 - t) does not reach by t = 0.6
+        return {"u0": 1.0, "rho0": 1.0, "centre": (0.0,) * scene.dim, "region": (0.0, 0.3)}
 
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         c0 = box_centre(snap)

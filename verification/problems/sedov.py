@@ -15,8 +15,10 @@ radius of the exact shock radius (a wrong energy or equation of state moves it f
 
 Foreign snapshots: radial profiles about the blast centre, region ``r <= 0.45 L`` in a
 box of side L (``1.2 R`` without a box). What the file determines, and is read from it:
-the ambient density (the box's mass over its volume; without a box, the median density
-of the outermost tenth of the particles), the ambient pressure (the median pressure of
+the ambient density (the box's mass over its volume; without a box, the mass over the
+volume of the box the particles fill, never the code's own densities, which are what is
+judged: the median density of the outermost tenth only where the particles fill no box,
+with a note), the ambient pressure (the median pressure of
 the outermost tenth), the blast energy (the run's total energy, which the code
 conserves, less the ambient thermal energy; halved in 1-D for the half-space
 convention) and the centre (the excess-energy-weighted mean position, a circular mean
@@ -32,7 +34,7 @@ import numpy as np
 
 from verification.checks.check import box_centre, radial, radial_comparison
 from verification.checks.verdict import Band, Check, fit_order
-from verification.problems.base import Problem, given_vector, parameter, register
+from verification.problems.base import Option, Problem, given_vector, parameter, register
 from verification.problems.shared import CONFIGS, SHOCK
 
 # the ambient pressure, as a fraction of the exact post-shock pressure, above which a
@@ -54,18 +56,12 @@ class SedovFamily(Problem):
     # Measured with it 1.4-2.7 times the global-step run's energy error (2-D n = 24-48,
     # 3-D 16-24); without it 76-760 times
     individual_energy_factor = 5.0
-    options = {"energy": "sedov blast energy, Kamm & Timmes convention (default: the file's total energy less the ambient thermal energy)",
-               "rho0": "ambient density (default: from the file)",
-               "p0": "ambient pressure (default: from the file)",
-               "centre": "centre X,Y[,Z] (default: from the file's energy, else the box centre)"}
+    options = {"energy": Option("positive",
+                                "sedov blast energy, Kamm & Timmes convention (default: the file's total energy less the ambient thermal energy)"),
+               "rho0": Option("positive", "ambient density (default: from the file)"),
+               "p0": Option("non_negative", "ambient pressure (default: from the file)"),
+               "centre": Option("vector", "centre X,Y[,Z] (default: from the file's energy, else the box centre)")}
     coordinate_help = "r"
-
-    def measures(self, scene, state, comparison, record):
-        from verification.checks.errors import shock_position
-
-        c = comparison
-        return {"shock_radius_exact": float(scene.exact().shock_radius(state.t)),
-                "shock_radius": shock_position(c.s, state.rho, state.m / state.rho, c.region)}
 
     def resolved_length(self, run):
         return run.get("errors", {}).get("shock_radius_exact")
@@ -81,13 +77,19 @@ class SedovFamily(Problem):
                       f"{off:.4f} off, within one kernel support radius ({hs:.4f}) required", off)]
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        return {"energy": scene.energy, "rho0": scene.rho0, "p0": scene.p0, "centre": (0.5,) * scene.dim}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         u = snap.u if snap.u is not None else snap.P / ((gamma - 1.0) * snap.rho)
         periodic = bool(snap.periodic) and snap.box is not None
         centre0 = box_centre(snap)
         r0 = radial(snap, centre0)[0]
         outer = r0 >= np.quantile(r0, 0.9)
-        rho0 = float(np.sum(snap.m) / np.prod(snap.box)) if periodic else float(np.median(snap.rho[outer]))
+        if periodic:
+            rho0 = float(np.sum(snap.m) / np.prod(snap.box))
+        else:  # the set-up's mass per volume, not the code's densities (which are judged)
+            rho0 = _filled_box_density(snap, float(np.median(snap.rho[outer])), notes)
         p0 = float(np.median(snap.P[outer]))
         volume = float(np.prod(snap.box)) if periodic else float(np.sum(snap.m / snap.rho))
         e = u + 0.5 * np.einsum("nd,nd->n", snap.v, snap.v)
@@ -155,12 +157,45 @@ class SedovFamily(Problem):
     def snapshot_measures(self, snap, result, params):
         from verification.checks.errors import shock_position
 
-        return {"shock_radius_sph": shock_position(result.s, snap.rho, snap.m / snap.rho, result.region)}
+        return {"shock_radius": result.summary["shock_radius"],  # the exact one, beside the particles'
+                "shock_radius_sph": shock_position(result.s, snap.rho, snap.m / snap.rho, result.region)}
 
     def measures_from_check(self, summary):
         return {"shock_radius_exact": summary["shock_radius"], "shock_radius": summary["shock_radius_sph"]}
 
 
+
+
+# the filled box's density is the set-up's unless it differs from the code's own outer
+# densities by more than this (particles that fill a ball, say, not a box)
+FILLED_BOX = 0.2
+
+
+def filled_box_volume(x) -> float:
+    """The volume of the box that particles on a lattice (or a glass) fill, from their
+    extent alone: each side is its extent plus one spacing ``a``, with ``a^dim`` the volume
+    per particle, solved as a fixed point (exact for a cubic lattice: ``n`` planes span
+    ``(n - 1) a``)."""
+    x = np.asarray(x, float)
+    n, dim = x.shape
+    extent = np.ptp(x, axis=0)
+    a = float(np.prod(extent) / n) ** (1.0 / dim) if np.all(extent > 0) else 0.0
+    for _ in range(50):
+        a = float(np.prod(extent + a) / n) ** (1.0 / dim)
+    return float(np.prod(extent + a))
+
+
+def _filled_box_density(snap, outer_rho, notes) -> float:
+    """A boxless blast's ambient density: the mass over the volume its particles fill
+    (:func:`filled_box_volume`), so that a code whose densities are off is not judged
+    against its own; the code's outer density where the particles do not fill a box."""
+    rho = float(np.sum(snap.m)) / filled_box_volume(snap.x)
+    if abs(rho / outer_rho - 1.0) > FILLED_BOX:
+        notes.append(f"the particles do not fill a box (their mass over the box they span, {rho:.4g}, is "
+                     f"{abs(rho / outer_rho - 1.0):.0%} from the outer gas's density {outer_rho:.4g}): the ambient "
+                     "density is the code's own outer density")
+        return outer_rho
+    return rho
 
 
 @register

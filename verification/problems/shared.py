@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from verification.checks.verdict import Band
 
-__all__ = ["CONFIGS", "GLASS", "ADAPTER_LABELS", "SHOCK", "SMOOTH_1D", "SMOOTH_MULTID", "OPTION_KINDS"]
+__all__ = ["CONFIGS", "GLASS", "ADAPTER_LABELS", "SHOCK", "SMOOTH_1D", "SMOOTH_MULTID"]
 
 CONFIGS = {  # the small set of configurations compared on each problem
     "default": {},
@@ -63,10 +63,4 @@ SMOOTH_1D = Band(1.6, 2.4, ("rho", "u", "p"),
 SMOOTH_MULTID = Band(0.2, 2.4, ("rho", "u", "p"),
                      "must fall: no formal convergence at fixed neighbour number (Zhu et al. 2015; Dehnen & Aly 2012)")
 
-# how ``check``/``converge`` read each problem option from the command line (a problem
-# declares which it takes, with its help, in its ``options``): a number, a positive or
-# non-negative one, a Riemann state RHO,U,P, a position vector, or one of the words
-OPTION_KINDS = {"left": "state", "right": "state", "x0": "number", "energy": "positive", "rho0": "positive",
-                "p0": "non_negative", "centre": "vector", "u0": "positive", "amplitude": "positive",
-                "wavelength": "positive", "direction": ("x", "diagonal"), "layer": "positive", "rho_in": "positive",
-                "velocity": "number"}
+

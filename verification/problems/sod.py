@@ -26,23 +26,19 @@ from __future__ import annotations
 import numpy as np
 
 from verification.checks.check import SnapshotComparison
-from verification.problems.base import Problem, parameter, register
+from verification.problems.base import Option, Problem, parameter, register
 from verification.problems.shared import CONFIGS, SHOCK
 
 LEFT, RIGHT = (1.0, 0.0, 1.0), (0.125, 0.0, 0.1)
 UNIFORM = 1e-3  # the largest relative spread of a state's particles for it to count as undisturbed
 
 
-def contact_blip(scene, s) -> float:
+def contact_blip(x, P, p_exact, x_contact, p_star) -> float:
     """Sod's pressure blip at the contact: ``max |P / p* - 1|`` over the particles within
-    0.05 of the exact contact where the exact pressure is the star pressure (standard SPH's
-    contact error, which artificial conduction removes: Price 2008)."""
-    sol = scene.exact()
-    x_c = scene.x0 + float(sol.speeds.contact) * s.t
-    x = s.x[:, 0]
-    _, _, p_exact = scene.exact_at(x, s.t)
-    near = (np.abs(x - x_c) < 0.05) & (np.abs(p_exact / float(sol.p_star) - 1.0) < 1e-9)
-    return float(np.max(np.abs(s.P[near] / float(sol.p_star) - 1.0))) if np.any(near) else float("nan")
+    0.05 of the exact contact ``x_contact`` where the exact pressure is the star pressure
+    ``p_star`` (standard SPH's contact error, which artificial conduction removes: Price 2008)."""
+    near = (np.abs(x - x_contact) < 0.05) & (np.abs(p_exact / p_star - 1.0) < 1e-9)
+    return float(np.max(np.abs(P[near] / p_star - 1.0))) if np.any(near) else float("nan")
 
 
 def _tube(snap):
@@ -103,13 +99,11 @@ class SodFamily(Problem):
     region_per_file = True  # each file's region is where its own waves have reached (converge does not compare them)
     band = SHOCK
     default_gamma = 1.4
-    options = {"left": "sod left state RHO,U,P (default: from the file where the waves have not arrived, else 1,0,1)",
-               "right": "sod right state RHO,U,P (default: from the file, else 0.125,0,0.1)",
-               "x0": "sod interface position (default: the box centre, or the tube's middle)"}
+    options = {"left": Option("state",
+                              "sod left state RHO,U,P (default: from the file where the waves have not arrived, else 1,0,1)"),
+               "right": Option("state", "sod right state RHO,U,P (default: from the file, else 0.125,0,0.1)"),
+               "x0": Option("number", "sod interface position (default: the box centre, or the tube's middle)")}
     coordinate_help = "x"
-
-    def measures(self, scene, state, comparison, record):
-        return {"contact_blip": contact_blip(scene, state)}
 
     def report_section(self, by_label, plots):
         blips = [(label, r) for label in ("default", "conduction") for r in by_label.get(label, [])
@@ -129,6 +123,11 @@ class SodFamily(Problem):
         return True
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        half = 0.5 if scene.layout == "periodic" else 0.4  # only the first interface's waves; inside the walls
+        return {"left": tuple(scene.left), "right": tuple(scene.right), "x0": scene.x0,
+                "region": (scene.x0 - half, scene.x0 + half)}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         periodic, a, b = _tube(snap)
         L = b - a
@@ -188,7 +187,16 @@ class SodFamily(Problem):
         return SnapshotComparison(s, u, rho_e, u_e, p_e, (s >= reg[0]) & (s <= reg[1]),
                                   {"s": fine, "rho": cr, "u": cu, "p": cp},
                                   {"x0": xc, "region": list(reg), "layout": layout, "left": list(left),
-                                   "right": list(right), "coordinate": "x", "velocity": "v_x", "notes": notes})
+                                   "right": list(right), "coordinate": "x", "velocity": "v_x", "notes": notes},
+                                  lambda q: sol.sample(q, t, x0=xc)[:3])
+
+    def snapshot_measures(self, snap, result, params):
+        from analytic import riemann
+
+        sm = result.summary
+        sol = riemann.solve(tuple(params["left"]), tuple(params["right"]), gamma=float(sm["gamma"]))
+        x_c = float(params["x0"]) + float(sol.speeds.contact) * float(sm["time"])
+        return {"contact_blip": contact_blip(result.s, snap.P, result.exact["p"], x_c, float(sol.p_star))}
 
     def reference_setup(self, study, snaps):
         """The reference's Sod at the files' particle numbers, where the files are one of

@@ -58,7 +58,7 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.precision import FLOOR_MARGIN, above_floor
-from verification.problems.base import Problem, parameter, register, run_parameter
+from verification.problems.base import Option, Problem, parameter, register, run_parameter
 from verification.problems.shared import CONFIGS, SMOOTH_1D, SMOOTH_MULTID
 
 WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4, 3: 1e-4}
@@ -126,20 +126,16 @@ class SoundWaveFamily(Problem):
     scene = "soundwave"
     band = SMOOTH_MULTID
     ranked = "l1_u"
-    options = {"amplitude": "sound wave relative amplitude (default: the file's, rounded to one figure)",
-               "wavelength": "sound wave wavelength (default: from the file)",
-               "rho0": "mean density (default: the box's mass over its volume)",
-               "p0": "mean pressure (default: the file's)",
-               "direction": "sound wave direction, x or diagonal (default: from the file)"}
+    options = {"amplitude": Option("positive",
+                                   "sound wave relative amplitude (default: the file's, rounded to one figure)"),
+               "wavelength": Option("positive", "sound wave wavelength (default: from the file)"),
+               "rho0": Option("positive", "mean density (default: the box's mass over its volume)"),
+               "p0": Option("non_negative", "mean pressure (default: the file's)"),
+               "direction": Option(("x", "diagonal"), "sound wave direction, x or diagonal (default: from the file)")}
     coordinate_help = "x (or the distance along the diagonal)"
 
     def wave(self, n, label="default", config=None, **kw):
         return self.spec(label, config or {}, dim=self.dim, n=n, amplitude=WAVE_AMPLITUDE[self.dim], **kw)
-
-    def measures(self, scene, state, comparison, record):
-        c = comparison
-        return wave_errors(c.s, {"rho": state.rho, "u": c.u, "p": state.P},
-                           {"rho": c.rho_exact, "u": c.u_exact, "p": c.p_exact}, scene.wavelength)
 
     def value(self, run, q):
         """The judged error: the wave's mode error (:func:`wave_errors`), not the particle L1."""
@@ -209,6 +205,10 @@ class SoundWaveFamily(Problem):
         return lines + [""]
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        return {"amplitude": scene.amplitude, "wavelength": scene.wavelength, "rho0": scene.rho0, "p0": scene.p0,
+                "direction": scene.direction}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         if snap.box is None or not snap.periodic:
             raise ValueError(f"{snap.path}: a sound wave needs a periodic box (the file has none; --periodic says "
@@ -271,7 +271,7 @@ class SoundWaveFamily(Problem):
         name = ("x", "v_x") if params["direction"] == "x" else ("distance along the diagonal", "v along the diagonal")
         return SnapshotComparison(s, u, rho_e, u_e, p_e, mask, {"s": fine, "rho": cr, "u": cu, "p": cp},
                                   {"region": [0.0, lam] if region is None else list(region), "coordinate": name[0],
-                                   "velocity": name[1]})
+                                   "velocity": name[1]}, lambda q: sol.profile(q, t))
 
     def snapshot_measures(self, snap, result, params):
         reg = result.region

@@ -20,7 +20,7 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
-from verification.problems.base import Monitor, Problem, finest_with, parameter, register
+from verification.problems.base import Monitor, Option, Problem, finest_with, parameter, register
 from verification.problems.measures import at_times
 from verification.problems.shared import CONFIGS
 
@@ -151,9 +151,12 @@ class Square(Problem):
     series = True
     external_outputs = SAMPLES
     time_positive = False
-    options = {"p0": "the square test's pressure (default: the file's median)",
-               "rho_in": "the square's density (default: from the file)",
-               "velocity": "the square's speed along the diagonal (default: the file's mean velocity)"}
+    options = {"p0": Option("non_negative", "the square test's pressure (default: the file's median)"),
+               "rho_in": Option("positive", "the square's density (default: from the file)"),
+               "velocity": Option("number",
+                                  "the square's speed along the diagonal (default: the file's mean velocity)"),
+               "offset": Option("number",
+                                "the set-up's translation along the diagonal at t = 0 (default: 0, the square centred)")}
     coordinate_help = "x (comoving)"
 
     def runs(self, tier):  # Saitoh & Makino (2013): the contact's pressure blip and the square's rounding
@@ -199,13 +202,17 @@ class Square(Problem):
         return lines + ["", "![square test](plots/square.png)", ""]
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        return {"p0": scene.p0, "rho_in": scene.rho_in, "velocity": scene.velocity, "offset": scene.offset}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         if snap.dim != 2:
             raise ValueError(f"{snap.path}: the square test is 2-D, the file is {snap.dim}-D")
         M = float(np.sum(snap.m))
         vel = float(np.sum(snap.m * snap.v[:, 0]) / M)
         p0 = float(np.median(snap.P))
-        inside = _inside(snap, vel, t)
+        offset = float(given.get("offset") or 0.0)
+        inside = _inside(snap, vel, t, offset)
         rho_in = float(np.median(snap.rho[inside]) / np.median(snap.rho[~inside])) if inside.any() and (~inside).any() \
             else None
         prec = 8 * snap.precision
@@ -213,7 +220,8 @@ class Square(Problem):
                 "rho_in": parameter("rho_in", given.get("rho_in"), None if rho_in is None else round(rho_in, 1), 4.0,
                                     0.25, notes, "the square's density"),
                 "velocity": parameter("velocity", given.get("velocity"), vel, 0.0,
-                                      prec + float(np.std(snap.v[:, 0])), notes, "the square's velocity")}
+                                      prec + float(np.std(snap.v[:, 0])), notes, "the square's velocity"),
+                "offset": (offset, "flag" if given.get("offset") is not None else "default")}
 
     def setup_mismatch(self, snap, t, gamma, params):
         if not float(params["rho_in"]) > 1.0:
@@ -222,27 +230,39 @@ class Square(Problem):
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):
-        vel, p0 = float(params["velocity"]), float(params["p0"])
-        inside = _inside(snap, vel, t)
-        s = np.mod(snap.x[:, 0] - vel * t, 1.0)
-        rho = np.where(inside, float(params["rho_in"]), 1.0)
+        vel, p0, rho_in = float(params["velocity"]), float(params["p0"]), float(params["rho_in"])
+        offset = float(params.get("offset", 0.0))
+        inside = _inside(snap, vel, t, offset)
+        lo = snap.box_lower[0] if snap.box_lower is not None else 0.0
+        s = np.mod(snap.x[:, 0] - lo - vel * t - offset, 1.0)
+        rho = np.where(inside, rho_in, 1.0)
         mask = np.ones(snap.n, bool) if region is None else (s >= region[0]) & (s <= region[1])
+
+        def column(q):
+            """The exact mean density of a column at comoving x = q (the square fills half
+            of the columns through it), zero velocity, uniform pressure."""
+            q = np.asarray(q, float)
+            band = (q >= 0.25) & (q < 0.75)
+            return np.where(band, 0.5 * (rho_in + 1.0), 1.0), np.zeros(q.shape), np.full(q.shape, p0)
+
         fine = np.linspace(0.0, 1.0, 401)
         return SnapshotComparison(s, snap.v[:, 0] - vel, rho, np.zeros(snap.n), np.full(snap.n, p0), mask,
-                                  {"s": fine, "rho": np.where((fine >= 0.25) & (fine < 0.75), params["rho_in"], 1.0),
+                                  {"s": fine, "rho": np.where((fine >= 0.25) & (fine < 0.75), rho_in, 1.0),
                                    "u": 0 * fine, "p": np.full(fine.shape, p0)},
-                                  {"region": [0.0, 1.0], "coordinate": "x (comoving)", "velocity": "v_x - v_square"})
+                                  {"region": [0.0, 1.0], "coordinate": "x (comoving)", "velocity": "v_x - v_square"},
+                                  column)
 
     def series_measures(self, snaps, results, params):
         first = snaps[0]
         if first.ids is None:
             raise ValueError(f"{first.path}: the square test needs ParticleIDs to follow the square's particles")
         vel = float(params["velocity"])
-        square_ids = set(np.asarray(first.ids)[_inside(first, vel, first.time or 0.0)].tolist())
+        offset = float(params.get("offset", 0.0))
+        square_ids = set(np.asarray(first.ids)[_inside(first, vel, first.time or 0.0, offset)].tolist())
         history = []
         for snap in snaps:
             mine = np.isin(np.asarray(snap.ids), list(square_ids))
-            m = square_measures(_inside(snap, vel, snap.time or 0.0), snap.P, float(params["p0"]), mine)
+            m = square_measures(_inside(snap, vel, snap.time or 0.0, offset), snap.P, float(params["p0"]), mine)
             history.append({"t": float(snap.time or 0.0), **m})
         return {"square_history": history, "pressure_blip": history[-1]["pressure_blip"],
                 "deformation": history[-1]["deformation"]}
@@ -251,12 +271,13 @@ class Square(Problem):
         return ("pressure_blip", "deformation")
 
 
-def _inside(snap, velocity, t):
-    """Whether each particle is inside the square of side 1/2 centred in the unit box,
-    carried with ``velocity`` along the diagonal to time ``t``."""
+def _inside(snap, velocity, t, offset=0.0):
+    """Whether each particle is inside the square of side 1/2 centred in the unit box
+    (translated by ``offset`` along the diagonal), carried with ``velocity`` along the
+    diagonal to time ``t``."""
     lo = snap.box_lower if snap.box_lower is not None else np.zeros(2)
     L = snap.box if snap.box is not None else np.ones(2)
-    shift = np.mod((snap.x - lo) / L - velocity * t / L, 1.0)
+    shift = np.mod((snap.x - lo) / L - (velocity * t + offset) / L, 1.0)
     return np.all((shift >= 0.25) & (shift < 0.75), axis=1)
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
-from verification.problems.base import REST_TOL, Problem, parameter, register
+from verification.problems.base import Option, Problem, REST_TOL, parameter, register
 from verification.problems.measures import e0_of_simulation, e0_through_adapter
 
 PERTURBATIONS = (0.0, 0.05, 0.1, 0.2)
@@ -33,8 +33,8 @@ class Uniform(Problem):
     has_profile = False
     cost_exponent = 2
     time_positive = False
-    options = {"rho0": "density (default: the box's mass over its volume)",
-               "p0": "pressure (default: the file's mean)"}
+    options = {"rho0": Option("positive", "density (default: the box's mass over its volume)"),
+               "p0": Option("non_negative", "pressure (default: the file's mean)")}
     coordinate_help = "x"
 
     def runs(self, tier):
@@ -79,6 +79,9 @@ class Uniform(Problem):
         return False
 
     # -- foreign snapshots ----------------------------------------------------------------
+    def setup_options(self, scene):
+        return {"rho0": 1.0, "p0": 1.0}
+
     def snapshot_parameters(self, snap, given, t, gamma, notes):
         periodic = bool(snap.periodic) and snap.box is not None
         rho0 = float(np.sum(snap.m) / np.prod(snap.box)) if periodic else None
@@ -97,7 +100,8 @@ class Uniform(Problem):
         fine = np.linspace(float(s.min()), float(s.max()), 201)
         return SnapshotComparison(s, snap.v[:, 0], rho * one, 0 * one, p * one, mask,
                                   {"s": fine, "rho": np.full(fine.shape, rho), "u": 0 * fine, "p": np.full(fine.shape, p)},
-                                  {"region": [float(s.min()), float(s.max())], "coordinate": "x", "velocity": "v_x"})
+                                  {"region": [float(s.min()), float(s.max())], "coordinate": "x", "velocity": "v_x"},
+                                  lambda q: (np.full(np.shape(q), rho), np.zeros(np.shape(q)), np.full(np.shape(q), p)))
 
     def snapshot_measures(self, snap, result, params):
         return {"vmax": float(np.abs(snap.v).max())}

@@ -31,6 +31,7 @@ Every problem with a file raises :class:`SnapshotError` naming the file.
 from __future__ import annotations
 
 import io
+import json
 import os
 import pickle
 import re
@@ -40,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["Snapshot", "SnapshotError", "read_snapshot"]
+__all__ = ["Snapshot", "SnapshotError", "read_snapshot", "snapshot_of_state"]
 
 
 class SnapshotError(ValueError):
@@ -77,6 +78,8 @@ class Snapshot:
     run_id: str | None = None  # sphverify's Header RunID: one per run, so mixed series can be refused
     precision: float = float(np.finfo(float).eps)  # unit roundoff of the stored fields (float32 files: 6e-8)
     scheme: str | None = None  # the hydro scheme the file names (SWIFT's HydroScheme/Scheme), if any
+    # the set-up the file records (sphverify's Parameters: {"scene": name, "params": {...}}), if any
+    setup: dict | None = None
 
     @property
     def n(self) -> int:
@@ -541,7 +544,23 @@ def _read_hdf5(p, mass, h_factor):
                         box_lower=lower, periodic=periodic, kernel=kernel, units=units, extra=extra,
                         run_id=_text(hd.get("RunID")) if hasattr(hd, "get") else None,
                         precision=precision or float(np.finfo(float).eps),
-                        scheme=None if hs is None or "Scheme" not in hs else _text(_scalar(hs["Scheme"], p, "HydroScheme Scheme")))
+                        scheme=None if hs is None or "Scheme" not in hs else _text(_scalar(hs["Scheme"], p, "HydroScheme Scheme")),
+                        setup=_recorded_setup(f) if code == "sphverify" else None)
+
+
+def _recorded_setup(f) -> dict | None:
+    """The scene a sphverify run's file records (``Parameters`` ``scene`` and ``scene.*``,
+    JSON), or None where it records none or a record that does not parse (it is then
+    judged as any other file: from its particles)."""
+    attrs = f["Parameters"].attrs if "Parameters" in f else {}
+    try:
+        name = json.loads(_text(attrs["scene"])) if "scene" in attrs else None
+        params = {k[len("scene."):]: json.loads(_text(v)) for k, v in attrs.items() if k.startswith("scene.")}
+    except (TypeError, ValueError):
+        return None
+    if not isinstance(name, str):
+        return None
+    return {"scene": name, "params": {k: tuple(v) if isinstance(v, list) else v for k, v in params.items()}}
 
 
 def _swift_initial_conditions(f, hd) -> bool:
@@ -760,3 +779,21 @@ def _validate(s: Snapshot):
         _fail(s.path, "has negative pressures")
     if s.time is not None and not np.isfinite(s.time):
         _fail(s.path, "has a non-finite time")
+
+
+def snapshot_of_state(state, domain, *, gamma, code="sphverify", setup=None, path="final state") -> Snapshot:
+    """A run's particle state (the reference's :class:`~reference.simulation.State` or an
+    adapter's) as the :class:`Snapshot` that reading its snapshot file gives (the box and
+    boundaries of ``domain``; ``setup``, the scene it records): the suite judges a run
+    through it as ``check`` judges the file (``tests/test_problems.py`` holds the two
+    equal)."""
+    x = np.asarray(state.x, float)
+    n, dim = x.shape
+    ids = getattr(state, "ids", None)
+    extra = {"A": np.asarray(state.A, float)} if getattr(state, "A", None) is not None else {}
+    return Snapshot(path=path, code=code, x=x, v=np.asarray(state.v, float), m=np.asarray(state.m, float),
+                    rho=np.asarray(state.rho, float), u=np.asarray(state.u, float), P=np.asarray(state.P, float),
+                    h=np.asarray(state.h, float), ids=np.arange(1, n + 1) if ids is None else np.asarray(ids),
+                    time=float(state.t), gamma=float(gamma), dim=dim, box=np.asarray(domain.length, float)[:dim],
+                    box_lower=np.asarray(domain.lower, float)[:dim],
+                    periodic=all(b == "periodic" for b in domain.boundary), extra=extra, setup=setup)

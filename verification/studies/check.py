@@ -15,10 +15,10 @@ import numpy as np
 
 from verification import problems
 from verification.checks.check import CheckResult, thermodynamic_consistency
-from verification.checks.errors import particle_errors
+from verification.checks.errors import binned_l1, particle_errors
 from verification.readers.snapshots import Snapshot
 
-__all__ = ["check_snapshot", "check_series", "problem_for"]
+__all__ = ["check_snapshot", "check_series", "problem_for", "recorded_setup"]
 
 
 def problem_for(name, dim=None):
@@ -37,16 +37,48 @@ def _given(problem, options):
     return given
 
 
+def _recorded(prob, snap) -> dict:
+    """The set-up options (:meth:`Problem.setup_options`) of the scene that ``snap``
+    records, where it is one of ``prob``'s scene in the file's dimension; else none."""
+    rec = snap.setup
+    if not rec or rec.get("scene") != prob.scene:
+        return {}
+    from reference.scenes import get_scene
+
+    try:
+        scene = get_scene(rec["scene"], **rec["params"])
+    except (TypeError, ValueError):  # a record of another version's scene: judged from the particles
+        return {}
+    return prob.setup_options(scene) if scene.dim == snap.dim else {}
+
+
+SET_UP = "the set-up recorded in the file"
+
+
+def recorded_setup(scene) -> dict:
+    """The set-up record of ``scene`` as a snapshot of its run holds it
+    (:attr:`Snapshot.setup`: what the reader makes of ``Parameters``)."""
+    return {"scene": scene.name, "params": {k: tuple(v) if isinstance(v, (list, tuple)) else v
+                                            for k, v in scene.params().items()}}
+
+
 def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=None, periodic=None, thermo_tol=None,
-                   **options) -> CheckResult:
+                   setup=None, **options) -> CheckResult:
     """Compare ``snap`` with the exact solution of ``problem`` (a name or a
     :class:`~verification.problems.base.Problem`). ``periodic`` overrides what the file
     says (or what is assumed) about its box; ``options`` are the problem's parameters
-    (its ``options``), each read from the file when not given."""
+    (its ``options``), each read from the file when not given. The set-up's own values
+    come before what the particles show: ``setup`` (the suite's, from the scene it ran:
+    :meth:`Problem.setup_options`), else the scene the file records (a run of ours);
+    ``options`` given override both."""
     if periodic is not None:
         snap.periodic = bool(periodic)
     prob = problem if isinstance(problem, problems.Problem) else problem_for(problem, snap.dim)
-    given = _given(prob, options)
+    user = _given(prob, options)
+    recorded = dict(_recorded(prob, snap) if setup is None else setup)
+    set_region = recorded.pop("region", None)
+    region = set_region if region is None else region
+    given = {**recorded, **user}
     t = snap.time if time is None else float(time)
     if t is None:
         raise ValueError(f"{snap.path}: the file holds no time: give --time")
@@ -62,6 +94,12 @@ def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=Non
         raise ValueError(f"{snap.path}: holds neither pressures nor internal energies")
     notes = []
     found = prob.snapshot_parameters(snap, given, t, g, notes)
+    from_setup = [k for k in recorded if k not in user and k in found]
+    for k in from_setup:
+        found[k] = (found[k][0], SET_UP)
+        flag = f"--{k.replace('_', '-')} "
+        notes[:] = [f"{SET_UP} gives {k} " + n[len(flag):].replace("using the given value", "using the set-up's")
+                    if n.startswith(flag) else n for n in notes]
     params = {k: v for k, (v, _) in found.items()}
     mismatch = prob.setup_mismatch(snap, t, g, params)
     if mismatch:
@@ -82,6 +120,9 @@ def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=Non
         summary[f"l2_{key}"] = e["l2"]
         summary[f"linf_{key}"] = e["linf"]
         summary[f"l1_{key}_count"] = e["l1_count"]
+    if cmp.profile is not None:  # the binned profile against the exact one at the bins' centres
+        for i, (key, q) in enumerate((("rho", snap.rho), ("u", cmp.u), ("p", snap.P))):
+            summary[f"binned_l1_{key}"] = binned_l1(cmp.s, q, V, lambda c, i=i: cmp.profile(c)[i], cmp.region)
     summary.update(info)
     summary["parameters"] = {k: {"value": _plain(v), "source": src} for k, (v, src) in found.items()}
     summary["l1_definition"] = ("volume-weighted mean over the particles in the region: "
@@ -92,8 +133,10 @@ def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=Non
     summary["consistent"] = all(item["passed"] is not False for item in summary["consistency"].values())
     result = CheckResult(summary=summary, s=cmp.s, values={"rho": snap.rho, "u": cmp.u, "p": snap.P},
                          exact={"rho": cmp.rho_exact, "u": cmp.u_exact, "p": cmp.p_exact}, region=cmp.region,
-                         curve=cmp.curve)
-    summary.update(prob.snapshot_measures(snap, result, params))
+                         curve=cmp.curve, profile=cmp.profile)
+    measured = prob.snapshot_measures(snap, result, params)
+    summary.update(measured)
+    summary["measured"] = sorted(measured)
     return result
 
 
@@ -121,3 +164,21 @@ def _plain(v):
     if isinstance(v, (tuple, list, np.ndarray)):
         return [float(x) for x in v]
     return v if isinstance(v, str) else float(v)
+
+
+def judge_state(scene, state, domain, *, gamma=None, problem=None) -> CheckResult:
+    """``check``'s judgement of a reference run's ``state`` of ``scene`` (in ``domain``),
+    with the scene's set-up: the one comparison every run gets (the suite's, ``run``'s,
+    the stress studies', the benchmarks'). ``problem`` defaults to the scene's family's in
+    its dimension."""
+    from verification.readers.snapshots import snapshot_of_state
+
+    prob = problem or problem_for(scene.name, scene.dim)
+    g = float(scene.gamma if gamma is None else gamma)
+    snap = snapshot_of_state(state, domain, gamma=g, setup=recorded_setup(scene))
+    return check_snapshot(snap, prob, gamma=g, time=snap.time, setup=prob.setup_options(scene))
+
+
+def judge_result(scene, res, problem=None) -> CheckResult:
+    """:func:`judge_state` of a :func:`reference.runner.run_scene` result's last state."""
+    return judge_state(scene, res.state, res.simulation.domain, gamma=res.simulation.gamma, problem=problem)

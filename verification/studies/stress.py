@@ -132,7 +132,7 @@ def timestep(out_dir, full=False):
     completes with positive density and an L1(rho) within 1.5x of the CFL = 0.1 run."""
     from reference import runner, scenes
 
-    from verification.checks.errors import scene_errors
+    from verification.studies.check import judge_result
 
     factors = (0.1, 0.25, 0.5, 0.8, 1.0, 1.5, 2.0) if full else (0.1, 0.25, 0.5, 1.0, 1.5, 2.0)
     switches = ("none", "balsara", "morris_monaghan", "cullen_dehnen")
@@ -145,7 +145,7 @@ def timestep(out_dir, full=False):
             if res is None or err is not None:
                 l1, dE, ok = float("nan"), float("nan"), False
             else:
-                l1 = scene_errors(sc, res.state)["l1_rho"]
+                l1 = judge_result(sc, res).summary["l1_rho"]
                 dE = float(abs(res.record["E_tot"][-1] - res.record["E_tot"][0]) / res.record["E_tot"][0])
                 base = l1 if base is None else base
                 ok = bool(np.isfinite(l1) and l1 <= 1.5 * base)
@@ -186,6 +186,8 @@ def longtime(out_dir, full=False):
     slope <= 1.5 is stable, exponential growth gives far more."""
     from reference import runner, scenes
 
+    from verification.studies.check import judge_state
+
     periods = 50 if full else 20
     wave = scenes.get_scene("soundwave", n=64, amplitude=1e-5)
     exact = wave.exact()
@@ -206,11 +208,12 @@ def longtime(out_dir, full=False):
     _, res, err = _run(sc, runner.make_config(sc), [j * P for j in range(1, periods + 1)], rec)
     dE_wave = float(np.abs(res.record["E_tot"] - res.record["E_tot"][0]).max() / res.record["E_tot"][0])
     gr = scenes.get_scene("gresho", n=24, t_end=3.0)
+    gr_domain = gr.initial_conditions().domain
     gerrs = []
 
     def grec(s):
-        c = gr.compare(s.x, s.v, s.t)
-        gerrs.append((s.t, float(np.mean(np.abs(c.u - c.u_exact)[c.region]))))
+        c = judge_state(gr, s, gr_domain)
+        gerrs.append((s.t, float(np.mean(np.abs(c.values["u"] - c.exact["u"])[c.region]))))
 
     _, gres, gerr = _run(gr, runner.make_config(gr, viscosity="cullen_dehnen"), [0.25 * j for j in range(1, 13)], grec)
     dE_g = float(np.abs(gres.record["E_tot"] - gres.record["E_tot"][0]).max() / gres.record["E_tot"][0])
@@ -300,7 +303,7 @@ def extreme(out_dir, full=False):
     Verdict: completes, stays positive, and its L1(rho) relative to the mean density."""
     from reference import runner, scenes
 
-    from verification.checks.errors import scene_errors
+    from verification.studies.check import judge_result
 
     cases = [
         # tubes long enough that the walls' reflected waves stay out of |x| <= 0.4
@@ -326,12 +329,12 @@ def extreme(out_dir, full=False):
             continue
         s = res.state
         positive = bool(np.all(s.rho > 0) and np.all(s.P >= 0))
-        e = scene_errors(sc, s) if err is None else {"l1_rho": float("nan")}
-        c = sc.compare(s.x, s.v, s.t)
-        mean_rho = float(np.mean(c.rho_exact[c.region]))
-        rows.append([label, s.n, res.steps, f"{e['l1_rho'] / mean_rho:.3e}",
+        c = judge_result(sc, res)
+        l1 = c.summary["l1_rho"] if err is None else float("nan")
+        mean_rho = float(np.mean(c.exact["rho"][c.region]))
+        rows.append([label, s.n, res.steps, f"{l1 / mean_rho:.3e}",
                      ("completed" if err is None else err) + ("" if positive else ", NEGATIVE values")])
-        profiles[label] = (c.s, s.rho, c.rho_exact)
+        profiles[label] = (c.s, s.rho, c.exact["rho"])
     plt = pyplot()
     fig, axes = plt.subplots(2, 3, figsize=(13, 7), constrained_layout=True)
     for ax, (label, (x, rho, ex)) in zip(axes.ravel(), profiles.items()):
@@ -409,7 +412,8 @@ def limiter(out_dir, full=False):
     the global-step run's or its binned L1(rho) 1.5x. The row without the limiter is the
     failing case."""
     from reference import runner, scenes
-    from verification.checks.errors import binned_l1
+
+    from verification.studies.check import judge_result
 
     n = 64 if full else 48
     cases = (("global steps", dict(timesteps="global")), ("individual, limiter", dict(timesteps="individual")),
@@ -423,8 +427,8 @@ def limiter(out_dir, full=False):
             rows.append([name, "-", "-", "-", "-", f"failed: {err}"])
             continue
         s, rec = res.state, res.record
-        c = sc.compare(s.x, s.v, s.t)
-        l1 = binned_l1(c.s, s.rho, s.m / s.rho, lambda r: sc.exact_at(r, s.t)[0], c.region)
+        c = judge_result(sc, res)
+        l1 = c.summary["binned_l1_rho"]
         dE = (rec["E_tot"] - rec["E_tot"][0]) / rec["E_tot"][0]
         base = base or (abs(dE[-1]), l1)
         broken = err is not None or abs(dE[-1]) > 10 * base[0] or l1 > 1.5 * base[1]
@@ -435,7 +439,7 @@ def limiter(out_dir, full=False):
         profiles[name] = (c.s[order], s.rho[order])
         if "exact" not in profiles:  # the same scene and end time in every case
             r = np.linspace(0, c.s.max(), 400)
-            profiles["exact"] = (r, sc.exact_at(r, s.t)[0])
+            profiles["exact"] = (r, c.profile(r)[0])
     plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4), constrained_layout=True)
     colour = {name: f"C{k}" for k, (name, _) in enumerate(cases)}

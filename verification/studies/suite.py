@@ -28,6 +28,8 @@ from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.problems.base import RunSpec, spec
 from verification.problems.measures import LimiterWatch
 from verification.problems.shared import ADAPTER_LABELS
+from verification.readers.snapshots import snapshot_of_state
+from verification.studies.check import recorded_setup
 
 __all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "code_cannot", "run_codes",
            "execute", "run_suite", "ExternalCode"]
@@ -78,6 +80,9 @@ def _run_reference(problem, scene, cfg):
     for m in monitors:
         extra.update(m.result())
     lattice = None if problem.has_profile else problem.lattice_errors(scene, res.state, simulation=res.simulation)
+    if problem.has_profile:
+        extra["final"] = snapshot_of_state(res.state, res.simulation.domain, gamma=res.simulation.gamma,
+                                           setup=recorded_setup(scene))
     return res.state, res.record, res.steps, res.wall_s, extra, lattice, float(res.simulation.kernel.eta)
 
 
@@ -100,6 +105,8 @@ def _run_adapter(problem, scene, cfg, adapter):
     eta = (code.eta * float(code.h_to_support) if getattr(code, "eta", None)
            else get_kernel(getattr(code, "kernel", None) or "cubic", scene.dim).eta)
     extra = {"adapter": adapter, "code": code.name, **({} if mon is None else mon.result())}
+    if problem.has_profile:
+        extra["final"] = snapshot_of_state(res.state, ic.domain, gamma=scene.gamma, code=code.name)
     return res.state, res.record, res.steps, res.wall_s, extra, lattice, float(eta)
 
 
@@ -293,8 +300,9 @@ def _run_external(problem, scene, cfg, code, tier):
         bound = round_off_bound(extra["precision"]["value"], extra["steps_estimate"])
         if drift > bound:
             extra["momentum_dt"] = _momentum_ladder(problem, scene, cfg, code, tier, drift, bound, domain)
+    extra["final"] = snaps[-1]
     if judged is not None:
-        extra["judged"] = (judged, snaps[-1])
+        extra["judged"] = judged
     return states[-1], rec, None, wall, extra, None, float(get_kernel("cubic", scene.dim).eta)
 
 
@@ -331,6 +339,22 @@ def deadline(seconds):
         signal.signal(signal.SIGALRM, previous)
 
 
+def run_config(scene, run: RunSpec):
+    """The solver configuration the suite runs ``run`` of ``scene`` with. One thread per
+    run: the suite runs its runs side by side (``--jobs``), so threads within a run would
+    only compete for the same cores; and one backend for all runs (``auto``'s NumPy choice
+    for short runs pays off only in a process of its own, and a ladder's timings would mix
+    backends)."""
+    from reference import runner
+
+    cfg = runner.make_config(scene, **{"threads": 1, **dict(run.config)})
+    if cfg.backend == "auto":
+        from reference import fast
+
+        cfg = replace(cfg, backend=fast.resolve("auto"))
+    return cfg
+
+
 def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "quick", timeout=None) -> dict:
     """Run one spec with the reference solver, with the adapter ``module:object`` under
     the harness's driver (or its own ``step``), or with an external ``code``
@@ -343,8 +367,6 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
 
     from verification.adapters.driver import AdapterRunError
     from verification.adapters.protocol import AdapterError
-    from verification.checks.errors import binned_l1, scene_errors
-
     from verification.codes.external import ExternalRunError
 
     problem = problems.get(run.problem)
@@ -355,15 +377,7 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     if code is not None:  # a set-up the code's arithmetic can resolve
         params = problem.for_code(params, code.description.for_problem(run.problem).precision)
     scene = scenes.get_scene(run.scene, **params)
-    # one thread per run: the suite runs its runs side by side (``--jobs``), so threads
-    # within a run would only compete for the same cores; and one backend for all runs
-    # (``auto``'s NumPy choice for short runs pays off only in a process of its own, and
-    # a ladder's timings would mix backends)
-    cfg = runner.make_config(scene, **{"threads": 1, **dict(run.config)})
-    if cfg.backend == "auto":
-        from reference import fast
-
-        cfg = replace(cfg, backend=fast.resolve("auto"))
+    cfg = run_config(scene, run)
     tag = code.tag if code is not None else adapter
     out = {"spec": asdict(run), "key": run.key(tag), "problem": run.problem,
            "label": run.label if code is None else f"{run.label}@{code.description.name}",
@@ -385,7 +399,7 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     except (SimulationError, AdapterRunError, AdapterError, ExternalRunError, RunTimeout, ValueError) as exc:
         out.update(failed=str(exc), wall_s=time.perf_counter() - t0)
         return out
-    judged = extra.pop("judged", None)
+    judged, final = extra.pop("judged", None), extra.pop("final", None)
     out.update(n=s.n, steps=steps, wall_s=wall_s, t_end=s.t, **extra)
     out["support_radius"] = eta / float(params.get("n", 1))  # the lattice's kernel support radius
     scale_p = force_scale(s)
@@ -401,24 +415,19 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
     if lattice is not None:  # a problem measured without an exact profile
         out.update(lattice)
         return out
-    if judged is not None:  # a code's own set-up, judged as `check` judges its last snapshot
-        return _judged_run(out, problem, *judged)
-    c = scene.compare(s.x, s.v, s.t)
-    errs = scene_errors(scene, s, comparison=c)
-    V = s.m / s.rho
-    column = {"rho": 0, "u": 1, "p": 2}
-    fn = lambda key: (lambda coord: scene.exact_at(coord, s.t)[column[key]])
-    for key, q in (("rho", s.rho), ("u", c.u), ("p", s.P)):
-        errs[f"binned_l1_{key}"] = binned_l1(c.s, q, V, fn(key), c.region)
-    errs.update(problem.measures(scene, s, c, out))
-    out["errors"] = errs
-    idx = _plotted(c.s, c.region)
-    out["profile"] = {"s": c.s[idx].tolist(), "rho": s.rho[idx].tolist(), "u": c.u[idx].tolist(),
-                      "p": s.P[idx].tolist(), "coordinate": c.coordinate, "velocity": c.velocity}
-    lo, hi = float(c.s[c.region].min()), float(c.s[c.region].max())
-    fine = np.linspace(lo, hi, 1500)
-    out["exact_profile"] = {"s": fine.tolist(), **{k: np.asarray(fn(k)(fine), float).tolist() for k in ("rho", "u", "p")}}
-    return out
+    if judged is None:  # every run is judged as `check` judges its last snapshot, with the scene's set-up
+        from verification.studies.check import check_snapshot
+
+        gamma = float(out.get("run_params", {}).get("gamma", scene.gamma))
+        try:
+            judged = check_snapshot(final, problem, gamma=gamma, time=final.time, setup=problem.setup_options(scene))
+        except ValueError as exc:
+            out.update(failed=f"not judged: {exc}")
+            return out
+    else:  # a code's own set-up, judged from what its file shows: its momentum is not judged (it may have walls)
+        out["conservation"]["momentum"] = None
+        out["conservation"]["angular_momentum"] = None
+    return _judged_run(out, problem, judged, final, problem.run_measures(scene, out))
 
 
 def _plotted(s, region, most=3000):
@@ -430,22 +439,15 @@ def _plotted(s, region, most=3000):
     return idx[np.argsort(s[idx])]
 
 
-def _judged_run(out, problem, judged, snap) -> dict:
-    """A run of a code's own set-up, measured from ``check``'s comparison of its last
-    snapshot ``snap``: the same errors (particle and binned L1, against the exact curve),
-    measures and profiles as a run of ours. Its momentum is not judged (the code's set-up
-    may have walls)."""
-    from verification.checks.errors import binned_l1
-
+def _judged_run(out, problem, judged, snap, run_measures) -> dict:
+    """A run measured from ``check``'s comparison ``judged`` of its last snapshot ``snap``:
+    its errors (particle and binned L1s), the problem's measures of the snapshot and
+    ``run_measures`` (those taken while it ran), and the profiles the report plots."""
     summ, region, curve = judged.summary, judged.region, judged.curve
-    out["conservation"]["momentum"] = None
-    out["conservation"]["angular_momentum"] = None
-    errs = {k: v for k, v in summ.items() if _number(v) and k.startswith(("l1_", "l2_", "linf_"))}
+    errs = {k: v for k, v in summ.items() if _number(v) and k.startswith(("l1_", "l2_", "linf_", "binned_l1_"))}
+    errs["n_compared"] = int(summ["n"])
     errs.update(problem.measures_from_check(summ))
-    V = snap.m / snap.rho
-    for key in ("rho", "u", "p"):
-        fn = lambda coord, ys=np.asarray(curve[key], float): np.interp(coord, np.asarray(curve["s"], float), ys)
-        errs[f"binned_l1_{key}"] = binned_l1(judged.s, judged.values[key], V, fn, region)
+    errs.update(run_measures)
     out["errors"] = errs
     out["parameters"] = summ.get("parameters", {})
     idx = _plotted(judged.s, region)
