@@ -96,7 +96,7 @@ def sedov_l1(n, path):
     the set-up both codes ran (and as bench_work_precision judges ours)."""
     from reference import scenes
     from verification import problems
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
     from verification.studies.check import check_snapshot
 
     scene = scenes.get_scene("sedov", n=n, dim=3, gamma=5.0 / 3.0, energy=1.0, p0=1e-6, t_end=0.05)

@@ -8,7 +8,7 @@ import pytest
 
 from test_snapshots import exact_sod_particles, write_gadget, write_pysph_npz
 from verification.cli import main
-from verification.readers import snapshots
+from verification.readers import pysph as pysph_reader
 
 SOD_450 = Path(__file__).resolve().parent / "data" / "swift" / "sodshock_1d_450.hdf5"
 
@@ -132,7 +132,7 @@ def test_pickle_bombs_of_allowed_containers_are_refused_quickly(tmp_path, capsys
         deep = [deep]
     _refused(capsys, _pysph_with(tmp_path, "wide", wide), "--time", "0.2", needle="entries")
     _refused(capsys, _pysph_with(tmp_path, "deep", deep), "--time", "0.2", needle="deeper")
-    flood = list(range(2 * snapshots.MAX_PICKLE_OPCODES))
+    flood = list(range(2 * pysph_reader.MAX_PICKLE_OPCODES))
     _refused(capsys, _pysph_with(tmp_path, "flood", flood, np.savez_compressed), "--time", "0.2", needle="operations")
 
 
@@ -193,7 +193,7 @@ def test_a_snapshot_in_pieces_is_read_whole(tmp_path, capsys):
     particle in Sod's comparison region, the last judged 300 of 450 particles, and a
     series of pieces would drift in mass). Any piece now reads the whole; a piece alone is
     refused."""
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     whole = read_snapshot(SOD_450)
     pieces = _split(SOD_450, tmp_path, "snap_0002", [np.arange(0, 150), np.arange(150, 150), np.arange(150, 450)])
@@ -221,7 +221,7 @@ def test_pieces_that_disagree_are_refused(tmp_path, capsys):
 
 
 def read_snapshot_n(path):
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     return read_snapshot(path).n
 

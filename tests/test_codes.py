@@ -15,7 +15,7 @@ from verification import problems
 from verification.cli import main
 from verification.codes.external import code_tag, load_code
 from verification.codes.ic import write_ic
-from verification.readers.snapshots import read_snapshot
+from verification.readers import read_snapshot
 from verification.studies.suite import ExternalCode, execute
 
 REFERENCE_CODE = Path(__file__).resolve().parent.parent / "verification" / "codes" / "sphverify.toml"
@@ -198,7 +198,7 @@ def test_a_codes_snapshot_in_the_scenes_frame_keeps_its_fields_and_box_together(
     """Particles reordered by their IDs carry their other fields (entropies, sound speeds)
     with them, and the box's lower corner moves back with the coordinates' shift."""
     from verification.codes.external import _in_scene_frame
-    from verification.readers.snapshots import Snapshot
+    from verification.readers import Snapshot
 
     ids = np.array([3, 1, 2])
     snap = Snapshot(path="x", code="X", x=np.array([[0.75], [0.25], [0.5]]), v=np.zeros((3, 1)), m=np.ones(3),

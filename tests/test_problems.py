@@ -10,7 +10,7 @@ from verification import problems
 from verification.cli import main
 from verification.problems.base import Option, Problem, register, unregister
 from verification.problems.sod import SodFamily
-from verification.readers.snapshots import Snapshot
+from verification.readers import Snapshot
 from verification.studies.check import check_series, check_snapshot
 from verification.studies.verdicts import judge_all
 
@@ -174,7 +174,7 @@ def test_sedov_energy_from_the_file_in_swifts_1d_convention(tmp_path):
 
     sc = scenes.get_scene("sedov", dim=1, n=200, energy=0.5, rho0=0.7, p0=1e-5, t_end=0.05)
     res = runner.run_scene(sc, runner.make_config(sc), out_dir=tmp_path, snapshots=1)
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     snap = read_snapshot(sorted(tmp_path.glob("snapshot_*.hdf5"))[-1])
     out = check_snapshot(snap, "sedov")
@@ -199,7 +199,7 @@ def test_centre_of_the_wrong_length_is_bad_input(capsys):
 def test_kh_and_square_are_judged_from_a_series_with_the_suites_measures(tmp_path):
     from reference import runner, scenes
     from verification.problems.shared import CONFIGS
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
     from verification.studies.suite import execute
 
     for name, kw, cfg in (("kh", dict(n=16, t_end=0.3), {}), ("square", dict(n=16, t_end=0.4), CONFIGS["viscous"])):
@@ -293,7 +293,7 @@ def test_a_file_that_is_no_blast_is_refused_when_judged_as_one(tmp_path):
     exact shock's, which the pressureless solution assumes is none, so it is refused, not
     judged; a real blast's is not even noted."""
     from reference import runner, scenes
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     with pytest.raises(ValueError, match=r"not a sedov set-up.*31% of the exact shock's post-shock pressure"):
         check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "sedov")

@@ -214,7 +214,7 @@ def test_a_boxless_blast_is_judged_against_the_set_ups_density_not_the_codes():
     from reference import runner, scenes
 
     from verification.problems.sedov import filled_box_volume
-    from verification.readers.snapshots import snapshot_of_state
+    from verification.readers import snapshot_of_state
     from verification.studies.check import check_snapshot
 
     x = (np.stack(np.meshgrid(*[np.arange(7) + 0.5] * 2, indexing="ij"), -1).reshape(-1, 2)) / 7

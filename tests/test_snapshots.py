@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from analytic import riemann
 from verification.studies.check import check_snapshot
 from verification.cli import main
-from verification.readers.snapshots import SnapshotError, read_snapshot
+from verification.readers import SnapshotError, read_snapshot
 
 DATA = Path(__file__).resolve().parent / "data"  # small copies of real files (../shared/data)
 SWIFT_FILE = DATA / "swift" / "sodshock_1d_450.hdf5"
@@ -388,7 +388,7 @@ def _swift_copy(tmp_path, scale=None, gamma_written=None):
 def test_swift_pressures_are_judged_by_default_and_a_wrong_eos_fails(tmp_path, capsys):
     from verification.checks.check import default_tolerances
     from verification.cli import main
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     good = _swift_copy(tmp_path)
     snap = read_snapshot(good)

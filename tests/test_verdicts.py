@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from verification.cli import main
-from verification.readers.snapshots import read_snapshot
+from verification.readers import read_snapshot
 from verification.studies import suite
 from verification.studies.converge import converge
 from verification import problems

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from verification.readers.snapshots import Snapshot
+from verification.readers import Snapshot
 
 __all__ = ["SnapshotComparison", "CheckResult", "radial", "radial_comparison", "box_centre", "thermodynamic_consistency",
            "default_tolerances", "plot_check"]

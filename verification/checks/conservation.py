@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from verification.readers.snapshots import Snapshot
+from verification.readers import Snapshot
 
 __all__ = ["totals", "conservation_report"]
 

@@ -366,7 +366,7 @@ def run_code(code: CodeDescription, scene, workdir, *, outputs=1, cfl=0.25, tier
     from reference.scenes import end_time
 
     from verification.codes.ic import write_ic
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     code = code.for_problem(problem)
     work = Path(workdir)

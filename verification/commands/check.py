@@ -118,7 +118,7 @@ def parse_thresholds(text):
 def run(args):
     from verification.checks.check import plot_check
     from verification.output.jsonio import check_output_path, dumps
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
     from verification.studies.check import check_series, check_snapshot, problem_for
 
     kw = problem_kwargs(args)

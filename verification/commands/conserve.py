@@ -27,7 +27,7 @@ def _tol(text, name):
 def run(args):
     from verification.checks.conservation import conservation_report, junit_xml
     from verification.output.jsonio import atomic_write_text, dumps
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
 
     mass = None if args.mass is None else parse_floats(args.mass, "--mass", 1)[0]
     snaps = [read_snapshot(p, mass=mass) for p in args.snapshots]

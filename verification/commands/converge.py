@@ -48,7 +48,7 @@ def parse_band(text):
 def run(args):
     from verification.output.jsonio import atomic_write_text, check_output_path, dumps
     from verification.output.junit import Case, junit_xml
-    from verification.readers.snapshots import read_snapshot
+    from verification.readers import read_snapshot
     from verification.studies.converge import converge, quantity_key, reference_ladder, write_converge_report
 
     kw = problem_kwargs(args)

@@ -7,7 +7,6 @@ import os
 import sys
 import time
 
-from verification.checks.verdict import STRICT_FAILS
 from verification.commands.args import UsageError, parse_integer, parse_number
 
 DEFAULT_OUT = os.path.join("runs", "suite-{tier}")
@@ -67,11 +66,11 @@ def _baseline(path):
 
 def run(args):
     from verification.output.jsonio import atomic_write_text, check_output_path, dumps
-    from verification.output.junit import Case, junit_xml
+    from verification.output.junit import junit_xml
     from verification.studies.report import write_report
     from verification import problems as registry
     from verification.studies.suite import adapter_study, run_suite, study
-    from verification.studies.verdicts import compare_baseline
+    from verification.studies.verdicts import compare_baseline, junit_cases
 
     PROBLEMS = registry.names()
     tier = "full" if args.full else "quick"
@@ -133,18 +132,7 @@ def run(args):
                        adapter=args.adapter, baseline=comparisons, strict=args.strict, problems_asked=problems,
                        unsupported=unsupported)
     if args.junit:
-        cases = []
-        for v in doc["verdicts"]:
-            bad = ("fail",) + (STRICT_FAILS if args.strict else ())
-            fails = [c["message"] for c in v["checks"] if c["status"] in bad]
-            waits = [c["message"] for c in v["checks"] if c["status"] in ("not asymptotic", "inconclusive")]
-            body = "\n".join(f"{c['name']}: {c['status']}: {c['message']}" for c in v["checks"])
-            body += f"\ncause: {v['cause']}" if v.get("cause") else ""
-            status = "fail" if fails else ("skip" if waits else "pass")
-            cases.append(Case(f"{v['problem']}/{v['label']}", status, "; ".join(fails or waits[:1]), body))
-        for c in comparisons or []:
-            cases.append(Case(c["name"], c["status"], c["message"], c["message"]))
-        atomic_write_text(args.junit, junit_xml(cases, "sphverify.suite"))
+        atomic_write_text(args.junit, junit_xml(junit_cases(doc, comparisons, args.strict), "sphverify.suite"))
     if args.json:
         print(dumps(doc))
     else:

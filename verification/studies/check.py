@@ -16,7 +16,7 @@ import numpy as np
 from verification import problems
 from verification.checks.check import CheckResult, thermodynamic_consistency
 from verification.checks.errors import binned_l1, particle_errors
-from verification.readers.snapshots import Snapshot
+from verification.readers import Snapshot
 
 __all__ = ["check_snapshot", "check_series", "problem_for", "recorded_setup"]
 
@@ -171,7 +171,7 @@ def judge_state(scene, state, domain, *, gamma=None, problem=None) -> CheckResul
     with the scene's set-up: the one comparison every run gets (the suite's, ``run``'s,
     the stress studies', the benchmarks'). ``problem`` defaults to the scene's family's in
     its dimension."""
-    from verification.readers.snapshots import snapshot_of_state
+    from verification.readers import snapshot_of_state
 
     prob = problem or problem_for(scene.name, scene.dim)
     g = float(scene.gamma if gamma is None else gamma)

@@ -28,7 +28,7 @@ from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.problems.base import RunSpec, spec
 from verification.problems.measures import LimiterWatch
 from verification.problems.shared import ADAPTER_LABELS
-from verification.readers.snapshots import snapshot_of_state
+from verification.readers import snapshot_of_state
 from verification.studies.check import recorded_setup
 
 __all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "code_cannot", "run_codes",

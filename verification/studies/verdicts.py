@@ -14,7 +14,7 @@ from verification import problems
 from verification.checks.verdict import Check, RowVerdict
 from verification.problems.base import REST_TOL
 
-__all__ = ["group", "judge_all", "compare_baseline", "DRIFT_FLOOR"]
+__all__ = ["group", "judge_all", "compare_baseline", "DRIFT_FLOOR", "junit_cases"]
 
 
 def group(results) -> dict:
@@ -113,3 +113,25 @@ def compare_baseline(results, baseline: dict, tolerance: float, source: str = ""
                 case["message"] = f"within {tolerance:.0%} of the baseline"
         out.append(case)
     return out
+
+
+def junit_cases(doc, comparisons=None, strict=False) -> list:
+    """JUnit test cases of a suite's report ``doc``: one per row (failed where the row
+    fails, with ``strict`` also above band or inconclusive; skipped where it waits: not
+    asymptotic, inconclusive), each with its checks and cause, and one per baseline
+    comparison."""
+    from verification.checks.verdict import STRICT_FAILS
+    from verification.output.junit import Case
+
+    cases = []
+    bad = ("fail",) + (STRICT_FAILS if strict else ())
+    for v in doc["verdicts"]:
+        fails = [c["message"] for c in v["checks"] if c["status"] in bad]
+        waits = [c["message"] for c in v["checks"] if c["status"] in ("not asymptotic", "inconclusive")]
+        body = "\n".join(f"{c['name']}: {c['status']}: {c['message']}" for c in v["checks"])
+        body += f"\ncause: {v['cause']}" if v.get("cause") else ""
+        status = "fail" if fails else ("skip" if waits else "pass")
+        cases.append(Case(f"{v['problem']}/{v['label']}", status, "; ".join(fails or waits[:1]), body))
+    for c in comparisons or []:
+        cases.append(Case(c["name"], c["status"], c["message"], c["message"]))
+    return cases
