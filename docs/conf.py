@@ -42,25 +42,6 @@ napoleon_use_ivar = True  # attributes as fields of their class, not objects of 
 suppress_warnings = ["myst.header", "ref.python"]
 
 
-def _bands() -> str:
-    """Markdown: every registered problem with its band (or why it has none) and source."""
-    from verification import problems
+from verification.studies.report import problem_table  # noqa: E402
 
-    cell = lambda s: str(s).replace("|", "\\|")
-    lines = ["| problem | what it tests | band of the order | quantities | source | what the literature expects |",
-             "|---|---|---|---|---|---|"]
-    findings = []
-    for name in problems.names():
-        p = problems.get(name)
-        if p.band is None:
-            band, qs, src = "none", "-", p.unjudged
-        else:
-            band, qs, src = f"[{p.band.lo:g}, {p.band.hi:g}]", ", ".join(p.band.quantities), p.band.source
-        lines.append(f"| `{name}` | {cell(p.title)} | {band} | {qs} | {cell(src)} | {cell(p.literature)} |")
-        findings += [f"* `{name}` / `{label}`: {text}" for label, text in sorted(p.findings.items())]
-    lines += ["", "## Findings", "", "The measured reason printed under each row that fails by design (the method, "
-              "not the band, would have to change), from `verification/problems/findings.py`:", ""] + findings
-    return "\n".join(lines) + "\n"
-
-
-(Path(__file__).parent / "explanation" / "_bands.md").write_text(_bands())
+(Path(__file__).parent / "explanation" / "_bands.md").write_text(problem_table())

@@ -3,7 +3,7 @@
 This is the documented Python API behind ``sphverify run``::
 
     from reference import runner, scenes
-    scene = scenes.get_scene("sod", n=400, gamma=5/3)
+    scene = scenes.get_scene(name, n=400, gamma=5/3)   # name: a registered scene (scenes.SCENES)
     result = runner.run_scene(scene, runner.make_config(scene, kernel="cubic"))
     result.state.rho, result.record["E_tot"]
 """

@@ -31,7 +31,21 @@ SCENES: dict[str, type] = {}
 
 
 def register(name):
+    """Class decorator: register a scene (a frozen dataclass of its parameters, with
+    ``dim`` and ``n``) under ``name``, checking that it declares what the runner needs:
+    its initial conditions, the time-step mode ``--timesteps auto`` picks
+    (``auto_timesteps``) and its particle estimate (for the memory check before a run)."""
     def deco(cls):
+        if name in SCENES:
+            raise TypeError(f"scene {name!r} is registered twice")
+        names = {f.name for f in fields(cls)}
+        missing = [k for k in ("dim", "n", "gamma") if k not in names]
+        if cls.initial_conditions is Scene.initial_conditions:
+            missing.append("initial_conditions")
+        if cls.auto_timesteps not in ("global", "individual"):
+            missing.append(f"auto_timesteps 'global' or 'individual' (not {cls.auto_timesteps!r})")
+        if missing:
+            raise TypeError(f"scene {name!r} ({cls.__name__}) lacks {', '.join(missing)}")
         cls.name = name
         cls.initial_conditions = _representable(cls.initial_conditions)
         SCENES[name] = cls
@@ -162,6 +176,10 @@ class Scene:
         _check_common(self)
         if self.dim not in self.dims:
             raise ValueError(f"{self.name}: dim must be one of {self.dims}, got {self.dim}")
+
+    def initial_conditions(self) -> InitialConditions:
+        """The particles, their domain and their entropy: what the solver starts from."""
+        raise NotImplementedError
 
     def particle_estimate(self) -> int:
         """The particle count the set-up makes, estimated without making it (``n`` per unit

@@ -67,7 +67,13 @@ def _join_negative_values(argv: list[str]) -> list[str]:
 
 def main(argv=None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser(next((a for a in argv if a in COMMANDS), None))
+    try:
+        parser = build_parser(next((a for a in argv if a in COMMANDS), None))
+    except ImportError as exc:  # a user's problem module (SPHVERIFY_PROBLEMS) that does not import
+        if type(exc).__name__ != "ProblemModuleError":
+            raise
+        print(f"sphverify: error: {exc}", file=sys.stderr)
+        return 2
     args = parser.parse_args(_join_negative_values(argv))
     try:
         return int(args.handler(args) or 0)
@@ -84,6 +90,11 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(f"sphverify {args.command}: interrupted", file=sys.stderr)
         return 130
+    except ImportError as exc:  # a user's problem module, imported where the command first needs the registry
+        if type(exc).__name__ != "ProblemModuleError":
+            raise
+        print(f"sphverify {args.command}: error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

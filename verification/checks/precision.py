@@ -35,8 +35,8 @@ independent steps add as a random walk, so after ``N`` steps the drift is about
   any code running at a larger CFL factor and so errs on the lenient side by at most
   ``sqrt(2.5)`` for the reference's 0.25.
 
-Galilean invariance (the moving square against the square at rest) is judged against
-``K_GALILEAN eps sqrt(N)``, derived in :mod:`verification.problems.square`.
+Galilean invariance (a moving set-up against its twin at rest) is judged against
+``K_GALILEAN eps sqrt(N)``, derived in the problem that judges it.
 """
 from __future__ import annotations
 

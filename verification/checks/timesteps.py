@@ -17,8 +17,8 @@ timeline. Two things can go wrong that conservation alone hardly sees:
   ratios of 16 and more in a blast into cold gas.
 * **The prediction of inactive neighbours** (their density, smoothing length and grad-h
   factor drifted to the time of an active particle's force): an error there is first
-  order in the step, which the energy error's order in ``dt`` exposes (the suite's
-  ``sedov2d_dt`` row with individual steps; the band is the leapfrog's ``dt^2``).
+  order in the step, which the energy error's order in ``dt`` exposes (the suite's blast
+  run on a ladder of CFL factors with individual steps; the band is the leapfrog's ``dt^2``).
 """
 from __future__ import annotations
 

@@ -10,8 +10,8 @@ HELP = "compare a snapshot (SWIFT, GADGET, GIZMO, PySPH, Phantom, ...) with an e
 
 def add_parser(sub):
     p = sub.add_parser("check", help=HELP)
-    p.add_argument("snapshot", nargs="+", help="a snapshot; for a problem measured over time (kh, square), the "
-                                               "snapshots of one run")
+    p.add_argument("snapshot", nargs="+", help="a snapshot; for a problem measured over time, the snapshots of "
+                                               "one run")
     add_problem_options(p)
     p.add_argument("--max-l1", default=None, help="threshold E for all of l1_rho, l1_u, l1_p, or rho=E1,u=E2,p=E3")
     p.add_argument("--plot", default=None, help="write a PNG of the particles over the exact profile")
@@ -34,8 +34,9 @@ def add_problem_options(p):
                         "dimension: " + ", ".join(problems.families()))
     p.add_argument("--gamma", default=None, help="adiabatic index (default: from the file, else the problem's)")
     p.add_argument("--time", default=None, help="time (default: from the file)")
-    p.add_argument("--region", default=None, help="comparison region A,B along the problem's profile coordinate "
-                                                  "(x for sod, r for radial problems)")
+    coordinates = sorted({f"{p.coordinate_help} ({p.family})" for p in problems.REGISTRY.values() if p.coordinate_help})
+    p.add_argument("--region", default=None, help="comparison region A,B along the problem's profile coordinate: "
+                                                  + ", ".join(coordinates))
     p.add_argument("--mass", default=None, help="particle mass, for files that store none")
     p.add_argument("--dim", default=None, help="dimension, when the file does not say")
     p.add_argument("--h-factor", default=None, help="support radius over the file's h (overrides the code's)")

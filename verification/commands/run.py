@@ -9,15 +9,19 @@ from verification.commands.args import UsageError, parse_integer, parse_number
 
 
 def add_parser(sub):
+    from reference.scenes import SCENES
+
+    from verification import problems  # noqa: F401  (a problem's module may register its own scene)
+
     p = sub.add_parser("run", help="run a scene with the reference solver")
     p.add_argument("scene", nargs="?", default=None,
-                   help="sod, sedov, noh, gresho, square, kh (Kelvin-Helmholtz), soundwave or uniform")
+                   help="a scene: " + ", ".join(name for name in SCENES if name != "ic"))
     p.add_argument("--ic", default=None, help="run the initial conditions of this file (SWIFT's HDF5 layout, as "
                                               "sphverify ic writes it; gamma, end time and periodicity from its "
                                               ".json beside it unless given) instead of a scene")
     p.add_argument("--n", default=None,
-                   help="particles per unit length along one dimension (sod: in the dense state; SWIFT's current "
-                        "SodShock_1D makeIC.py makes 800 + 100 particles: --n 800)")
+                   help="particles per unit length along one dimension, as the scene counts them (a shock tube: "
+                        "in its dense state; SWIFT's current SodShock_1D makeIC.py makes 800 + 100 particles: --n 800)")
     p.add_argument("--dim", default=None, help="dimension 1, 2 or 3 (default: the scene's)")
     p.add_argument("--gamma", default=None, help="adiabatic index > 1 (default: the scene's)")
     p.add_argument("--kernel", default="cubic", help="cubic, quintic, wendland2, wendland4, wendland6")
@@ -33,13 +37,14 @@ def add_parser(sub):
                         "process may use; 1: the serial loops). Results equal the serial run's to round-off")
     p.add_argument("--timesteps", default="auto", choices=("auto", "global", "individual"),
                    help="one step for all particles (global), power-of-two bins per particle with the "
-                        "Saitoh-Makino limiter (individual), or auto (default): individual for a blast into cold gas "
-                        "(sedov), global elsewhere (measured faster there)")
+                        "Saitoh-Makino limiter (individual), or auto (default): the scene's own choice (individual for "
+                        "a blast into cold gas, global elsewhere: measured faster there)")
     p.add_argument("--cfl", default="0.25", help="Courant factor in (0, 2] (default 0.25)")
     p.add_argument("--conduction", default="0", help="artificial conduction alpha_u (Price 2008), 0 to 10; "
                                                      "default 0 (none)")
-    p.add_argument("--layout", default=None, help="sod only: periodic (SWIFT) or walls (PySPH)")
-    p.add_argument("--lattice", default=None, help="cubic or glass (sedov, noh, gresho, uniform)")
+    p.add_argument("--layout", default=None, help="a shock tube's layout, where the scene has one: periodic (SWIFT's) "
+                                                  "or walls (PySPH's)")
+    p.add_argument("--lattice", default=None, help="cubic or glass, where the scene takes it")
     p.add_argument("--eta", default=None, help="h = eta (m/rho)^(1/dim), h the support radius (default: the kernel's)")
     p.add_argument("--t-end", default=None, help="end time (default: the scene's)")
     p.add_argument("--out", default=None, help="output folder (default runs/SCENE)")
@@ -80,7 +85,7 @@ def run(args):
             raise UsageError("give a scene or --ic FILE, not both")
         args.scene = "ic"
     elif args.scene is None or args.scene == "ic":
-        raise UsageError("give a scene (sod, sedov, ...) or --ic FILE")
+        raise UsageError(f"give a scene ({', '.join(n for n in scenes.SCENES if n != 'ic')}) or --ic FILE")
     if args.scene not in scenes.SCENES:
         raise UsageError(f"unknown scene {args.scene!r}; choose one of {', '.join(sorted(scenes.SCENES))}")
     n = parse_integer(args.n, "--n", 4, 10**7)

@@ -158,7 +158,11 @@ class Problem:
     external_outputs = 1      # snapshots an external code writes after t = 0 (its monitors read them)
     ladder_is_cfl = False     # the ladder coordinate is 1/CFL, not the resolution
     default_gamma = 5.0 / 3.0
-    options: dict = {}        # the problem's parameters ``check``/``converge`` take: name -> help
+    options: dict = {}        # the parameters check, converge and the set-ups take: name -> Option(kind, help)
+    # the stress studies' cases this problem's scene provides: study -> {label: scene
+    # parameters} (``stress_full``: added or replaced with ``stress --full``)
+    stress: dict = {}
+    stress_full: dict = {}
     coordinate_help = ""      # what ``--region`` means for it
 
     # -- the runs ------------------------------------------------------------------
@@ -179,6 +183,12 @@ class Problem:
         sound wave's amplitude above single-precision round-off)."""
         return params
 
+    def lattice_errors(self, scene, state, simulation=None, code=None, box=None) -> dict:
+        """What a problem without a profile (``has_profile = False``) measures of a run's
+        last ``state`` instead of L1s (with the reference's ``simulation``, or through an
+        adapter's ``code`` in ``box``): ``{"errors": {...}, ...}`` merged into the run."""
+        raise NotImplementedError
+
     def run_measures(self, scene, record: dict) -> dict:
         """Measures of a run of ``scene`` taken while it ran (``record``: the run's measures
         so far, its :meth:`monitor`'s among them), beside those of its last snapshot
@@ -186,13 +196,8 @@ class Problem:
         return {}
 
     # -- the verdict -----------------------------------------------------------------
-    @property
-    def findings(self) -> dict:
-        """Label -> the measured reason printed under that failing row
-        (:mod:`verification.problems.findings`, presentation only)."""
-        from verification.problems.findings import FINDINGS
-
-        return FINDINGS.get(self.name, {})
+    # label -> the measured reason printed under that failing row (each problem's own)
+    findings: dict = {}
 
     def value(self, run, q):
         """The judged quantity ``q`` of a run (a band quantity)."""
@@ -519,6 +524,14 @@ def register(cls):
             missing.append(f"{method} (a foreign snapshot's comparison)")
     if type(p).setup_options is Problem.setup_options:
         missing.append("setup_options (its scene's set-up as check options)")
+    if not p.has_profile and type(p).lattice_errors is Problem.lattice_errors:
+        missing.append("lattice_errors (what a problem without a profile measures)")
+    if p.series and (type(p).series_measures is Problem.series_measures or type(p).monitor is Problem.monitor):
+        missing.append("series_measures and a monitor (a problem measured over time)")
+    from reference.scenes import SCENES
+
+    if p.scene and p.scene not in SCENES:
+        missing.append(f"a registered scene (no scene {p.scene!r} in reference.scenes.SCENES)")
     bad = [k for k, o in p.options.items() if not isinstance(o, Option)]
     if bad:
         missing.append(f"a kind and help for its options {', '.join(bad)} (Option)")

@@ -59,6 +59,7 @@ class E0History(Monitor):
 @register
 class Gresho(Problem):
     name = "gresho"
+    stress = {"long_time": {"vortex": dict(n=24, t_end=3.0)}}
     family = "gresho"
     scene = "gresho"
     dim = 2

@@ -105,6 +105,15 @@ class ModeAmplitude(Monitor):
 
 @register
 class KelvinHelmholtz(Problem):
+    # the measured reason printed under each failing row (a row keeps failing until the
+    # method, not the band, changes)
+    findings = {"cullen_dehnen": "the switch keeps alpha at alpha_min = 0.1 in the layer (measured: mean 0.100 over "
+               "t = 0-0.8, n = 128), so what is left is not the viscosity for shocks: the mode's "
+               "shortfall (M about a fifth of linear theory's at t = 1.5 at both n = 128 and 256) "
+               "does not fall with resolution at ~41 neighbours, the zeroth-order (E0) error "
+               "McNally et al. (2012) trace SPH's poor growth to; Wendland C6 at ~100 neighbours, "
+               "with a smaller E0 error, converges (growth error 0.98, 0.55, 0.33 at n = 64, 128, "
+               "256; M 53% of linear theory's at 256: the cullen_dehnen_wendland6_ngb100 row)"}
     name = "kh"
     family = "kh"
     scene = "kh"

@@ -114,6 +114,7 @@ def _convergence_point(snap, c0, cold):
 @register
 class Noh1D(NohFamily):
     name = "noh1d"
+    stress = {"tensile": {"Noh 1-D (cold inflow)": dict(dim=1, n=100)}}
     dim = 1
     title = "Noh implosion, 1-D (gamma 5/3, t 0.6)"
     literature = "~1 with wall heating at the centre (Noh 1987; Rosswog 2015)"
@@ -125,6 +126,13 @@ class Noh1D(NohFamily):
 
 @register
 class Noh2D(NohFamily):
+    # the measured reason printed under each failing row (a row keeps failing until the
+    # method, not the band, changes)
+    findings = {"cullen_dehnen": "the Cullen-Dehnen switch in a cold strong shock: v_sig^2 dominates h^2 A in "
+               "alpha_loc, so alpha at the shock stays ~0.2 (alpha_max 1; 0.36 with alpha_max 2, "
+               "measured at n = 32) and the inflow penetrates the shock (L1 rho ~3, not falling); "
+               "with the sound speed in alpha_loc instead, as Phantom has it, alpha reaches 1 at "
+               "the shock and the row converges (the cullen_dehnen_sound row)"}
     name = "noh2d"
     dim = 2
     title = "Noh implosion, 2-D (gamma 5/3, t 0.6)"

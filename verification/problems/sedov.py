@@ -166,6 +166,12 @@ class SedovFamily(Problem):
 
 
 
+_SEDOV2D = ("the blast's L1 rho converges at ~0.5 over n = 64-192 (where the shock spans 8-24 supports), "
+            "below the band's 0.6: the local orders (default 0.58, 0.77, 0.14) fall as the error at the shock "
+            "shrinks and the centre's, where the exact density vanishes and SPH's cannot (binned L1 0.063 at "
+            "n = 128, 0.067 at 192), takes over; the energy error also grows with n (0.37% at 64, 0.56% at 192; "
+            "the energy is deposited over a fixed number of spacings, so the initial hot spot shrinks as n grows)")
+
 # the filled box's density is the set-up's unless it differs from the code's own outer
 # densities by more than this (particles that fill a ball, say, not a box)
 FILLED_BOX = 0.2
@@ -200,7 +206,12 @@ def _filled_box_density(snap, outer_rho, notes) -> float:
 
 @register
 class Sedov2D(SedovFamily):
+    # the measured reason printed under each failing row (a row keeps failing until the
+    # method, not the band, changes)
+    findings = {label: _SEDOV2D for label in ("default", "energy", "individual", "balsara")}
     name = "sedov2d"
+    stress = {"limiter": {"blast": dict(dim=2, n=48, p0=1e-6, t_end=0.05)}}
+    stress_full = {"limiter": {"blast": dict(dim=2, n=64, p0=1e-6, t_end=0.05)}}
     dim = 2
     title = "Sedov-Taylor blast, 2-D (gamma 5/3, shock at r = 0.3)"
     literature = "~1 or below in density L1 (shock-dominated; e.g. Rosswog 2015)"

@@ -234,6 +234,28 @@ SOD_LADDER = {"quick": (100, 200, 400, 800), "full": (100, 200, 400, 800, 1600, 
 @register
 class Sod(SodFamily):
     name = "sod"
+    # the stress studies' cases of a shock tube (verification.studies.stress)
+    stress = {"timestep": {"Sod, n = 200": dict(n=200)},
+              "tensile": {"Toro test 2 (near vacuum)": dict(n=400, left=(1.0, -2.0, 0.4), right=(1.0, 2.0, 0.4),
+                                                             t_end=0.15)},
+              # walls, tubes long enough that the walls' reflected waves stay out of |x| <= 0.4
+              "extreme": {
+                  "Toro 2: near vacuum": dict(layout="walls", left=(1.0, -2.0, 0.4), right=(1.0, 2.0, 0.4), t_end=0.15,
+                                              n=400, length=2.0),
+                  "Toro 3: p ratio 1e5": dict(layout="walls", left=(1.0, 0.0, 1000.0), right=(1.0, 0.0, 0.01),
+                                              t_end=0.012, n=400),
+                  "Toro 4: p ratio 1e4": dict(layout="walls", left=(1.0, 0.0, 0.01), right=(1.0, 0.0, 100.0),
+                                              t_end=0.035, n=400),
+                  "Toro 5: colliding shocks": dict(layout="walls", left=(5.99924, 19.5975, 460.894),
+                                                   right=(5.99242, -6.19633, 46.095), t_end=0.035, n=400, length=4.0),
+                  # static contacts, 10 particles on the light side; the global time step is set by
+                  # the dense particles next to the contact (h_dense / c_light), so the runs are short
+                  "contact rho ratio 1e2": dict(layout="walls", left=(1.0, 0.0, 1.0), right=(1e-2, 0.0, 1.0),
+                                                t_end=0.02, n=2000),
+                  "contact rho ratio 1e3": dict(layout="walls", left=(1.0, 0.0, 1.0), right=(1e-3, 0.0, 1.0),
+                                                t_end=5e-4, n=20000)}}
+    stress_full = {"extreme": {"contact rho ratio 1e4": dict(layout="walls", left=(1.0, 0.0, 1.0),
+                                                             right=(1e-4, 0.0, 1.0), t_end=2e-5, n=200000)}}
     title = "Sod shock tube, 1-D (periodic [0, 2], gamma 1.4, t 0.2)"
     literature = ("L1(rho) order ~0.8-1 for shock-capturing SPH (Price 2012, JCP 231, 759; Borrow et al. 2022 "
                   "for SPHENIX ~0.85); first order is the limit at discontinuities")

@@ -133,6 +133,7 @@ class SoundWaveFamily(Problem):
                "p0": Option("non_negative", "mean pressure (default: the file's)"),
                "direction": Option(("x", "diagonal"), "sound wave direction, x or diagonal (default: from the file)")}
     coordinate_help = "x (or the distance along the diagonal)"
+    time_positive = False  # the linear solution holds from t = 0: a file of the initial conditions is judged too
 
     def wave(self, n, label="default", config=None, **kw):
         return self.spec(label, config or {}, dim=self.dim, n=n, amplitude=WAVE_AMPLITUDE[self.dim], **kw)
@@ -292,9 +293,15 @@ def _unit(direction, dim):
     return e
 
 
+_AXIS_FLOOR = ("along a lattice axis the compressed lattice's density bias shifts the sound speed by a fixed "
+               "amount (see the phase table), so the error floors: SPH at fixed neighbour number on a lattice "
+               "does not converge here; along the diagonal it does (the diagonal row)")
+
+
 @register
 class SoundWave1D(SoundWaveFamily):
     name = "soundwave1d"
+    stress = {"long_time": {"wave": dict(n=64, amplitude=1e-5)}}
     dim = 1
     band = SMOOTH_1D
     ranked = None
@@ -309,6 +316,9 @@ class SoundWave1D(SoundWaveFamily):
 
 @register
 class SoundWave2D(SoundWaveFamily):
+    # the measured reason printed under each failing row (a row keeps failing until the
+    # method, not the band, changes)
+    findings = {label: _AXIS_FLOOR for label in ("quintic", "wendland6", "wendland6_ngb100")}
     name = "soundwave2d"
     dim = 2
     cost_exponent = 2
@@ -336,6 +346,15 @@ class SoundWave2D(SoundWaveFamily):
 
 @register
 class SoundWave3D(SoundWaveFamily):
+    # the measured reason printed under each failing row (a row keeps failing until the
+    # method, not the band, changes)
+    findings = {"default": _AXIS_FLOOR,
+               "wendland6_ngb200": "the Wendland C6 kernel at ~200 neighbours over-estimates the lattice's "
+                                   "density by a fixed 5e-4 (Dehnen & Aly 2012 discuss this bias of Wendland "
+                                   "kernels), five times the wave's amplitude: reported as its lattice bias, and "
+                                   "its density and pressure modes converge with it removed; its velocity's mode "
+                                   "error does not fall (order -0.30 over n = 12-32), the axis wave's "
+                                   "sound-speed floor"}
     name = "soundwave3d"
     dim = 3
     cost_exponent = 3

@@ -21,6 +21,8 @@ PERTURBATIONS = (0.0, 0.05, 0.1, 0.2)
 @register
 class Uniform(Problem):
     name = "uniform"
+    stress = {"pairing": {"lattice, 5% perturbed": dict(dim=2, n=24, perturb=0.05, t_end=2.0)},
+              "noise": {"lattice": dict(dim=2, n=32, t_end=0.5)}}
     family = "uniform"
     scene = "uniform"
     dim = 2

@@ -6,7 +6,7 @@ physics allows) can be judged: the problem says which of its parameters the file
 determines and reads them from it, saying where each came from (``file``, ``flag``,
 ``default``, or how it was found); its comparison gives the profile coordinate, the
 velocity component, the exact solution and the region; the L1 errors are those of the
-suite. Problems measured over time (Kelvin-Helmholtz's mode amplitude, the square's
+suite. Problems measured over time (``Problem.series``: a mode's growth, a
 deformation) are judged from a series of snapshots of one run.
 """
 from __future__ import annotations

@@ -6,9 +6,9 @@ resolution of a file is its particles per unit length in the comparison region,
 ``(N_region / V_region)^(1/dim)`` (``V_region`` the region's geometric volume: the slab
 along the profile coordinate times the box's cross section, the ball or annulus for
 radial problems, the particles' own volume ``sum m/rho`` where neither is known). A
-problem measured over time (Kelvin-Helmholtz, the square) takes one series of snapshots
-per resolution, told apart by particle number, and its own quantities (the growth
-error; the blip and the deformation). The least-squares order of each quantity against
+problem measured over time (``Problem.series``) takes one series of snapshots per
+resolution, told apart by particle number, and its own quantities (a growth error, a
+deformation). The least-squares order of each quantity against
 resolution, its standard error and the local orders between successive files are
 compared with the band the problem expects (declared in its module in
 :mod:`verification.problems`), or the one given.

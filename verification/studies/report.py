@@ -170,12 +170,14 @@ DEFINITIONS = [
     "* **binned L1**: the particles' volume-weighted mean in 64 equal bins of the profile coordinate, "
     "against the exact value at the bin centre, averaged over the bins.",
     "* **order**: minus the least-squares slope of log(L1) against log(n), with its standard error "
-    "from the residuals (n = particles per unit length along one dimension; for sod, in the dense state; "
+    "from the residuals (n = particles per unit length along one dimension, as the scene counts them: a shock "
+    "tube's in its dense state; "
     "for the `*_dt` rows, 1/CFL, so the order is the order in the time step). **local orders**: the "
     "observed order between successive resolutions; orders that drift along the ladder are pre-asymptotic.",
     "* **drifts**: energy `max |E - E0| / |E0|`; momentum and angular momentum `max |P - P0|` over `sum m|v|` "
     "at the end. The solver conserves momentum to round-off and energy to the integrator's error.",
-    "* velocity `u`: `v_x` (sod, sound wave), radial `v_r` (sedov, noh), azimuthal `v_phi` (gresho).",
+    "* velocity `u`: the component the exact solution describes, which each problem's section names (`v_x` "
+    "along a tube or a wave, radial `v_r` in a blast or an implosion, azimuthal `v_phi` in a vortex).",
     "* **verdict**: every fitted order inside the band expected from the physics and the literature "
     "(within min(2 se, 0.2)), conservation to round-off where the method conserves exactly, and no run "
     "failing; `not asymptotic` where the ladder is too coarse for the band to apply (the reason is given "
@@ -531,3 +533,24 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
                            "order": "-slope of least squares log(L1) vs log(n)"}}
     atomic_write_text(out_dir / "results.json", dumps(doc))
     return doc
+
+
+def problem_table() -> str:
+    """Markdown: every registered problem with its band (or why it has none), the band's
+    source and what the literature expects, then each problem's findings (the docs'
+    problem list, generated from the registry at every build)."""
+    cell = lambda s: str(s).replace("|", "\\|")
+    lines = ["| problem | what it tests | band of the order | quantities | source | what the literature expects |",
+             "|---|---|---|---|---|---|"]
+    findings = []
+    for name in problems.names():
+        p = problems.get(name)
+        if p.band is None:
+            band, qs, src = "none", "-", p.unjudged
+        else:
+            band, qs, src = f"[{p.band.lo:g}, {p.band.hi:g}]", ", ".join(p.band.quantities), p.band.source
+        lines.append(f"| `{name}` | {cell(p.title)} | {band} | {qs} | {cell(src)} | {cell(p.literature)} |")
+        findings += [f"* `{name}` / `{label}`: {text}" for label, text in sorted(p.findings.items())]
+    lines += ["", "## Findings", "", "The measured reason printed under each row that fails by design (the method, "
+              "not the band, would have to change), as each problem declares it (its ``findings``):", ""] + findings
+    return "\n".join(lines) + "\n"

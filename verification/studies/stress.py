@@ -60,7 +60,7 @@ def pairing(out_dir, full=False):
     times of sound), at increasing neighbour numbers for each kernel. Pairing is declared
     when the minimum separation falls below 0.5 of the mean spacing (it starts at ~0.9).
     Dehnen & Aly (2012) predict pairing for the B-splines at large N and none for Wendland."""
-    from reference import runner, scenes
+    from reference import runner
     from reference.kernels import get_kernel
 
     n = 24
@@ -73,7 +73,7 @@ def pairing(out_dir, full=False):
             eta = get_kernel(kernel, 2).eta * mult
             if eta / n > 0.45:
                 continue
-            sc = scenes.get_scene("uniform", dim=2, n=n, perturb=0.05, t_end=2.0)
+            sc = _case("pairing", n=n)
             cfg = runner.make_config(sc, kernel=kernel, eta=eta, viscosity="off")
             hist = []
             times = [0.2 * k for k in range(1, 11)]
@@ -111,12 +111,10 @@ def tensile(out_dir, full=False):
     instability (which needs negative pressure, Swegle et al. 1995) cannot be reached by
     these schemes: we verify that every pressure in a strong rarefaction (Toro's test 2)
     and a cold Noh run stays >= 0, and record the minimum."""
-    from reference import runner, scenes
+    from reference import runner
 
     rows = []
-    for label, scene in (("Toro test 2 (near vacuum)", scenes.get_scene("sod", n=400, left=(1.0, -2.0, 0.4),
-                                                                        right=(1.0, 2.0, 0.4), t_end=0.15)),
-                         ("Noh 1-D (cold inflow)", scenes.get_scene("noh", dim=1, n=100))):
+    for label, scene in _cases("tensile"):
         _, res, err = _run(scene, runner.make_config(scene))
         pmin = float(res.state.P.min()) if res is not None else float("nan")
         rows.append([label, f"{pmin:.3e}", "completed" if err is None else err])
@@ -125,12 +123,39 @@ def tensile(out_dir, full=False):
                         ["run", "minimum pressure", "outcome"], None, failing_case_seen=None)
 
 
+def _cases(study, full=False) -> list:
+    """``[(label, scene)]``: a study's cases, from the problems that provide them
+    (:func:`verification.problems.stress_cases`; a study names no problem)."""
+    from reference import scenes
+
+    from verification import problems
+
+    cases = problems.stress_cases(study, full)
+    if not cases:
+        raise ValueError(f"no registered problem provides the {study!r} stress study's cases")
+    return [(label, scenes.get_scene(name, **params)) for label, name, params in cases]
+
+
+def _case(study, label=None, full=False, **override):
+    """The scene of a study's one case (or of its case ``label``), with ``override``."""
+    from reference import scenes
+
+    from verification import problems
+
+    cases = [c for c in problems.stress_cases(study, full) if label is None or c[0] == label]
+    if len(cases) != 1:
+        raise ValueError(f"the {study!r} stress study needs one case{f' {label!r}' if label else ''}, "
+                         f"the problems provide {len(cases)}")
+    _, name, params = cases[0]
+    return scenes.get_scene(name, **{**params, **override})
+
+
 # -- time-step limits ------------------------------------------------------------------------
 def timestep(out_dir, full=False):
     """The 1-D Sod problem (n = 200) at increasing CFL factors per viscosity switch (the
     only integrator is kick-drift-kick leapfrog). A factor is stable when the run
     completes with positive density and an L1(rho) within 1.5x of the CFL = 0.1 run."""
-    from reference import runner, scenes
+    from reference import runner
 
     from verification.studies.check import judge_result
 
@@ -140,7 +165,7 @@ def timestep(out_dir, full=False):
     for sw in switches:
         base = None
         for f in factors:
-            sc = scenes.get_scene("sod", n=200)
+            sc = _case("timestep")
             _, res, err = _run(sc, runner.make_config(sc, viscosity=sw, cfl=f))
             if res is None or err is not None:
                 l1, dE, ok = float("nan"), float("nan"), False
@@ -184,15 +209,15 @@ def longtime(out_dir, full=False):
     of the wave grows ~t (the second harmonic of nonlinear steepening, proportional to
     A t), so the verdict fits its power-law growth over the second half of the run:
     slope <= 1.5 is stable, exponential growth gives far more."""
-    from reference import runner, scenes
+    from reference import runner
 
     from verification.studies.check import judge_state
 
     periods = 50 if full else 20
-    wave = scenes.get_scene("soundwave", n=64, amplitude=1e-5)
+    wave = _case("long_time", "wave")
     exact = wave.exact()
     P = exact.period
-    sc = scenes.get_scene("soundwave", n=64, amplitude=1e-5, t_end=periods * P)
+    sc = _case("long_time", "wave", t_end=periods * P)
     k = 2 * np.pi
     hist = []
 
@@ -207,7 +232,7 @@ def longtime(out_dir, full=False):
 
     _, res, err = _run(sc, runner.make_config(sc), [j * P for j in range(1, periods + 1)], rec)
     dE_wave = float(np.abs(res.record["E_tot"] - res.record["E_tot"][0]).max() / res.record["E_tot"][0])
-    gr = scenes.get_scene("gresho", n=24, t_end=3.0)
+    gr = _case("long_time", "vortex")
     gr_domain = gr.initial_conditions().domain
     gerrs = []
 
@@ -256,7 +281,7 @@ def noise(out_dir, full=False):
     """A 2-D lattice (n = 32) at rest with random perturbations of 1-30% of a spacing, with
     and without viscosity (Cullen-Dehnen), to t = 0.5: the E0 error at the start and the
     velocity noise (rms v / c) over time. Damped when the final noise is below its peak/2."""
-    from reference import runner, scenes
+    from reference import runner
 
     from verification.problems.measures import e0_of_simulation
 
@@ -264,7 +289,7 @@ def noise(out_dir, full=False):
     rows, curves = [], {}
     for visc in ("off", "cullen_dehnen"):
         for amp in amps:
-            sc = scenes.get_scene("uniform", dim=2, n=32, perturb=amp, t_end=0.5)
+            sc = _case("noise", perturb=amp)
             hist = []
             sim, res, err = _run(sc, runner.make_config(sc, viscosity=visc), [0.05 * k for k in range(1, 11)],
                                  lambda s: hist.append(float(np.sqrt(np.mean(s.v**2)) / np.mean(s.c))))
@@ -301,28 +326,13 @@ def extreme(out_dir, full=False):
     density ratios 1e2 and 1e3 (1e4 with --full; equal masses need a 1e4x finer spacing
     on the dense side, and the global time step follows it, so these runs are short).
     Verdict: completes, stays positive, and its L1(rho) relative to the mean density."""
-    from reference import runner, scenes
+    from reference import runner
 
     from verification.studies.check import judge_result
 
-    cases = [
-        # tubes long enough that the walls' reflected waves stay out of |x| <= 0.4
-        ("Toro 2: near vacuum", dict(left=(1.0, -2.0, 0.4), right=(1.0, 2.0, 0.4), t_end=0.15, n=400, length=2.0)),
-        ("Toro 3: p ratio 1e5", dict(left=(1.0, 0.0, 1000.0), right=(1.0, 0.0, 0.01), t_end=0.012, n=400)),
-        ("Toro 4: p ratio 1e4", dict(left=(1.0, 0.0, 0.01), right=(1.0, 0.0, 100.0), t_end=0.035, n=400)),
-        ("Toro 5: colliding shocks", dict(left=(5.99924, 19.5975, 460.894), right=(5.99242, -6.19633, 46.095),
-                                          t_end=0.035, n=400, length=4.0)),
-        # static contacts, 10 particles on the light side; the global time step is set by the
-        # dense particles next to the contact (h_dense / c_light), so the runs are short
-        ("contact rho ratio 1e2", dict(left=(1.0, 0.0, 1.0), right=(1e-2, 0.0, 1.0), t_end=0.02, n=2000)),
-        ("contact rho ratio 1e3", dict(left=(1.0, 0.0, 1.0), right=(1e-3, 0.0, 1.0), t_end=5e-4, n=20000)),
-    ]
-    if full:
-        cases.append(("contact rho ratio 1e4", dict(left=(1.0, 0.0, 1.0), right=(1e-4, 0.0, 1.0), t_end=2e-5, n=200000)))
     rows = []
     profiles = {}
-    for label, kw in cases:
-        sc = scenes.get_scene("sod", layout="walls", **kw)
+    for label, sc in _cases("extreme", full):
         _, res, err = _run(sc, runner.make_config(sc, viscosity="none"))
         if res is None:
             rows.append([label, "-", "-", "-", f"failed: {err}"])
@@ -411,17 +421,17 @@ def limiter(out_dir, full=False):
     hit between its kicks; the run is declared broken when its energy error exceeds 10x
     the global-step run's or its binned L1(rho) 1.5x. The row without the limiter is the
     failing case."""
-    from reference import runner, scenes
+    from reference import runner
 
     from verification.studies.check import judge_result
 
-    n = 64 if full else 48
     cases = (("global steps", dict(timesteps="global")), ("individual, limiter", dict(timesteps="individual")),
              ("individual, no limiter", dict(timesteps="individual", timestep_limiter=False)))
     rows, curves, profiles = [], {}, {}
     base = None
     for name, kw in cases:
-        sc = scenes.get_scene("sedov", dim=2, n=n, p0=1e-6, t_end=0.05)
+        sc = _case("limiter", full=full)
+        n = sc.n
         sim, res, err = _run(sc, runner.make_config(sc, **kw))
         if res is None or res.steps == 0:
             rows.append([name, "-", "-", "-", "-", f"failed: {err}"])

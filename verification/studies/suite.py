@@ -112,8 +112,8 @@ def _run_adapter(problem, scene, cfg, adapter):
 
 def code_study(tier="quick", problem_names=None) -> list[RunSpec]:
     """The runs an external code can do: an adapter's (the default configuration and the
-    square's pair), less the problems measured without a profile (the lattice's E0 needs
-    the code's accelerations)."""
+    rows its Galilean check compares), less the problems measured without a profile (a
+    lattice's E0 needs the code's accelerations)."""
     return [s for s in adapter_study(tier, problem_names) if problems.get(s.problem).has_profile]
 
 
@@ -465,7 +465,7 @@ def _judged_run(out, problem, judged, snap, run_measures) -> dict:
 PRESENTATION_ONLY = frozenset({"verification/studies/report.py", "verification/output/figures.py",
                                "verification/output/plotting.py", "verification/output/junit.py",
                                "verification/output/progress.py", "verification/cli.py",
-                               "verification/problems/findings.py", "verification/checks/properties.py",
+                               "verification/checks/properties.py",
                                "verification/checks/variational.py", "verification/checks/symbolic.py",
                                "verification/checks/consistency.py", "verification/adapters/broken.py",
                                "verification/broken.py", "verification/adapter_tests.py",
