@@ -2,10 +2,16 @@
 
 It implements ``physics.md`` equation by equation: kernels (:mod:`.kernels`), neighbour
 pairs (:mod:`.neighbours`), density and smoothing length (:mod:`.density`), equations
-of motion and artificial viscosity (:mod:`.forces`, :mod:`.viscosity`), time
-integration (:mod:`.integrate`), boundaries (:mod:`.boundaries`), scenes
-(:mod:`.scenes`) and SWIFT-layout snapshots (:mod:`.snapshots`). :mod:`.dense` is the
-O(N^2) all-pairs oracle the fast path is tested against.
+of motion and artificial viscosity (:mod:`.forces`, :mod:`.viscosity`), the equation of
+state (:mod:`.eos`), the pair sums' reductions (:mod:`.pairsum`), time integration
+(:mod:`.simulation`; individual steps in :mod:`.timebins`), domains and boundaries
+(:mod:`.domain`), scenes (:mod:`.scenes`), runs (:mod:`.runner`) and SWIFT-layout
+snapshots (:mod:`.snapshots`). :mod:`.dense` is the
+O(N^2) all-pairs oracle the fast path is tested against, and :mod:`.fast` the same pair
+sums compiled with numba.
+
+It imports :mod:`analytic` (the scenes' exact solutions) and nothing of
+:mod:`verification`, which may import it.
 """
 
 __version__ = "0.1.0"  # the distribution's version (pyproject.toml reads it here)

@@ -1,4 +1,11 @@
-"""Checks usable on any SPH code: errors against exact solutions (``check``),
-conservation over a series of snapshots, thermodynamic consistency of a snapshot,
-symbolic (sympy) and variational (mpmath) checks, and hypothesis properties of an
-adapter's derivatives. Each is a plain function returning a result object."""
+"""Checks usable on any SPH code, each a plain function returning a result object:
+errors against exact solutions (``errors``; a problem's comparison of a snapshot,
+``check``), conservation over a series of snapshots (``conservation``), the precision a
+code computes in and its round-off bounds (``precision``), the parts and statuses of a
+verdict (``verdict``), time-step checks (``timesteps``), thermodynamic and kernel
+consistency (``consistency``), symbolic (sympy) and variational (mpmath) checks, and
+hypothesis properties of an adapter's derivatives (``properties``).
+
+It imports ``output``, ``readers``, ``adapters`` and the reference solver; ``problems``,
+``codes``, ``studies`` and ``commands`` may import it. It names no problem.
+"""

@@ -1,1 +1,3 @@
-"""Writing results: atomic files and JSON, plots (Agg backend), progress bars."""
+"""Writing results (the bottom layer of :mod:`verification`): atomic files and JSON
+(``jsonio``), JUnit XML (``junit``), plots with the Agg backend (``plotting``) and
+progress bars (``progress``). It imports nothing of sphverify; every layer may import it."""

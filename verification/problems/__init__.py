@@ -12,9 +12,10 @@ problem"; ``tests/test_problems.py`` registers a throwaway one).
 
 What lives here: the problems (``sod``, ``sedov``, ...), their base (``base``: the
 :class:`Problem` contract and the checks made at registration), what several share
-(``shared``: configurations and bands; ``measures``: monitors). What may import it: the
-engines above (``studies``, ``commands``); it imports ``checks``, ``readers``,
-``output`` (for its plots) and the reference solver, never an engine.
+(``shared``: configurations and bands; ``measures``: monitors; ``figures``: the plots of
+its rows that the report draws). What may import it: ``codes``, ``studies`` and
+``commands``; it imports ``checks``, ``readers``, ``adapters``, ``output`` (for its
+plots), the reference solver and the exact solutions, never an engine.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from verification.problems.base import REGISTRY, Problem, RunSpec, register, spe
 # then the user's (SPHVERIFY_PROBLEMS)
 from verification.problems import sod, sedov, noh, gresho, soundwave, uniform, square, kh  # noqa: E402,F401
 
-_NOT_PROBLEMS = {"base", "shared", "measures"}
+_NOT_PROBLEMS = {"base", "shared", "measures", "figures"}
 
 
 def _import_the_others():

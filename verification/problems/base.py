@@ -426,7 +426,7 @@ class Problem:
 
     def plot_convergence(self, by_label, path) -> bool:
         """The convergence plot of every configuration; False when the problem has none."""
-        from verification.output.figures import plot_l1_convergence
+        from verification.problems.figures import plot_l1_convergence
 
         plot_l1_convergence(self.title, by_label, path)
         return True

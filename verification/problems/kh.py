@@ -201,7 +201,7 @@ class KelvinHelmholtz(Problem):
 
     def plot_convergence(self, by_label, path):
         """The judged growth error and the growth-rate error against n."""
-        from verification.output.figures import ladder_axis, orders_of
+        from verification.problems.figures import ladder_axis, orders_of
         from verification.output.plotting import pyplot, save_png
 
         plt = pyplot()

@@ -165,7 +165,7 @@ class SoundWaveFamily(Problem):
 
     def plot_convergence(self, by_label, path):
         """The judged errors: the wave's mode error of density, velocity and pressure."""
-        from verification.output.figures import plot_l1_convergence
+        from verification.problems.figures import plot_l1_convergence
 
         plot_l1_convergence(self.title + " (mode error, mean state removed)", by_label, path,
                             keys=("wave_rho", "wave_u", "wave_p"), what="mode error")

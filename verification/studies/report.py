@@ -17,7 +17,7 @@ import numpy as np
 
 from verification import problems
 from verification.checks.verdict import local_orders, row_fails
-from verification.output.figures import (orders_of, plot_conservation, plot_l1_convergence, plot_profiles,
+from verification.problems.figures import (orders_of, plot_conservation, plot_l1_convergence, plot_profiles,
                                          plot_work_precision)
 from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.studies.verdicts import group, judge_all
@@ -455,7 +455,7 @@ def consistency_verdicts(judged) -> list:
 def consistency_lines(judged, more, plots, name="consistency.png") -> list:
     """Markdown of the consistency studies: the errors along each ladder, the verdicts, the
     neighbour-number study, and their figure (written into ``plots``)."""
-    from verification.output.figures import plot_consistency
+    from verification.problems.figures import plot_consistency
 
     lines = ["## Consistency of the SPH estimates (manufactured fields)", "",
              "Smooth density and pressure fields with known gradients, realised by the particles' masses and "

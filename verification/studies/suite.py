@@ -462,7 +462,7 @@ def _judged_run(out, problem, judged, snap, run_measures) -> dict:
 # (the properties, the variational and symbolic checks, the consistency study and the broken
 # variants compute nothing of a suite's runs either: the consistency study is computed anew
 # with each report)
-PRESENTATION_ONLY = frozenset({"verification/studies/report.py", "verification/output/figures.py",
+PRESENTATION_ONLY = frozenset({"verification/studies/report.py", "verification/problems/figures.py",
                                "verification/output/plotting.py", "verification/output/junit.py",
                                "verification/output/progress.py", "verification/cli.py",
                                "verification/checks/properties.py",
