@@ -295,7 +295,7 @@ def test_a_file_that_is_no_blast_is_refused_when_judged_as_one(tmp_path):
     from reference import runner, scenes
     from verification.readers import read_snapshot
 
-    with pytest.raises(ValueError, match=r"not a sedov set-up.*31% of the exact shock's post-shock pressure"):
+    with pytest.raises(ValueError, match=r"not a sedov set-up.*28% of the exact shock's post-shock pressure"):
         check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "sedov")
     sc = scenes.get_scene("sedov", dim=1, n=200, energy=0.5, rho0=0.7, p0=1e-5, t_end=0.05)
     runner.run_scene(sc, runner.make_config(sc), out_dir=tmp_path, snapshots=1)

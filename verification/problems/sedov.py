@@ -17,9 +17,9 @@ Foreign snapshots: radial profiles about the blast centre, region ``r <= 0.45 L`
 box of side L (``1.2 R`` without a box). What the file determines, and is read from it:
 the ambient density (the box's mass over its volume; without a box, the mass over the
 volume of the box the particles fill, never the code's own densities, which are what is
-judged: the median density of the outermost tenth only where the particles fill no box,
-with a note), the ambient pressure (the median pressure of
-the outermost tenth), the blast energy (the run's total energy, which the code
+judged: the median density of the ambient gas only where the particles fill no box,
+with a note), the ambient pressure (the median pressure of the ambient gas, the tenth of
+the particles at the lowest pressure, wherever the blast is centred), the blast energy (the run's total energy, which the code
 conserves, less the ambient thermal energy; halved in 1-D for the half-space
 convention) and the centre (the excess-energy-weighted mean position, a circular mean
 in a periodic box). SWIFT's SedovBlast examples put E = 1 in the whole box: read from the
@@ -84,8 +84,9 @@ class SedovFamily(Problem):
         u = snap.u if snap.u is not None else snap.P / ((gamma - 1.0) * snap.rho)
         periodic = bool(snap.periodic) and snap.box is not None
         centre0 = box_centre(snap)
-        r0 = radial(snap, centre0)[0]
-        outer = r0 >= np.quantile(r0, 0.9)
+        # the ambient gas: the tenth of the particles at the lowest pressure (the blast's
+        # pressure exceeds the ambient everywhere inside its shock, wherever it is centred)
+        outer = snap.P <= np.quantile(snap.P, 0.1)
         if periodic:
             rho0 = float(np.sum(snap.m) / np.prod(snap.box))
         else:  # the set-up's mass per volume, not the code's densities (which are judged)
