@@ -29,6 +29,9 @@ def add_parser(sub):
     p.add_argument("--code", action="append", default=None, metavar="FILE.toml",
                    help="also run a compiled code described by this file (verification/codes/*.toml; repeatable): "
                         "its rows stand beside the reference's in one report")
+    p.add_argument("--beside", action="append", default=None, metavar="MODULE:OBJECT",
+                   help="also run another code's adapter (repeatable) beside the reference: its rows, "
+                        "default@NAME, stand beside the reference's and the code files' in one report")
     p.add_argument("--baseline", default=None, help="a results.json to compare every run with (regressions fail)")
     p.add_argument("--regression-tolerance", default="0.02",
                    help="relative growth of an L1 over the baseline that fails (default 0.02: the reference is "
@@ -69,7 +72,7 @@ def run(args):
     from verification.output.junit import junit_xml
     from verification.studies.report import write_report
     from verification import problems as registry
-    from verification.studies.suite import adapter_study, run_suite, study
+    from verification.studies.suite import adapter_study, run_beside, run_suite, study
     from verification.studies.verdicts import compare_baseline, junit_cases
 
     PROBLEMS = registry.names()
@@ -99,10 +102,13 @@ def run(args):
     baseline = _baseline(args.baseline) if args.baseline else None
     if args.junit:
         check_output_path(args.junit)
-    if args.adapter:
+    if args.adapter or args.beside:
         from verification.adapters.protocol import load_adapter
 
-        load_adapter(args.adapter)  # fails now, with one line, if it cannot be loaded
+        for spec in [args.adapter] * bool(args.adapter) + (args.beside or []):
+            load_adapter(spec)  # fails now, with one line, if it cannot be loaded
+        if args.beside and len(set(args.beside)) < len(args.beside):
+            raise UsageError("--beside: the same adapter is given twice")
     codes = []
     if args.code:
         from verification.codes.external import load_code
@@ -127,6 +133,9 @@ def run(args):
     code_runs, unsupported = run_codes(codes, out, tier=tier, problem_names=problems, jobs=jobs, executor=args.executor,
                                        scheduler=args.scheduler, progress=not args.no_progress, log=sys.stderr)
     results += code_runs
+    for spec in args.beside or []:
+        results += run_beside(spec, out, tier=tier, problem_names=problems, jobs=jobs, executor=args.executor,
+                              scheduler=args.scheduler, progress=not args.no_progress, timeout=timeout, log=sys.stderr)
     comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
     doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
                        adapter=args.adapter, baseline=comparisons, strict=args.strict, problems_asked=problems,

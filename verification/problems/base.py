@@ -148,6 +148,7 @@ class Problem:
     other_codes: tuple = ()   # (code, particles, L1 rho) measured in the same set-up
     ranked: str | None = None  # the error key configurations are ranked by (multi-D tables)
     ranked_text: str | None = None  # how the work-precision plot names it, when not an L1
+    error_text = "L1"         # what its judged error of rho, u, p is (value()), as the report names it
     region_per_file = False   # converge: each file's comparison region is its own (a tube's waves reach)
     individual_energy_factor: float | None = None  # individual steps: energy error at most this x global's
     cost_exponent = 1.0       # run time ~ resolution ** this, for scheduling the longest first

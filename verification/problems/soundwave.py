@@ -133,6 +133,7 @@ class SoundWaveFamily(Problem):
                "p0": Option("non_negative", "mean pressure (default: the file's)"),
                "direction": Option(("x", "diagonal"), "sound wave direction, x or diagonal (default: from the file)")}
     coordinate_help = "x (or the distance along the diagonal)"
+    error_text = "the wave's mode error"
     time_positive = False  # the linear solution holds from t = 0: a file of the initial conditions is judged too
 
     def wave(self, n, label="default", config=None, **kw):

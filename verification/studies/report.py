@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from verification import problems
-from verification.checks.verdict import local_orders, row_fails
+from verification.checks.verdict import fit_order, local_orders, row_fails
 from verification.problems.figures import (orders_of, plot_conservation, plot_l1_convergence, plot_profiles,
                                          plot_work_precision)
 from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
@@ -134,6 +134,9 @@ def _header(results, tier, wall_s, jobs, executor, adapter, command):
     codes = sorted({r["code"] for r in results if r.get("code_file")})
     if codes:
         who += " and, from files, " + ", ".join(codes)
+    beside = sorted({r["code"] for r in results if r.get("adapter") and "@" in r.get("label", "")})
+    if beside:
+        who += " and, through adapters, " + ", ".join(beside)
     n_cached = sum(bool(r.get("from_cache")) for r in results)
     redone = [r for r in results if r.get("recomputed")]
     why = sorted({r["recomputed"] for r in redone})
@@ -152,12 +155,15 @@ def _code_header_lines(results):
     from verification.checks.precision import run_precision
 
     lines = []
-    for name in sorted({r["code"] for r in results if r.get("code_file")}):
-        runs = [r for r in results if r.get("code") == name and r.get("code_file")]
+    for name in sorted({r["code"] for r in results if r.get("code_file") or "@" in r.get("label", "")}):
+        runs = [r for r in results if r.get("code") == name and (r.get("code_file") or "@" in r.get("label", ""))]
         prec = sorted({"%s (%s)" % run_precision(r) for r in runs if "errors" in r or "conservation" in r})
+        whole = all(r.get("cpu_s") for r in runs if "failed" not in r)
+        how = ("whole processes; a time-step ladder's extra runs are not counted" if whole else
+               "in the suite's process, one thread: CPU as its wall time")
         lines.append(f"* **{name}**: {len(runs)} runs, {sum(r.get('wall_s', 0.0) for r in runs):.0f} s of wall and "
-                     f"{sum(r.get('cpu_s') or 0.0 for r in runs):.0f} s of CPU time (whole processes; a time-step "
-                     f"ladder's extra runs are not counted), {sum('failed' in r for r in runs)} failed; judged in "
+                     f"{sum(_cpu(r)[0] or 0.0 for r in runs):.0f} s of CPU time ({how}), "
+                     f"{sum('failed' in r for r in runs)} failed; judged in "
                      f"{', '.join(prec) or 'an unknown precision'} arithmetic")
     return lines + ([""] if lines else [])
 
@@ -327,6 +333,84 @@ def _codes_lines(verdicts, unsupported=None):
     notes = [f"* {c} cannot run {name}: {why}" for c in codes if "@" not in c
              for name, why in sorted(unsupported.get(c, {}).items())]
     return lines + (["", *notes] if notes else [])
+
+
+def _code_of(label) -> str:
+    """The code a row is of: ``reference`` for the reference's rows, else its ``@CODE``."""
+    return label.partition("@")[2] or "reference"
+
+
+def _cpu(r) -> tuple:
+    """A run's CPU time and what it is: a compiled code's whole process (``cpu_s``), else the
+    run's own wall time on one thread (the reference and adapters run in the suite's
+    process, one thread each: their CPU and wall times are the same to a few per cent)."""
+    return (r["cpu_s"], "CPU") if r.get("cpu_s") else (r.get("wall_s"), "wall, one thread")
+
+
+def _cross_code_lines(verdicts, by, plots) -> list:
+    """Where several codes ran a problem's default set-up: the judged error of each at
+    every resolution (equal particle numbers: every code ran the same initial conditions),
+    each code's fitted orders and verdict with its cause, and one work-precision plot of
+    the judged error against CPU time with every code's ladder."""
+    cause = {(v.problem, v.label): v.cause for v in verdicts}
+    status = {(v.problem, v.label): v.verdict for v in verdicts}
+    lines = []
+    for name in [p for p in problems.names() if p in by]:
+        prob = _problem(name)
+        rows = {label: runs for label, runs in by[name].items() if label.partition("@")[0] == "default"}
+        if len(rows) < 2 or prob is None or not prob.has_profile:
+            continue
+        q = (prob.band.quantities[0] if prob.band is not None and prob.band.quantities else "rho")
+        value = lambda r: prob.value(r, q) if "errors" in r else None
+        what = prob.judged_text() or prob.error_text
+        ns = sorted({r["resolution"] for runs in rows.values() for r in runs})
+        codes = sorted(rows, key=lambda lab: (lab != "default", lab))
+        lines += [f"### {prob.title}", "",
+                  f"The judged error ({what}, {q}) at each resolution (every code ran the same initial conditions, so a "
+                  "column compares equal particle numbers), the fitted order of each code's ladder, its verdict "
+                  "and its cause; CPU is whole-process for a compiled code.", "",
+                  "| code | " + " | ".join(f"n = {n:g}" for n in ns) + " | order | CPU (s) | verdict |",
+                  "|---|" + "---|" * (len(ns) + 3)]
+        for label in codes:
+            runs = {r["resolution"]: r for r in rows[label]}
+            vals = [value(runs[n]) if n in runs else None for n in ns]
+            ok = [r for r in rows[label] if value(r)]
+            order, se = fit_order([r["resolution"] for r in ok], [value(r) for r in ok])
+            cpu = sum(_cpu(r)[0] or 0.0 for r in rows[label])
+            verdict = status.get((name, label), "-")
+            why = cause.get((name, label))
+            lines.append(f"| {_code_of(label)} | " + " | ".join("-" if v is None else f"{v:.3e}" for v in vals)
+                         + f" | {'-' if order is None else f'{order:.2f}' + (f' ± {se:.2f}' if se else '')} | "
+                         + f"{cpu:.1f} | {verdict}{(': ' + why) if why else ''} |")
+        path = plots / f"codes_{name}.png"
+        _plot_codes_work_precision(prob.title, rows, value, f"{what} ({q})", path)
+        lines += ["", f"![{name}: every code's error against CPU time](plots/{path.name})", ""]
+    if not lines:
+        return []
+    return ["", "## Codes side by side", "",
+            "Each problem that more than one code ran in its default set-up: the same initial conditions, the same "
+            "comparison (`sphverify check`'s, of each run's last snapshot) and the same bands for every code.", ""] + lines
+
+
+def _plot_codes_work_precision(title, rows, value, ylabel, path):
+    from verification.output.plotting import pyplot, save_png
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
+    for k, label in enumerate(sorted(rows, key=lambda lab: (lab != "default", lab))):
+        ok = sorted((r for r in rows[label] if value(r) and _cpu(r)[0]), key=lambda r: _cpu(r)[0])
+        if ok:
+            ax.loglog([_cpu(r)[0] for r in ok], [value(r) for r in ok], "o-", color=f"C{k}",
+                      label=f"{_code_of(label)} ({_cpu(ok[0])[1]})")
+            for r in ok:
+                ax.annotate(f"{r['resolution']:g}", (_cpu(r)[0], value(r)), fontsize=6,
+                            textcoords="offset points", xytext=(3, 3))
+    ax.set_xlabel("time per run (s)")
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{title}:\nerror against cost, every code", fontsize=8)
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7)
+    save_png(fig, path)
 
 
 def _column(code) -> str:
@@ -501,11 +585,15 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     command = (_build_variables([r["code_file"] for r in results if r.get("code_file")])
                + f"sphverify suite{' --full' if tier == 'full' else ''}{f' --adapter {adapter}' if adapter else ''}"
                + (f" --problems {','.join(problems_asked)}" if problems_asked else "")
-               + "".join(f" --code {path}" for _, path in codes) + (" --strict" if strict else ""))
+               + "".join(f" --code {path}" for _, path in codes)
+               + "".join(f" --beside {a}" for a in sorted({r["adapter"] for r in results
+                                                             if r.get("adapter") and "@" in r.get("label", "")}))
+               + (" --strict" if strict else ""))
     summary_lines, summary = _summary(verdicts, by)
     lines = _header(results, tier, wall_s, jobs, executor, adapter, command) + DEFINITIONS + summary_lines
     lines += (_verdict_lines(verdicts) + _codes_lines(verdicts, unsupported or {}) + _baseline_lines(baseline)
               + _other_code_lines(by))
+    lines += _cross_code_lines(verdicts, by, plots)
     lines += _asymptotic_lines(by) + _best_lines(by)
     profiled = {p: v for p, v in by.items() if _problem(p) is None or _problem(p).has_profile}
     plot_conservation(profiled, plots / "conservation.png")

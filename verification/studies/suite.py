@@ -32,6 +32,7 @@ from verification.readers import snapshot_of_state
 from verification.studies.check import recorded_setup
 
 __all__ = ["RunSpec", "spec", "study", "adapter_study", "code_study", "runs_for_code", "code_cannot", "run_codes",
+           "run_beside",
            "execute", "run_suite", "ExternalCode"]
 
 
@@ -168,6 +169,22 @@ def run_codes(codes, out, *, tier="quick", problem_names=None, jobs=1, executor=
                 say(f"sphverify suite: {r['problem']}/{r['label']} n={r['resolution']:g} failed: {r['failed']}")
         runs_all += runs
     return runs_all, unsupported
+
+
+def run_beside(adapter, out, *, tier="quick", problem_names=None, jobs=1, executor="local", scheduler=None,
+               progress=True, timeout=None, log=None) -> list:
+    """An adapter's runs (:func:`adapter_study`) beside the reference's: its rows are
+    labelled ``LABEL@NAME`` (NAME the adapter's code), as a code file's are, so that one
+    report judges them side by side. Each failed run is said in one line on ``log``."""
+    runs = run_suite(adapter_study(tier, problem_names), out, jobs=jobs, executor=executor, scheduler=scheduler,
+                     progress=progress, adapter=adapter, timeout=timeout)
+    for r in runs:
+        name = r.get("code") or adapter.partition(":")[2] or adapter
+        r["label"] = f"{r['label']}@{name}"
+        r.setdefault("code", name)
+        if "failed" in r and log is not None:
+            print(f"sphverify suite: {r['problem']}/{r['label']} n={r['resolution']:g} failed: {r['failed']}", file=log)
+    return runs
 
 
 def code_cannot(description, tier="quick", problem_names=None) -> dict:
