@@ -155,8 +155,9 @@ def _code_header_lines(results):
     from verification.checks.precision import run_precision
 
     lines = []
-    for name in sorted({r["code"] for r in results if r.get("code_file") or "@" in r.get("label", "")}):
-        runs = [r for r in results if r.get("code") == name and (r.get("code_file") or "@" in r.get("label", ""))]
+    named = lambda r: r.get("code") or _code_of(r.get("label", ""))
+    for name in sorted({named(r) for r in results if r.get("code_file") or "@" in r.get("label", "")}):
+        runs = [r for r in results if named(r) == name and (r.get("code_file") or "@" in r.get("label", ""))]
         prec = sorted({"%s (%s)" % run_precision(r) for r in runs if "errors" in r or "conservation" in r})
         whole = all(r.get("cpu_s") for r in runs if "failed" not in r)
         how = ("whole processes; a time-step ladder's extra runs are not counted" if whole else
