@@ -17,6 +17,7 @@ ahead and returns the seconds it took, which benchmarks report apart from run ti
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -100,6 +101,16 @@ class CellIndex:
     ncell: np.ndarray
     periodic: np.ndarray
 
+# Threads that wait without spinning. Numba's OpenMP layer (GNU libgomp here) keeps an idle
+# thread spinning for a while before it sleeps; beside a busy core that spin takes the CPU
+# from the thread holding the work. Measured here, 3-D Sedov 24^3 to t = 0.05 as a whole
+# process, another process keeping one of the two cores busy: 2 threads took 10.5 s of CPU
+# and 9.1 s of wall (spinning) against 4.3 s and 4.7 s waiting passively (one thread: 4.2 s
+# and 4.5 s); on an idle machine passive waiting costs a few per cent of wall
+# (benchmarks/bench_threads.py measures both). Set before the OpenMP runtime loads (at
+# numba's first parallel call); a user's own setting wins.
+os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+
 try:  # numba is a core dependency; a platform without wheels falls back to NumPy
     import numba as _nb
 except ImportError:  # pragma: no cover - exercised only where numba cannot be installed
@@ -130,8 +141,6 @@ def resolve(backend: str) -> str:
 def available_cores() -> int:
     """The cores this process may run on (its CPU affinity, as ``taskset`` or a container
     sets it), not the machine's count."""
-    import os
-
     try:
         return max(1, len(os.sched_getaffinity(0)))
     except (AttributeError, OSError):  # pragma: no cover - platforms without affinity

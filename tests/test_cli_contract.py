@@ -96,3 +96,19 @@ def test_the_command_line_process_asks_numpy_for_small_pages_unless_told(given):
              "m.multiarray._get_madvise_hugepage())")
     out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == (["0", "1", "False"] if given is None else ["1", "1", "True"])
+
+
+def test_the_top_level_help_loads_no_numerics():
+    """``sphverify --help`` lists the commands from their help lines alone: it imports
+    neither NumPy nor the registries (start-up is what a user waits for first)."""
+    import subprocess
+    import sys
+
+    code = ("import sys, contextlib, io\n"
+            "from verification.cli import main\n"
+            "with contextlib.redirect_stdout(io.StringIO()):\n"
+            "    try:\n        main(['--help'])\n    except SystemExit:\n        pass\n"
+            "print(sorted(m for m in ('numpy', 'scipy', 'h5py', 'reference.scenes', 'verification.problems') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

@@ -211,3 +211,16 @@ def test_a_codes_snapshot_in_the_scenes_frame_keeps_its_fields_and_box_together(
     np.testing.assert_array_equal(out.extra["c"], [0.1, 0.2, 0.3])
     np.testing.assert_allclose(out.x[:, 0], [-0.25, 0.0, 0.25])
     np.testing.assert_allclose(out.box_lower, [-0.5])
+
+
+def test_a_codes_cache_tag_changes_with_its_runs_not_with_its_stated_causes(tmp_path):
+    """A code's runs are cached under a tag of what changes them (its description, its
+    executables): a cause stated for a row is what the report says, not a new run."""
+    base = REFERENCE_CODE.read_text()
+    tags = []
+    for i, text in enumerate((base, base + '\n[causes]\n"sod/default" = "a stated cause"\n', "cfl = 0.2\n" + base)):
+        f = tmp_path / f"code{i}.toml"
+        f.write_text(text)
+        tags.append(code_tag(load_code(f)))
+    assert tags[0] == tags[1]
+    assert tags[2] != tags[0]

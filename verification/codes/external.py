@@ -62,6 +62,7 @@ naming the work directory and the code's last stderr line.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import resource
 import shlex
@@ -325,9 +326,13 @@ def takes_cfl(code: CodeDescription) -> bool:
 
 
 def code_tag(code: CodeDescription, dims=(1, 2, 3)) -> str:
-    """What identifies a code's runs in the cache: its description's text and the
-    content of its executables (a rebuilt code is a new code)."""
-    h = hashlib.sha256(code.text.encode())
+    """What identifies a code's runs in the cache: its description (everything that
+    changes a run: not its stated causes, which are what the report says of its rows) and
+    the content of its executables (a rebuilt code is a new code)."""
+    from dataclasses import asdict
+
+    described = {k: v for k, v in asdict(code).items() if k not in ("text", "causes", "path")}
+    h = hashlib.sha256(json.dumps(described, sort_keys=True, default=str).encode())
     builds = [code] + [code.for_variant(v) for v in code.variants]  # a variant may run builds of its own
     for d, build in ((d, b) for b in builds for d in dims):
         try:

@@ -7,13 +7,15 @@ from dataclasses import fields
 
 from verification.commands.args import UsageError, parse_integer, parse_number
 
+HELP = "run a scene with the reference solver"
+
 
 def add_parser(sub):
     from reference.scenes import SCENES
 
     from verification import problems  # noqa: F401  (a problem's module may register its own scene)
 
-    p = sub.add_parser("run", help="run a scene with the reference solver")
+    p = sub.add_parser("run", help=HELP)
     p.add_argument("scene", nargs="?", default=None,
                    help="a scene: " + ", ".join(name for name in SCENES if name != "ic"))
     p.add_argument("--ic", default=None, help="run the initial conditions of this file (SWIFT's HDF5 layout, as "
