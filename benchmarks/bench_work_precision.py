@@ -94,7 +94,8 @@ def _row(res, used, err, backend):
     visits = sim.pair_sums
     floor = sum(visits[k] * PAIR_COST[(backend, sim.domain.dim)][k] for k in visits)
     return Row(n, used, res.steps, sim.particle_updates / n, res.h_iterations / max(res.steps, 1), err,
-               *_drifts(res), pairs=sum(visits.values()), floor=floor)
+               *_drifts(res), pairs=sum(visits.values()), floor=floor,
+               rebuilds=res.neighbour_builds / max(res.steps, 1))
 
 
 @dataclass
@@ -109,6 +110,7 @@ class Row:
     dp: float
     pairs: int = 0     # pair interactions the density and force sums visited
     floor: float = 0   # CPU seconds those visits take in the loops run alone (the arithmetic)
+    rebuilds: float = 0  # neighbour-list rebuilds per step (the Verlet skin's)
 
 
 PAIR_COST = {}  # (backend, dim) -> {"density": s, "forces": s} per pair, measured by measure_pair_cost
@@ -170,12 +172,13 @@ def cpu_at_error(rows, target):
 def table(title, rows_by_mode, other, other_name, source="issue 11"):
     print(f"\n{title}")
     print(f"{'backend/steps':20s} {'N':>7s} {'CPU s':>7s} {'steps':>6s} {'upd/N':>6s} {'passes':>6s} "
-          f"{'L1 rho':>9s} {'dE/E':>8s} {'dp':>8s} {'upd/s':>8s} {'pairs/s':>8s} {'floor s':>7s} {'CPU/floor':>9s}")
+          f"{'L1 rho':>9s} {'dE/E':>8s} {'dp':>8s} {'upd/s':>8s} {'pairs/s':>8s} {'floor s':>7s} {'CPU/floor':>9s} "
+          f"{'builds/step':>11s}")
     for mode, rows in rows_by_mode.items():
         for r in rows:
             print(f"{mode:20s} {r.N:7d} {r.cpu:7.2f} {r.steps:6d} {r.updates:6.1f} {r.passes:6.2f} "
                   f"{r.l1:9.3e} {r.dE:8.1e} {r.dp:8.1e} {r.N * r.updates / r.cpu:8.3g} {r.pairs / r.cpu:8.3g} "
-                  f"{r.floor:7.2f} {r.cpu / max(r.floor, 1e-9):9.1f}")
+                  f"{r.floor:7.2f} {r.cpu / max(r.floor, 1e-9):9.1f} {r.rebuilds:11.2f}")
     print(f"{other_name} (measured beside us, {source}):")
     for N, used, err in other:
         line = f"  N {N:6d}: CPU {used:6.2f} s, L1 {err:.3e}"
