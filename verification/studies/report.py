@@ -571,12 +571,39 @@ def consistency_lines(judged, more, plots, name="consistency.png") -> list:
     return lines
 
 
+def _stated_causes_now(results):
+    """Each code's rows with the causes its code file states now: a cause is what the report
+    says of a row, not part of the run (a cached run keeps its numbers; the code file's
+    ``[causes]`` may have been written since)."""
+    from verification.codes.external import load_code
+
+    files = {}
+    for r in results:
+        path = r.get("code_file")
+        if not path:
+            continue
+        if path not in files:
+            try:
+                files[path] = load_code(path).causes
+            except (ValueError, OSError):
+                files[path] = None  # the file is gone or changed beyond reading: the run's own record stands
+        causes = files[path]
+        if causes is None:
+            continue
+        stated = {k: v for k, v in causes.items() if k.partition("/")[0] == r["problem"]}
+        if stated:
+            r["stated_causes"] = stated
+        else:
+            r.pop("stated_causes", None)
+
+
 def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None, baseline=None, strict=False,
                  problems_asked=None, unsupported=None):
     """``index.md``, ``results.json`` and plots of a suite; returns the results document
     (with ``verdicts``, ``baseline`` comparisons and ``passed``)."""
     out_dir = Path(out_dir)
     plots = ensure_folder(out_dir / "plots")
+    _stated_causes_now(results)
     by = group(results)
     verdicts = judge_all(results)
     consistency = reference_consistency() if adapter is None else None  # the reference's kernels
