@@ -121,11 +121,12 @@ def _build_variables(paths) -> str:
     names = []
     for path in sorted(set(paths)):
         try:
-            exes = load_code(path).executables.values()
+            code = load_code(path)
         except (ValueError, OSError):
             continue
-        for exe in exes:
-            names += re.findall(r"\$\{?([A-Za-z_][A-Za-z0-9_]*)\}?", str(exe))
+        own = set(code.placeholders)  # the code file's own $names (a method, a dimension's table) are not the user's
+        for exe in code.executables.values():
+            names += [n for n in re.findall(r"\$\{?([A-Za-z_][A-Za-z0-9_]*)\}?", str(exe)) if n not in own]
     return "".join(f"{n}=<path> " for n in dict.fromkeys(names))
 
 
