@@ -327,13 +327,25 @@ def _codes_lines(verdicts, unsupported=None):
              "The verdict of each problem's default row, for the reference and for every code run from files "
              "(`--code`; their rows, `default@CODE`, are judged by the same bands and checks).", "",
              "| problem | reference | " + " | ".join(codes) + " |", "|---|---|" + "---|" * len(codes)]
+    unrun = False
     for name in dict.fromkeys(v.problem for v in verdicts):
-        row = [mark[cell.get((name, "default"))]] + [
-            "cannot run" if cell.get((name, _column(c))) is None and name in unsupported.get(c, {})
-            else mark[cell.get((name, _column(c)))] for c in codes]
+        row = [mark[cell.get((name, "default"))]]
+        for c in codes:
+            got = cell.get((name, _column(c)))
+            if got is None and name in unsupported.get(c, {}):
+                row.append("cannot run")
+            elif got is None and cell.get((name, "default")) is not None:
+                row.append("not run ¹")
+                unrun = True
+            else:
+                row.append(mark[got])
         lines.append(f"| {name} | " + " | ".join(row) + " |")
     notes = [f"* {c} cannot run {name}: {why}" for c in codes if "@" not in c
              for name, why in sorted(unsupported.get(c, {}).items())]
+    if unrun:
+        notes.append("* ¹ not run: the row is not among the code's runs. A code run on its own set-ups (Phantom) runs the "
+                     "problems its code file names; the walled tube (`sod_vs_pysph`) and the lattice's E0 (`uniform`) "
+                     "are the reference's alone (they need its walls and its accelerations).")
     return lines + (["", *notes] if notes else [])
 
 
