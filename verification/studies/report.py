@@ -368,10 +368,12 @@ def _cross_code_lines(verdicts, by, plots) -> list:
     the judged error against CPU time with every code's ladder."""
     cause = {(v.problem, v.label): v.cause for v in verdicts}
     status = {(v.problem, v.label): v.verdict for v in verdicts}
+    own = _own_setups(r for runs in by.values() for rr in runs.values() for r in rr)
     lines = []
     for name in [p for p in problems.names() if p in by]:
         prob = _problem(name)
-        rows = {label: runs for label, runs in by[name].items() if label.partition("@")[0] == "default"}
+        rows = {label: runs for label, runs in by[name].items()
+                if label.partition("@")[0] == "default" and _code_of(label) not in own}
         if len(rows) < 2 or prob is None or not prob.has_profile:
             continue
         q = (prob.band.quantities[0] if prob.band is not None and prob.band.quantities else "rho")
@@ -393,6 +395,7 @@ def _cross_code_lines(verdicts, by, plots) -> list:
             cpu = sum(_cpu(r)[0] or 0.0 for r in rows[label])
             verdict = status.get((name, label), "-")
             why = cause.get((name, label))
+            why = why.partition(f"{verdict}: ")[2] or why if why else why
             lines.append(f"| {_code_of(label)} | " + " | ".join("-" if v is None else f"{v:.3e}" for v in vals)
                          + f" | {'-' if order is None else f'{order:.2f}' + (f' ± {se:.2f}' if se else '')} | "
                          + f"{cpu:.1f} | {verdict}{(': ' + why) if why else ''} |")
@@ -401,9 +404,30 @@ def _cross_code_lines(verdicts, by, plots) -> list:
         lines += ["", f"![{name}: every code's error against CPU time](plots/{path.name})", ""]
     if not lines:
         return []
+    aside = (f" {', '.join(sorted(own))} ran {'its' if len(own) == 1 else 'their'} own set-ups (other initial "
+             "conditions, other particle numbers): judged by the same comparison and bands, their rows are in the "
+             "matrix above and their problems' sections, not in these tables.") if own else ""
     return ["", "## Codes side by side", "",
             "Each problem that more than one code ran in its default set-up: the same initial conditions, the same "
-            "comparison (`sphverify check`'s, of each run's last snapshot) and the same bands for every code.", ""] + lines
+            "comparison (`sphverify check`'s, of each run's last snapshot) and the same bands for every code." + aside,
+            ""] + lines
+
+
+def _own_setups(results) -> set:
+    """The codes whose code files run their own set-ups (``setup = "own"``), not ours."""
+    from verification.codes.external import load_code
+
+    out, seen = set(), {}
+    for r in results:
+        path = r.get("code_file")
+        if path and path not in seen:
+            try:
+                seen[path] = load_code(path).setup == "own"
+            except (ValueError, OSError):
+                seen[path] = False
+            if seen[path]:
+                out.add(r.get("code") or _code_of(r.get("label", "")))
+    return out
 
 
 def _plot_codes_work_precision(title, rows, value, ylabel, path):
