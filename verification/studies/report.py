@@ -350,8 +350,12 @@ def _codes_lines(verdicts, unsupported=None):
 
 
 def _code_of(label) -> str:
-    """The code a row is of: ``reference`` for the reference's rows, else its ``@CODE``."""
-    return label.partition("@")[2] or "reference"
+    """The code a row is of: ``reference`` for the reference's rows, else its ``@CODE``
+    (with its method where it is not the default: ``GIZMO (mfm)``)."""
+    base, at, code = label.partition("@")
+    if not at:
+        return "reference"
+    return code if base == "default" else f"{code} ({base})"
 
 
 def _cpu(r) -> tuple:
@@ -369,11 +373,20 @@ def _cross_code_lines(verdicts, by, plots) -> list:
     cause = {(v.problem, v.label): v.cause for v in verdicts}
     status = {(v.problem, v.label): v.verdict for v in verdicts}
     own = _own_setups(r for runs in by.values() for rr in runs.values() for r in rr)
+    # a code's method built separately (GIZMO's dsph, mfm) runs every problem: a row of its own
+    seen = {}
+    for labels in by.values():
+        for label in labels:
+            base, at, _ = label.partition("@")
+            if at and base != "default":
+                seen[base] = seen.get(base, 0) + 1
+    methods = {"default"} | {base for base, count in seen.items() if count >= 3}
     lines = []
     for name in [p for p in problems.names() if p in by]:
         prob = _problem(name)
         rows = {label: runs for label, runs in by[name].items()
-                if label.partition("@")[0] == "default" and _code_of(label) not in own}
+                if label.partition("@")[0] in methods and (label == "default" or "@" in label)
+                and _code_of(label) not in own}
         if len(rows) < 2 or prob is None or not prob.has_profile:
             continue
         q = (prob.band.quantities[0] if prob.band is not None and prob.band.quantities else "rho")
