@@ -173,9 +173,12 @@ _SEDOV2D = ("the blast's L1 rho converges at ~0.5 over n = 64-192 (where the sho
             "n = 128, 0.067 at 192), takes over; the energy error also grows with n (0.37% at 64, 0.56% at 192; "
             "the energy is deposited over a fixed number of spacings, so the initial hot spot shrinks as n grows)")
 
-# the filled box's density is the set-up's unless it differs from the code's own outer
-# densities by more than this (particles that fill a ball, say, not a box)
-FILLED_BOX = 0.2
+# the filled box's density is taken as the set-up's where it agrees with the code's own
+# outer densities to this: exact for a cubic lattice (a code 1% off is charged its 1%), but
+# a close-packed lattice's box is over-estimated by about a spacing (Phantom's Sedov set-up:
+# 0.93 at npartx = 16, 0.977 at 48, against its median 0.998), and particles that fill a
+# ball fill no box; beyond it the code's outer density is used, with a note
+FILLED_BOX = 0.02
 
 
 def filled_box_volume(x) -> float:
@@ -198,9 +201,9 @@ def _filled_box_density(snap, outer_rho, notes) -> float:
     against its own; the code's outer density where the particles do not fill a box."""
     rho = float(np.sum(snap.m)) / filled_box_volume(snap.x)
     if abs(rho / outer_rho - 1.0) > FILLED_BOX:
-        notes.append(f"the particles do not fill a box (their mass over the box they span, {rho:.4g}, is "
-                     f"{abs(rho / outer_rho - 1.0):.0%} from the outer gas's density {outer_rho:.4g}): the ambient "
-                     "density is the code's own outer density")
+        notes.append(f"the particles' mass over the box they span, {rho:.4g}, is {abs(rho / outer_rho - 1.0):.1%} "
+                     f"from the ambient gas's density {outer_rho:.4g} (not a cubic lattice filling a box): the "
+                     "ambient density is the code's own")
         return outer_rho
     return rho
 
