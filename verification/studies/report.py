@@ -377,10 +377,10 @@ def _cross_code_lines(verdicts, by, plots) -> list:
     seen = {}
     for labels in by.values():
         for label in labels:
-            base, at, _ = label.partition("@")
+            base, at, code = label.partition("@")
             if at and base != "default":
-                seen[base] = seen.get(base, 0) + 1
-    methods = {"default"} | {base for base, count in seen.items() if count >= 3}
+                seen[(base, code)] = seen.get((base, code), 0) + 1
+    methods = {"default"} | {base for (base, _), count in seen.items() if count >= 3}
     lines = []
     for name in [p for p in problems.names() if p in by]:
         prob = _problem(name)
@@ -449,7 +449,7 @@ def _plot_codes_work_precision(title, rows, value, ylabel, path):
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.4), constrained_layout=True)
     for k, label in enumerate(sorted(rows, key=lambda lab: (lab != "default", lab))):
-        ok = sorted((r for r in rows[label] if value(r) and _cpu(r)[0]), key=lambda r: _cpu(r)[0])
+        ok = sorted((r for r in rows[label] if value(r) and _cpu(r)[0]), key=lambda r: r["resolution"])  # the ladder
         if ok:
             ax.loglog([_cpu(r)[0] for r in ok], [value(r) for r in ok], "o-", color=f"C{k}",
                       label=f"{_code_of(label)} ({_cpu(ok[0])[1]})")
