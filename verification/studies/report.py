@@ -111,18 +111,40 @@ def _shown_path(path) -> str:
     return path if rel.startswith("..") else rel
 
 
+def _code_files(paths) -> dict:
+    """``{path: the code file's description}`` of each code file the runs name, read once
+    each; None where it is gone or no longer reads (a run's own record then stands)."""
+    from verification.codes.external import load_code
+
+    out = {}
+    for path in dict.fromkeys(p for p in paths if p):
+        try:
+            out[path] = load_code(path)
+        except (ValueError, OSError):
+            out[path] = None
+    return out
+
+
+def _methods(rows) -> set:
+    """``{(code, method)}``: a code's method built separately (GIZMO's dsph, mfm), its rows
+    ``METHOD@CODE`` on three problems or more, so that it stands beside the codes as one
+    (``rows``: the ``(problem, label)`` of every row)."""
+    problems_of = {}
+    for problem, label in rows:
+        base, at, code = label.partition("@")
+        if at and base != "default":
+            problems_of.setdefault((code, base), set()).add(problem)
+    return {key for key, names in problems_of.items() if len(names) >= 3}
+
+
 def _build_variables(paths) -> str:
     """``NAME=... `` for each environment variable the code files' executables name (the
     builds' folders, which the command needs to find them), or nothing."""
     import re
 
-    from verification.codes.external import load_code
-
     names = []
-    for path in sorted(set(paths)):
-        try:
-            code = load_code(path)
-        except (ValueError, OSError):
+    for path, code in sorted(_code_files(paths).items()):
+        if code is None:
             continue
         own = set(code.placeholders)  # the code file's own $names (a method, a dimension's table) are not the user's
         for exe in code.executables.values():
@@ -307,20 +329,15 @@ def _codes_lines(verdicts, unsupported=None):
     """Codes against problems: the verdict of each problem's default row per code (the
     reference and every external code, whose rows are labelled ``default@CODE``), and why
     a code did not run a problem it cannot (``unsupported``: code -> problem -> why)."""
-    unsupported = unsupported or {}
+    # a copy: the caller's record (results.json's "unsupported") is of the codes, not of their columns
+    unsupported = {k: v for k, v in (unsupported or {}).items() if "@" not in k}
     codes = sorted({v.label.partition("@")[2] for v in verdicts if "@" in v.label} | set(unsupported))
     if not codes:
         return []
-    # a code's variant that runs most problems (another build: GIZMO's methods) gets a column of its own
-    counts = {}
-    for v in verdicts:
-        base, at, code = v.label.partition("@")
-        if at and base != "default" and code in codes:
-            counts.setdefault((code, base), set()).add(v.problem)
-    for (code, base), names in sorted(counts.items()):
-        if len(names) >= 3:
-            codes.append(f"{base}@{code}")
-            unsupported.setdefault(f"{base}@{code}", unsupported.get(code, {}))
+    # a code's method built separately gets a column of its own
+    for code, base in sorted(_methods((v.problem, v.label) for v in verdicts)):
+        codes.append(f"{base}@{code}")
+        unsupported.setdefault(f"{base}@{code}", unsupported.get(code, {}))
     cell = {(v.problem, v.label): v.verdict for v in verdicts}
     mark = {**MARK, None: "-"}
     lines = ["", "## Codes against problems", "",
@@ -373,20 +390,16 @@ def _cross_code_lines(verdicts, by, plots) -> list:
     cause = {(v.problem, v.label): v.cause for v in verdicts}
     status = {(v.problem, v.label): v.verdict for v in verdicts}
     own = _own_setups(r for runs in by.values() for rr in runs.values() for r in rr)
-    # a code's method built separately (GIZMO's dsph, mfm) runs every problem: a row of its own
-    seen = {}
-    for labels in by.values():
-        for label in labels:
-            base, at, code = label.partition("@")
-            if at and base != "default":
-                seen[(base, code)] = seen.get((base, code), 0) + 1
-    methods = {"default"} | {base for (base, _), count in seen.items() if count >= 3}
+    methods = _methods((name, label) for name, labels in by.items() for label in labels)
+
+    def shown(label):  # each code's default row, and each method built separately
+        base, _, code = label.partition("@")
+        return base == "default" or (code, base) in methods
+
     lines = []
     for name in [p for p in problems.names() if p in by]:
         prob = _problem(name)
-        rows = {label: runs for label, runs in by[name].items()
-                if label.partition("@")[0] in methods and (label == "default" or "@" in label)
-                and _code_of(label) not in own}
+        rows = {label: runs for label, runs in by[name].items() if shown(label) and _code_of(label) not in own}
         if len(rows) < 2 or prob is None or not prob.has_profile:
             continue
         q = (prob.band.quantities[0] if prob.band is not None and prob.band.quantities else "rho")
@@ -428,19 +441,10 @@ def _cross_code_lines(verdicts, by, plots) -> list:
 
 def _own_setups(results) -> set:
     """The codes whose code files run their own set-ups (``setup = "own"``), not ours."""
-    from verification.codes.external import load_code
-
-    out, seen = set(), {}
-    for r in results:
-        path = r.get("code_file")
-        if path and path not in seen:
-            try:
-                seen[path] = load_code(path).setup == "own"
-            except (ValueError, OSError):
-                seen[path] = False
-            if seen[path]:
-                out.add(r.get("code") or _code_of(r.get("label", "")))
-    return out
+    results = list(results)
+    files = _code_files(r.get("code_file") for r in results)
+    return {r.get("code") or _code_of(r.get("label", "")) for r in results
+            if files.get(r.get("code_file")) is not None and files[r["code_file"]].setup == "own"}
 
 
 def _plot_codes_work_precision(title, rows, value, ylabel, path):
@@ -625,22 +629,12 @@ def _stated_causes_now(results):
     """Each code's rows with the causes its code file states now: a cause is what the report
     says of a row, not part of the run (a cached run keeps its numbers; the code file's
     ``[causes]`` may have been written since)."""
-    from verification.codes.external import load_code
-
-    files = {}
+    files = _code_files(r.get("code_file") for r in results)
     for r in results:
-        path = r.get("code_file")
-        if not path:
+        code = files.get(r.get("code_file"))
+        if code is None:  # not a code file's run, or its file no longer reads: the run's own record stands
             continue
-        if path not in files:
-            try:
-                files[path] = load_code(path).causes
-            except (ValueError, OSError):
-                files[path] = None  # the file is gone or changed beyond reading: the run's own record stands
-        causes = files[path]
-        if causes is None:
-            continue
-        stated = {k: v for k, v in causes.items() if k.partition("/")[0] == r["problem"]}
+        stated = {k: v for k, v in code.causes.items() if k.partition("/")[0] == r["problem"]}
         if stated:
             r["stated_causes"] = stated
         else:
