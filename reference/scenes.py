@@ -32,9 +32,10 @@ SCENES: dict[str, type] = {}
 
 def register(name):
     """Class decorator: register a scene (a frozen dataclass of its parameters, with
-    ``dim`` and ``n``) under ``name``, checking that it declares what the runner needs:
-    its initial conditions, the time-step mode ``--timesteps auto`` picks
-    (``auto_timesteps``) and its particle estimate (for the memory check before a run)."""
+    ``dim``, ``n`` and ``gamma``) under ``name``, checking that it declares what the runner
+    needs: its initial conditions and the time-step mode ``--timesteps auto`` picks
+    (``auto_timesteps``); its particle estimate (the memory check before a run) defaults to
+    ``n^dim``, which a scene of another shape overrides."""
     def deco(cls):
         if name in SCENES:
             raise TypeError(f"scene {name!r} is registered twice")

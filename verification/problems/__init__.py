@@ -8,7 +8,7 @@ the environment variable ``SPHVERIFY_PROBLEMS`` (comma-separated module names on
 path), so that a user's problem needs no edit of sphverify. The suite, the verdicts, the
 report, ``check``, ``converge``, ``ic``, ``run``, the stress studies and the docs' table
 read it from :data:`REGISTRY` and are not modified (docs/explanation/problems.md, "Add a
-problem"; ``tests/test_problems.py`` registers a throwaway one).
+problem"; ``tests/test_throwaway_problem.py`` registers a throwaway one).
 
 What lives here: the problems (``sod``, ``sedov``, ...), their base (``base``: the
 :class:`Problem` contract and the checks made at registration), what several share

@@ -18,7 +18,8 @@ from verification.checks.check import CheckResult, thermodynamic_consistency
 from verification.checks.errors import binned_l1, particle_errors
 from verification.readers import Snapshot
 
-__all__ = ["check_snapshot", "check_series", "problem_for", "recorded_setup"]
+__all__ = ["check_snapshot", "check_series", "problem_for", "recorded_setup", "judge_snapshot", "judge_state",
+           "judge_result"]
 
 
 def problem_for(name, dim=None):
@@ -166,6 +167,14 @@ def _plain(v):
     return v if isinstance(v, str) else float(v)
 
 
+def judge_snapshot(problem, scene, snap, *, gamma=None) -> CheckResult:
+    """``check``'s judgement of the last snapshot ``snap`` of a run of ``scene`` (the
+    reference's, an adapter's or a code's), with the scene's set-up and its gamma (or the
+    one the run was made at)."""
+    g = float(scene.gamma if gamma is None else gamma)
+    return check_snapshot(snap, problem, gamma=g, time=snap.time, setup=problem.setup_options(scene))
+
+
 def judge_state(scene, state, domain, *, gamma=None, problem=None) -> CheckResult:
     """``check``'s judgement of a reference run's ``state`` of ``scene`` (in ``domain``),
     with the scene's set-up: the one comparison every run gets (the suite's, ``run``'s,
@@ -175,8 +184,7 @@ def judge_state(scene, state, domain, *, gamma=None, problem=None) -> CheckResul
 
     prob = problem or problem_for(scene.name, scene.dim)
     g = float(scene.gamma if gamma is None else gamma)
-    snap = snapshot_of_state(state, domain, gamma=g, setup=recorded_setup(scene))
-    return check_snapshot(snap, prob, gamma=g, time=snap.time, setup=prob.setup_options(scene))
+    return judge_snapshot(prob, scene, snapshot_of_state(state, domain, gamma=g, setup=recorded_setup(scene)), gamma=g)
 
 
 def judge_result(scene, res, problem=None) -> CheckResult:

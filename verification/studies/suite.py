@@ -433,11 +433,10 @@ def execute(run: RunSpec, adapter: str | None = None, code=None, tier: str = "qu
         out.update(lattice)
         return out
     if judged is None:  # every run is judged as `check` judges its last snapshot, with the scene's set-up
-        from verification.studies.check import check_snapshot
+        from verification.studies.check import judge_snapshot
 
-        gamma = float(out.get("run_params", {}).get("gamma", scene.gamma))
         try:
-            judged = check_snapshot(final, problem, gamma=gamma, time=final.time, setup=problem.setup_options(scene))
+            judged = judge_snapshot(problem, scene, final, gamma=out.get("run_params", {}).get("gamma"))
         except ValueError as exc:
             out.update(failed=f"not judged: {exc}")
             return out
