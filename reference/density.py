@@ -397,6 +397,21 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
         # a few per cent of them). A particle's sums read only its own pairs and its own h:
         # once most have converged, the passes sum only the pairs of the rest (``summed``),
         # in the list's order, so each particle's sums are those of the whole list
+        if cache.backend == "numba":  # the same passes and steps, one compiled call (reference.fast)
+            from . import fast
+
+            passes, seen, left = fast.h_iterate(kernel, pairs, cache.ext.parent, n, m, h, target, lo, hi, safe,
+                                                active, rho, drho, tol, _ROUND_OFF, max_iter)
+            iterations += passes
+            visited += seen
+            if left < 0:  # a root past the search radius: search again at the grown h
+                beyond = active & (lo >= safe * (1.0 - 1e-12))
+                cache = None
+                continue
+            converged = left == 0
+            if not converged:
+                unconverged = np.flatnonzero(active)
+            break
         it = np.flatnonzero(active)
         summed, width = pairs, it.size
         m_ext = cache.ext.of_parents(m)

@@ -1208,6 +1208,198 @@ def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     return _gradients(*args) if T == 1 else _gradients_threads(*args, T)
 
 
+if _nb is not None:
+    # The h iteration of :func:`reference.density.compute_density` as one compiled call:
+    # each pass sums ``m_b w(r/h_a)`` and ``m_b (nu w + q dw)`` over the pairs for the
+    # particles still iterating (a particle's sums read only its own h), then takes the
+    # same safeguarded Newton step per particle, in the same arithmetic, as the NumPy loop.
+    # The per-pass Python work (fancy indexing of the iterating particles, the narrowed
+    # selections) was 5/6 of the density's time in a 1-D run of 3600 particles.
+    _hjit = _nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")  # F/dF may be 0/0
+
+    @_hjit
+    def _h_pass_range(k0, k1, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, m4, b, n,
+                      coef, acc):
+        """One pass's pair parts, ``acc[a] += (m_b w, m_b (nu w + q dw))`` for the ends ``a``
+        still iterating (``going``), over ``cur[k0:k1]`` (or pairs ``k0:k1``)."""
+        for kk in range(k0, k1):
+            k = cur[kk] if masked else kk
+            i = i_arr[k]
+            j = j_arr[k]
+            r = r_arr[k]
+            if i < n_real and going[i]:
+                q = r * inv_h[i]
+                if q < 1.0:
+                    w, dw = _m4(q) if m4 else _w_dw(q, b, n, coef)
+                    mb = m[parent[j]]
+                    acc[i, 0] += mb * w
+                    acc[i, 1] += mb * (nu * w + q * dw)
+            if j < n_real and going[j]:
+                q = r * inv_h[j]
+                if q < 1.0:
+                    w, dw = _m4(q) if m4 else _w_dw(q, b, n, coef)
+                    ma = m[parent[i]]
+                    acc[j, 0] += ma * w
+                    acc[j, 1] += ma * (nu * w + q * dw)
+
+    @_hjit
+    def _h_narrow(i_arr, j_arr, cur, masked, count, parent, going):
+        """The pairs of the current list with an end (its parent) still iterating, in order."""
+        out = np.empty(count, np.int64)
+        c = 0
+        for kk in range(count):
+            k = cur[kk] if masked else kk
+            if going[parent[i_arr[k]]] or going[parent[j_arr[k]]]:
+                out[c] = k
+                c += 1
+        return out[:c]
+
+    @_hjit
+    def _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol, round_off):
+        """The sums of the iterating particles ``it[:n_it]`` to ``rho``, ``drho``, their
+        brackets updated, and their Newton steps; returns the count still iterating
+        (``it`` compacted in order), or -1 if a root lies past the search radius (those
+        particles' h set to 1.25 times it, nobody else's h moved: the caller searches again)."""
+        out = False
+        for a_ in range(n_it):
+            a = it[a_]
+            ha = h[a]
+            norm = sigma / ha**nu
+            mw0 = m[a] * w0
+            rk = norm * (acc[a, 0] + mw0)
+            drk = -(norm / ha) * (acc[a, 1] + nu * mw0)
+            rho[a] = rk
+            drho[a] = drk
+            F = rk * ha**nu - target[a]
+            if F < 0:
+                lo[a] = max(lo[a], ha)
+            if F > 0:
+                hi[a] = min(hi[a], ha)
+            if lo[a] >= safe[a] * (1.0 - 1e-12):
+                out = True
+        if out:
+            for a_ in range(n_it):
+                a = it[a_]
+                if lo[a] >= safe[a] * (1.0 - 1e-12):
+                    h[a] = 1.25 * safe[a]
+            return -1
+        c = 0
+        for a_ in range(n_it):
+            a = it[a_]
+            ha = h[a]
+            rk = rho[a]
+            hk_nu = ha**nu
+            F = rk * hk_nu - target[a]
+            dF = drho[a] * hk_nu + nu * rk * ha ** (nu - 1)
+            h_new = ha - F / dF
+            lo_a, hi_a = lo[a], hi[a]
+            if not (h_new >= lo_a and h_new <= hi_a and math.isfinite(h_new)):
+                h_new = 0.5 * (lo_a + hi_a) if math.isfinite(hi_a) else 1.5 * ha
+            h_new = min(h_new, safe[a])
+            if abs(h_new - ha) <= tol * ha or abs(F) <= round_off * target[a]:
+                going[a] = False  # converged: h kept as it is, so rho belongs to it exactly
+            else:
+                h[a] = h_new
+                it[c] = a
+                c += 1
+        return c
+
+    @_hjit
+    def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
+                   drho, sigma, nu, w0, tol, round_off, max_iter, m4, b, n, coef):
+        """Up to ``max_iter`` passes; returns (passes, pairs visited, still iterating or -1)."""
+        it = np.flatnonzero(going[:n_real])
+        n_it = it.shape[0]
+        width = n_it
+        cur = sel
+        masked = n_sel >= 0
+        count = n_sel if masked else i_arr.shape[0]
+        acc = np.zeros((n_real, 2))
+        inv_h = np.empty(n_real)
+        passes = 0
+        visited = 0
+        for _ in range(max_iter):
+            passes += 1
+            visited += count
+            for a_ in range(n_it):
+                a = it[a_]
+                acc[a, 0] = 0.0
+                acc[a, 1] = 0.0
+                inv_h[a] = 1.0 / h[a]
+            _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, m4, b,
+                          n, coef, acc)
+            n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
+                           round_off)
+            if n_it <= 0:
+                return passes, visited, n_it
+            if 2 * n_it <= width:
+                cur = _h_narrow(i_arr, j_arr, cur, masked, count, parent, going)
+                masked, count, width = True, cur.shape[0], n_it
+        return passes, visited, n_it
+
+    @_pjit
+    def _h_iterate_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
+                           drho, sigma, nu, w0, tol, round_off, max_iter, m4, b, n, coef, threads):
+        """:func:`_h_iterate` with each pass's pair sums in ``threads`` slices of the list,
+        added in a fixed order (as :func:`_density_threads`)."""
+        it = np.flatnonzero(going[:n_real])
+        n_it = it.shape[0]
+        width = n_it
+        cur = sel
+        masked = n_sel >= 0
+        count = n_sel if masked else i_arr.shape[0]
+        acc_t = np.zeros((threads, n_real, 2))
+        acc = np.zeros((n_real, 2))
+        inv_h = np.empty(n_real)
+        passes = 0
+        visited = 0
+        for _ in range(max_iter):
+            passes += 1
+            visited += count
+            for a_ in range(n_it):
+                a = it[a_]
+                inv_h[a] = 1.0 / h[a]
+                for t in range(threads):
+                    acc_t[t, a, 0] = 0.0
+                    acc_t[t, a, 1] = 0.0
+            for t in _nb.prange(threads):
+                _h_pass_range(count * t // threads, count * (t + 1) // threads, i_arr, j_arr, r_arr, cur, masked,
+                              parent, n_real, m, inv_h, going, nu, m4, b, n, coef, acc_t[t])
+            for a_ in range(n_it):
+                a = it[a_]
+                s0 = 0.0
+                s1 = 0.0
+                for t in range(threads):
+                    s0 += acc_t[t, a, 0]
+                    s1 += acc_t[t, a, 1]
+                acc[a, 0] = s0
+                acc[a, 1] = s1
+            n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
+                           round_off)
+            if n_it <= 0:
+                return passes, visited, n_it
+            if 2 * n_it <= width:
+                cur = _h_narrow(i_arr, j_arr, cur, masked, count, parent, going)
+                masked, count, width = True, cur.shape[0], n_it
+        return passes, visited, n_it
+
+
+def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, rho, drho, tol, round_off,
+              max_iter):
+    """The h iteration of the particles with ``going`` set, in place on the real-particle
+    arrays ``h``, ``lo``, ``hi``, ``going``, ``rho``, ``drho`` (:func:`reference.density.
+    compute_density`'s loop, compiled). Returns (passes, pairs visited, state): state 0 when
+    every one converged, -1 when a root lies past the search radius (search again), else
+    the count left unconverged after ``max_iter`` passes."""
+    b, n, coef = kernel_table(kernel)
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_real), m, h, target, lo, hi, safe, going,
+            rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
+            int(max_iter), _is_m4(kernel), b, n, coef)
+    T = _threads(pairs.visited)
+    passes, visited, state = _h_iterate(*args) if T == 1 else _h_iterate_threads(*args, T)
+    return int(passes), int(visited), int(state)
+
+
 def warm_up() -> float:
     """Compile (or load from numba's cache) every loop; the seconds it took."""
     if _nb is None:
@@ -1223,6 +1415,8 @@ def warm_up() -> float:
     ones = np.ones(8)
     parent = np.arange(8, dtype=np.int64)
     density_sums(k, pairs, ones, ones * 0.3)
+    h_iterate(k, pairs, parent, 8, ones / 8, ones * 0.3, ones * (k.eta / 8), np.zeros(8), np.full(8, np.inf),
+              ones * 0.3, np.ones(8, bool), np.zeros(8), np.zeros(8), 1e-10, 1e-15, 100)
     for visc in (None, Viscosity()):
         force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, visc)
     force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,

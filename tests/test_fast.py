@@ -319,3 +319,68 @@ def test_a_run_lets_go_of_the_search_buffers_it_kept():
     fast._RECYCLED.clear()
     sim.run(scene.t_end)
     assert sim.neighbour_builds >= 2 and not any(fast._RECYCLED._held.values())
+
+
+def _density_both(dom, x, m, h0, **kw):
+    from reference.density import compute_density
+    from reference.kernels import get_kernel
+
+    k = get_kernel(kw.pop("kernel", "cubic"), x.shape[1])
+    return [compute_density(k, dom, x, np.zeros_like(x), m, h0.copy(), backend=b, **kw) for b in ("numpy", "numba")]
+
+
+@pytest.mark.parametrize("dim, kernel", [(1, "cubic"), (2, "wendland4"), (3, "cubic")])
+def test_the_compiled_h_iteration_is_the_numpy_one(dim, kernel):
+    """The compiled h iteration (one call for every pass) against NumPy's loop, from a first
+    guess a third of the answer: the roots lie past the first search radius, so both search
+    again; the passes, h, rho and f agree, and so do the pairs each visited."""
+    from reference.domain import Domain
+
+    rng = np.random.default_rng(dim)
+    n = {1: 200, 2: 400, 3: 500}[dim]
+    x = rng.uniform(0, 1, (n, dim))
+    dom = Domain((0.0,) * dim, (1.0,) * dim, ("periodic",) * dim)
+    m = rng.uniform(0.5, 1.5, n) / n
+    h0 = np.full(n, 0.3 * (1.0 / n) ** (1.0 / dim))
+    ref, fst = _density_both(dom, x, m, h0, kernel=kernel, skin=0.1)
+    assert ref.iterations == fst.iterations and ref.iterations > 3
+    assert ref.pair_sums == fst.pair_sums
+    for name in ("h", "rho", "f"):
+        a, b = getattr(ref, name), getattr(fst, name)
+        assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12, name
+
+
+def test_the_compiled_h_iteration_of_a_subset_and_its_failures_are_numpy_s():
+    """Individual steps (only ``active`` solved, the rest's h read), a pass limit that leaves
+    particles unconverged (the same ids), and a particle that loses its neighbours (the same
+    DensityError)."""
+    from reference.density import DensityError
+    from reference.domain import Domain
+
+    rng = np.random.default_rng(7)
+    x = rng.uniform(0, 1, (300, 2))
+    dom = Domain((0.0, 0.0), (1.0, 1.0), ("periodic",) * 2)
+    m = np.full(300, 1 / 300)
+    first = _density_both(dom, x, m, np.full(300, 0.1))
+    active = rng.uniform(size=300) < 0.2
+    ref, fst = _density_both(dom, x, m, first[0].h * rng.uniform(0.9, 1.1, 300), active=active,
+                             cache=None, skin=0.2)
+    assert ref.iterations == fst.iterations
+    assert np.array_equal(ref.h[~active], fst.h[~active])
+    assert np.max(np.abs(ref.h[active] - fst.h[active]) / ref.h[active]) < 1e-12
+    assert np.max(np.abs(ref.rho[active] - fst.rho[active]) / ref.rho[active]) < 1e-12
+    ref, fst = _density_both(dom, x, m, np.full(300, 0.05), max_iter=2)
+    assert ref.unconverged.size > 0 and np.array_equal(ref.unconverged, fst.unconverged)
+    assert np.max(np.abs(ref.rho - fst.rho) / ref.rho) < 1e-12
+    lone = Domain((0.0,), (1.0,), ("open",))
+    xl = np.concatenate([np.linspace(0, 1, 50), [1e9]])[:, None]
+    errors = []
+    for backend in ("numpy", "numba"):
+        from reference.density import compute_density
+        from reference.kernels import get_kernel
+
+        with pytest.raises(DensityError) as exc:
+            compute_density(get_kernel("cubic", 1), lone, xl, np.zeros_like(xl), np.full(51, 0.02),
+                            np.full(51, 0.04), backend=backend)
+        errors.append(list(exc.value.particles))
+    assert errors == [[50], [50]]

@@ -73,13 +73,14 @@ def test_threaded_individual_steps_equal_serial_and_repeat_bit_for_bit():
 def test_a_lost_slice_is_caught(monkeypatch):
     """Negative control: a threaded density that drops the last thread's slice of pairs
     (a reduction bug) fails the comparison with the serial sums."""
-    real = fast._density_threads
+    def lossy(real):
+        def loop(i_arr, j_arr, r_arr, sel, n_sel, *rest):  # the last thread's slice short by 1% of the pairs
+            keep = i_arr.shape[0] - i_arr.shape[0] // 100
+            return real(i_arr[:keep], j_arr[:keep], r_arr[:keep], sel, n_sel, *rest)
+        return loop
 
-    def lossy(i_arr, j_arr, r_arr, sel, n_sel, *rest):  # the last thread's slice short by 1% of the pairs
-        keep = i_arr.shape[0] - i_arr.shape[0] // 100
-        return real(i_arr[:keep], j_arr[:keep], r_arr[:keep], sel, n_sel, *rest)
-
-    monkeypatch.setattr(fast, "_density_threads", lossy)
+    for name in ("_density_threads", "_h_iterate_threads"):  # the sums at a given h, and the h iteration's
+        monkeypatch.setattr(fast, name, lossy(getattr(fast, name)))
     scene = scenes.get_scene("sedov", n=10, dim=2)
     with pytest.raises(AssertionError):
         assert_same(_sim(scene, 1), _sim(scene, 2))
