@@ -312,11 +312,16 @@ def _gradient_sums(kernel, pairs, ext, m, h):
     return grad
 
 
-def signed_density_ratio(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h, sign):
+def signed_density_ratio(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h, sign, backend="numpy"):
     """Cullen & Dehnen (2010) eq. 17: ``R_i = (1/rho_i) sum_j sign(div v_j) m_j W_ij(h_i)``,
     self term included; ``sign`` is per real particle."""
     n = ext.n_real
     p = ext.parent
+    if backend == "numba":  # the same sums, compiled (reference.fast); sigma/h^nu once per particle
+        from . import fast
+
+        shape = fast.signed_sums(kernel, pairs, p, ext.x.shape[0], sign * m, h)
+        return kernel.sigma / h**kernel.dim * (shape[:n] + sign * m * kernel.w0) / rho
     pairs = pairs.compact()
     out = np.zeros(ext.x.shape[0])
     for s in chunks(len(pairs)):

@@ -484,6 +484,44 @@ if _nb is not None:
                              parent, m, h, sigma, nu, m4, b, n, coef, grad_t[t])
         return _add_rows(grad_t)
 
+    @_jit
+    def _signed_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, m4, b, n, coef, out):
+        """``out[a] += sign_b m_b w(r/h_a)`` (``sm``: ``sign m`` per real particle): the pair
+        parts of Cullen & Dehnen's R (:func:`reference.density.signed_density_ratio`)."""
+        for kk in range(k0, k1):
+            k = sel[kk] if masked else kk
+            i = i_arr[k]
+            j = j_arr[k]
+            pi = parent[i]
+            pj = parent[j]
+            r = r_arr[k]
+            qi = r / h[pi]
+            qj = r / h[pj]
+            if qi < 1.0:
+                wi, _ = _m4(qi) if m4 else _w_dw(qi, b, n, coef)
+                out[i] += sm[pj] * wi
+            if qj < 1.0:
+                wj, _ = _m4(qj) if m4 else _w_dw(qj, b, n, coef)
+                out[j] += sm[pi] * wj
+
+    @_jit
+    def _signed(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, m4, b, n, coef):
+        out = np.zeros(n_ext)
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        _signed_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, m4, b, n, coef, out)
+        return out
+
+    @_pjit
+    def _signed_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, m4, b, n, coef, threads):
+        out_t = np.zeros((threads, n_ext))
+        masked = n_sel >= 0
+        K = n_sel if masked else i_arr.shape[0]
+        for t in _nb.prange(threads):
+            _signed_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, sm, h,
+                          m4, b, n, coef, out_t[t])
+        return _add_rows(out_t)
+
 
 if _nb is not None:
     @_jit
@@ -1400,6 +1438,16 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
     return int(passes), int(visited), int(state)
 
 
+def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
+    """``sum_b sign_b m_b w(r_ab/h_a)`` per extended particle (the shape only: the caller
+    multiplies by ``sigma/h_a^nu``), as :func:`reference.density.signed_density_ratio` sums."""
+    b, n, coef = kernel_table(kernel)
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_ext), np.ascontiguousarray(sign_m, float),
+            np.ascontiguousarray(h, float), _is_m4(kernel), b, n, coef)
+    T = _threads(pairs.visited)
+    return _signed(*args) if T == 1 else _signed_threads(*args, T)
+
+
 def warm_up() -> float:
     """Compile (or load from numba's cache) every loop; the seconds it took."""
     if _nb is None:
@@ -1422,6 +1470,7 @@ def warm_up() -> float:
     force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,
                conduction=1.0, u=ones, P=ones)
     gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
+    signed_sums(k, pairs, parent, 8, ones, ones * 0.3)
     pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64), ones * 0.3)
     separations(x, pairs.i, pairs.j, np.zeros(1), pairs.x_ij, pairs.r_ij, sel=touching(pairs, np.ones(8, bool)))
     return time.perf_counter() - t0

@@ -324,7 +324,8 @@ class Simulation:
             grads = velocity_gradients(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, backend=self.backend)
             self.div_v, self.curl_v, self.shear2_v = (self._merge(old, new, rows) for old, new in
                                                       zip((self.div_v, self.curl_v, self.shear2_v), grads))
-            R = (signed_density_ratio(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, np.sign(self.div_v))
+            R = (signed_density_ratio(self.kernel, cache.pairs, cache.ext, s.m, s.rho, s.h, np.sign(self.div_v),
+                                      backend=self.backend)
                  if visc.switch == "cullen_dehnen" else None)
             self.R_cd = self._merge(self.R_cd, R, rows)
             if visc.switch == "balsara":

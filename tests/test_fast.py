@@ -59,6 +59,10 @@ def assert_same(ref, fst, tol=1e-12):
         sc = np.max(np.abs(ref.div_v)) + np.max(ref.state.c / ref.state.h)
         assert np.max(np.abs(ref.div_v - fst.div_v)) < tol * sc
         assert np.max(np.abs(ref.curl_v - fst.curl_v)) < tol * sc
+    # Cullen & Dehnen's signed density ratio, in [-1, 1]: where both backends' div v have the
+    # same signs (a flow at rest, or a vortex, has div v at round-off, of either sign)
+    if getattr(ref, "R_cd", None) is not None and np.array_equal(np.sign(ref.div_v), np.sign(fst.div_v)):
+        assert np.max(np.abs(ref.R_cd - fst.R_cd)) < tol, "R_cd"
 
 
 @pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-{c[1].get('dim', 1)}d-{c[2]}-{c[3]}" for c in CASES])
@@ -384,3 +388,22 @@ def test_the_compiled_h_iteration_of_a_subset_and_its_failures_are_numpy_s():
                             np.full(51, 0.04), backend=backend)
         errors.append(list(exc.value.particles))
     assert errors == [[50], [50]]
+
+
+@pytest.mark.parametrize("dim, kernel", [(1, "cubic"), (2, "quintic"), (3, "wendland2")])
+def test_the_compiled_signed_density_ratio_is_the_numpy_one(dim, kernel):
+    """Cullen & Dehnen's R from the same signs (random, both kinds and zeros), every boundary
+    kind's ghosts included: the compiled sums against NumPy's, and a sign ignored is caught."""
+    from reference.density import signed_density_ratio
+
+    scene = scenes.get_scene("sod", n=60, dim=dim, layout="walls", width=0.5) if dim > 1 else \
+        scenes.get_scene("sod", n=80, layout="walls")
+    sim = runner.make_simulation(scene, runner.make_config(scene, backend="numpy", kernel=kernel))
+    c, s = sim.neighbour_cache(), sim.state
+    assert c.ext.n_ghost > 0
+    sign = np.random.default_rng(dim).choice([-1.0, 0.0, 1.0], s.n)
+    args = (sim.kernel, c.pairs, c.ext, s.m, s.rho, s.h)
+    ref = signed_density_ratio(*args, sign)
+    fst = signed_density_ratio(*args, sign, backend="numba")
+    assert np.ptp(ref) > 0.5 and np.max(np.abs(ref - fst)) < 1e-12
+    assert np.max(np.abs(ref - signed_density_ratio(*args, np.abs(sign), backend="numba"))) > 0.1
