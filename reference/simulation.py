@@ -290,25 +290,28 @@ class Simulation:
                 getattr(s, name)[rows] = value[rows]
             self.drho_dh[rows] = res.drho_dh[rows]
 
-    def _eos(self, s: State, rows=None):
+    def _eos(self, s: State, rows=None, rho_powers=None):
         """``u`` (or ``A``), ``P`` and ``c`` from ``rho`` and ``A`` (or ``u``): of every
         particle, or in place of ``rows`` only (indices or a mask: individual steps, whose
-        kicks change the active particles' ``A`` alone)."""
+        kicks change the active particles' ``A`` alone). Returns the powers of ``rho`` it
+        used (:func:`.eos.powers`): ``rho_powers``, when given, are those of these ``rho``."""
         at = slice(None) if rows is None else rows
         rho = s.rho[at]
+        pw = eos.powers(rho, self.gamma) if rho_powers is None else rho_powers
         if self.config.formulation == "entropy":
             A = s.A[at]
-            derived = {"u": eos.energy_from_entropy(A, rho, self.gamma)}
+            derived = {"u": eos.energy_from_entropy(A, rho, self.gamma, pw)}
         else:
-            A = eos.entropy_from_energy(s.u[at], rho, self.gamma)
+            A = eos.entropy_from_energy(s.u[at], rho, self.gamma, pw)
             derived = {"A": A}
-        P = eos.pressure_from_entropy(A, rho, self.gamma)
+        P = eos.pressure_from_entropy(A, rho, self.gamma, pw)
         derived.update(P=P, c=eos.sound_speed(P, rho, self.gamma))
         for name, value in derived.items():
             if rows is None:
                 setattr(s, name, value)
             else:
                 getattr(s, name)[rows] = value
+        return pw
 
     def _derivatives(self, s: State, active=None, rows=None):
         """The derivatives of every particle, or (``active``, bool (N,), and its indices
@@ -445,13 +448,15 @@ class Simulation:
             s.u = Q_half + half * d.du_dt
         else:
             s.A = Q_half + half * d.dA_dt
-        new = self.evaluate(s)
+        self._density(s)  # (evaluate, keeping the powers of the new rho for the EOS after the kick)
+        rho_powers = self._eos(s)
+        new = self._derivatives(s)
         s.v = v_half + half * new.a
         if energy_form:
             s.u = Q_half + half * new.du_dt
         else:
             s.A = Q_half + half * new.dA_dt
-        self._eos(s)
+        self._eos(s, rho_powers=rho_powers)
         visc = self.viscosity
         if visc is not None and visc.time_dependent:
             s.alpha = visc.evolve_alpha(s.alpha, dt, self.div_v, self.curl_v, s.c, s.h, new.v_sig,

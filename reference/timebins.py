@@ -228,14 +228,14 @@ class Timeline:
         # the active particles: density (which reads no thermodynamics), forces, the step's
         # last half-kick; the EOS of everybody once their density is known
         sim._density(s, act, rows)
-        sim._eos(s)
+        rho_powers = sim._eos(s)
         new = sim._derivatives(s, act, rows)
         L = (self.t1[rows] - self.t0[rows]) * self.unit
         s.v[rows] = self.v_half[rows] + 0.5 * L[:, None] * new.a[rows]
         Q = self._Q(s).copy()
         Q[rows] = self.Q_half[rows] + 0.5 * L * self._dQ(new)[rows]
         self._set_Q(s, Q)
-        sim._eos(s, rows)  # only their A (or u) changed
+        sim._eos(s, rows, rho_powers=tuple(p[rows] for p in rho_powers))  # only their A (or u) changed
         visc = sim.viscosity
         if visc is not None and visc.time_dependent:
             def now(a):

@@ -20,6 +20,9 @@ def test_every_conversion_against_the_ideal_gas(gamma):
     assert eos.energy_from_entropy(A, RHO, gamma) == pytest.approx(u, rel=1e-14)
     assert eos.entropy_from_energy(u, RHO, gamma) == pytest.approx(A, rel=1e-14)
     assert eos.sound_speed(P, RHO, gamma) == pytest.approx(np.sqrt(gamma * P / RHO), rel=1e-14)
+    pw = eos.powers(RHO, gamma)  # passed back by a second evaluation at the same density: the same bits
+    for convert, q in ((eos.pressure_from_entropy, A), (eos.energy_from_entropy, A), (eos.entropy_from_energy, u)):
+        assert np.array_equal(convert(q, RHO, gamma, pw), convert(q, RHO, gamma))
 
 
 @pytest.mark.parametrize("formulation", ["entropy", "energy"])
