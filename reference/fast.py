@@ -175,9 +175,24 @@ def _threads(pairs_count: int) -> int:
     return T if T > 1 and pairs_count >= 8 * THREADED_MIN_PARTICLES else 1
 
 
-def _is_m4(kernel) -> bool:
-    """The kernel is M4 exactly as ``_m4`` writes it out."""
-    return tuple((b, n, tuple(p)) for b, n, p in kernel.pieces) == ((1.0, 3, (1.0,)), (0.5, 3, (-4.0,)))
+# The kernels written out in the loops (:func:`_shape`), by their pieces exactly as
+# reference.kernels tabulates them: M4, M6, and Wendland's C2, C4, C6 in their 1-D and
+# 2-/3-D forms. A kernel not here runs from its table (:func:`_w_dw`).
+_SHAPES = {
+    ((1.0, 3, (1.0,)), (0.5, 3, (-4.0,))): 1,
+    ((1.0, 5, (1.0,)), (2.0 / 3.0, 5, (-6.0,)), (1.0 / 3.0, 5, (15.0,))): 2,
+    ((1.0, 3, (1.0, 3.0)),): 3,
+    ((1.0, 4, (1.0, 4.0)),): 4,
+    ((1.0, 5, (1.0, 5.0, 8.0)),): 5,
+    ((1.0, 6, (1.0, 6.0, 35.0 / 3.0)),): 6,
+    ((1.0, 7, (1.0, 7.0, 19.0, 21.0)),): 7,
+    ((1.0, 8, (1.0, 8.0, 25.0, 32.0)),): 8,
+}
+
+
+def _kind(kernel) -> int:
+    """The loops' written-out shape of ``kernel`` (:data:`_SHAPES`), or 0: its table."""
+    return _SHAPES.get(tuple((b, n, tuple(p)) for b, n, p in kernel.pieces), 0)
 
 
 def kernel_table(kernel):
@@ -234,6 +249,36 @@ if _nb is not None:
         dw = -3.0 * s1 * s1 + 12.0 * s2 * s2
         return w, dw
 
+    @_nb.njit(inline="always")
+    def _shape(q, kind):
+        """``w(q)`` and ``dw/dq`` of the kernel ``kind`` (:data:`_SHAPES`, 1-8) written out:
+        constants the compiler folds, where the table's loops over pieces, powers and
+        coefficients have lengths it cannot see (the Wendland C6 sums ran ~4x slower)."""
+        if kind == 1:
+            return _m4(q)
+        if kind == 2:  # M6: (1-q)^5 - 6 (2/3-q)^5 + 15 (1/3-q)^5, each piece from 0 at its end
+            s1 = max(1.0 - q, 0.0)
+            s2 = max(2.0 / 3.0 - q, 0.0)
+            s3 = max(1.0 / 3.0 - q, 0.0)
+            p1, p2, p3 = (s1 * s1) * (s1 * s1), (s2 * s2) * (s2 * s2), (s3 * s3) * (s3 * s3)
+            return p1 * s1 - 6.0 * (p2 * s2) + 15.0 * (p3 * s3), -5.0 * p1 + 30.0 * p2 - 75.0 * p3
+        s = max(1.0 - q, 0.0)  # Wendland: (1-q)^n P(q); dw = (1-q)^(n-1) ((1-q) P' - n P)
+        s2 = s * s
+        if kind == 3:  # C2, 1-D
+            P, dP, nk, sn1 = 1.0 + 3.0 * q, 3.0, 3.0, s2
+        elif kind == 4:  # C2, 2-/3-D
+            P, dP, nk, sn1 = 1.0 + 4.0 * q, 4.0, 4.0, s2 * s
+        elif kind == 5:  # C4, 1-D
+            P, dP, nk, sn1 = 1.0 + q * (5.0 + 8.0 * q), 5.0 + 16.0 * q, 5.0, s2 * s2
+        elif kind == 6:  # C4, 2-/3-D
+            P, dP, nk, sn1 = 1.0 + q * (6.0 + (35.0 / 3.0) * q), 6.0 + (70.0 / 3.0) * q, 6.0, s2 * s2 * s
+        elif kind == 7:  # C6, 1-D
+            P, dP, nk, sn1 = 1.0 + q * (7.0 + q * (19.0 + 21.0 * q)), 7.0 + q * (38.0 + 63.0 * q), 7.0, s2 * s2 * s2
+        else:  # C6, 2-/3-D
+            P, dP, nk, sn1 = (1.0 + q * (8.0 + q * (25.0 + 32.0 * q)), 8.0 + q * (50.0 + 96.0 * q), 8.0,
+                              s2 * s2 * s2 * s)
+        return sn1 * s * P, sn1 * (s * dP - nk * P)
+
     # Each pair sum is a loop body over a range of the pair list (``_*_range``, writing
     # into the arrays it is given) and two drivers: the serial one runs the whole range
     # into one set of sums; the threaded one (``threads`` > 1) gives each of ``threads``
@@ -244,7 +289,7 @@ if _nb is not None:
     # references to them at every pair, and the loops ran up to 4x slower (2026-12-20).
 
     @_jit
-    def _density_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, part, nu, gather, m4, b, n, coef, acc):
+    def _density_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, part, nu, gather, shape, b, n, coef, acc):
         """``part[p]``: ``m``, ``1/h``, ``sigma/h^nu`` of particle ``p``, and ``acc[p]`` its
         ``rho`` and ``-d rho/d h``, side by side: a pair's other particle is anywhere in
         memory, and one cache line then holds all it reads (20% faster than five arrays)."""
@@ -259,8 +304,8 @@ if _nb is not None:
             qj = r * inv_hj
             if qi >= 1.0 and qj >= 1.0:
                 continue  # a skin pair: outside both supports
-            wi, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
-            wj, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
+            wi, dwi = _shape(qi, shape) if shape else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            wj, dwj = _shape(qj, shape) if shape else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             mi, mj, norm_i, norm_j = part[i, 0], part[j, 0], part[i, 2], part[j, 2]
             if gather:
                 acc[i, 0] += mj * norm_i * wi
@@ -281,23 +326,23 @@ if _nb is not None:
         return part
 
     @_jit
-    def _density(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef):
+    def _density(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, shape, b, n, coef):
         masked = n_sel >= 0
         acc = np.zeros((m.shape[0], 2))
         K = n_sel if masked else i_arr.shape[0]
-        _density_range(0, K, i_arr, j_arr, r_arr, sel, masked, _density_part(m, h, sigma, nu), nu, gather, m4, b, n,
+        _density_range(0, K, i_arr, j_arr, r_arr, sel, masked, _density_part(m, h, sigma, nu), nu, gather, shape, b, n,
                        coef, acc)
         return acc[:, 0].copy(), acc[:, 1].copy()
 
     @_pjit
-    def _density_threads(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, m4, b, n, coef, threads):
+    def _density_threads(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, shape, b, n, coef, threads):
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         acc_t = np.zeros((threads, m.shape[0], 2))
         part = _density_part(m, h, sigma, nu)
         for t in _nb.prange(threads):
             _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, part, nu,
-                           gather, m4, b, n, coef, acc_t[t])
+                           gather, shape, b, n, coef, acc_t[t])
         acc = _add_rows(acc_t)
         return acc[:, 0].copy(), acc[:, 1].copy()
 
@@ -316,7 +361,7 @@ if _nb is not None:
 
     @_jit
     def _forces_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const, use_alpha,
-                      use_bals, h, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef, acc):
+                      use_bals, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc):
         """``part[p]``: ``1/h``, ``dnorm``, ``f P/rho^2``, ``m``, ``c``, ``rho``, ``alpha`` and
         the Balsara factor of particle ``p`` side by side, and ``acc[i]`` its ``a`` (``dim``),
         ``du``, ``du`` of viscosity and ``v_sig`` (as :func:`_density_range`: one cache line
@@ -338,8 +383,8 @@ if _nb is not None:
             qj = r * part[pj, 0]
             if qi >= 1.0 and qj >= 1.0:
                 continue  # a skin pair: no force, and it does not count for the signal speed
-            _, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
-            _, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
+            _, dwi = _shape(qi, shape) if shape else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            _, dwj = _shape(qj, shape) if shape else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             dWi = dwi * part[pi, 1]
             dWj = dwj * part[pj, 1]
             Ti = part[pi, 2] * dWi
@@ -404,20 +449,20 @@ if _nb is not None:
 
     @_jit
     def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
-                balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef):
+                balsara, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef):
         n_ext, dim = v_ext.shape
         acc = np.zeros((n_ext, dim + 3))
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
         _forces_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
-                      alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta, eps, viscous, alpha_u, u, P, m4,
+                      alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape,
                       b, n, coef, acc)
         return _forces_out(acc, dim)
 
     @_pjit
     def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha,
-                        alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, m4, b, n, coef, threads):
+                        alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, threads):
         n_ext, dim = v_ext.shape
         acc_t = np.zeros((threads, n_ext, dim + 3))
         masked = n_sel >= 0
@@ -426,7 +471,7 @@ if _nb is not None:
         for t in _nb.prange(threads):
             _forces_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
                           parent, part, alpha_const, alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta,
-                          eps, viscous, alpha_u, u, P, m4, b, n, coef, acc_t[t])
+                          eps, viscous, alpha_u, u, P, shape, b, n, coef, acc_t[t])
         acc = _add_rows(acc_t)  # (the signal speeds' column: the largest, not the sum)
         for p in _nb.prange(n_ext):
             s = 0.0
@@ -436,7 +481,7 @@ if _nb is not None:
         return _forces_out(acc, dim)
 
     @_jit
-    def _gradients_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n,
+    def _gradients_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, m, h, sigma, nu, shape, b, n,
                          coef, grad):
         dim = v_ext.shape[1]
         for kk in range(k0, k1):
@@ -451,8 +496,8 @@ if _nb is not None:
             qj = r / h[pj]
             if qi >= 1.0 and qj >= 1.0:
                 continue
-            _, dwi = _m4(qi) if m4 else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
-            _, dwj = _m4(qj) if m4 else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
+            _, dwi = _shape(qi, shape) if shape else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
+            _, dwj = _shape(qj, shape) if shape else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             wi = m[pj] * sigma / h[pi] ** (nu + 1) * dwi
             wj = m[pi] * sigma / h[pj] ** (nu + 1) * dwj
             for a_ in range(dim):
@@ -463,17 +508,17 @@ if _nb is not None:
                     grad[j, a_ * dim + b_] += o * wj
 
     @_jit
-    def _gradients(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef):
+    def _gradients(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, shape, b, n, coef):
         n_ext, dim = v_ext.shape
         grad = np.zeros((n_ext, dim * dim))
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         _gradients_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent,
-                         m, h, sigma, nu, m4, b, n, coef, grad)
+                         m, h, sigma, nu, shape, b, n, coef, grad)
         return grad
 
     @_pjit
-    def _gradients_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, m4, b, n, coef,
+    def _gradients_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, shape, b, n, coef,
                            threads):
         n_ext, dim = v_ext.shape
         grad_t = np.zeros((threads, n_ext, dim * dim))
@@ -481,11 +526,11 @@ if _nb is not None:
         K = n_sel if masked else i_arr.shape[0]
         for t in _nb.prange(threads):
             _gradients_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
-                             parent, m, h, sigma, nu, m4, b, n, coef, grad_t[t])
+                             parent, m, h, sigma, nu, shape, b, n, coef, grad_t[t])
         return _add_rows(grad_t)
 
     @_jit
-    def _signed_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, m4, b, n, coef, out):
+    def _signed_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, shape, b, n, coef, out):
         """``out[a] += sign_b m_b w(r/h_a)`` (``sm``: ``sign m`` per real particle): the pair
         parts of Cullen & Dehnen's R (:func:`reference.density.signed_density_ratio`)."""
         for kk in range(k0, k1):
@@ -498,28 +543,28 @@ if _nb is not None:
             qi = r / h[pi]
             qj = r / h[pj]
             if qi < 1.0:
-                wi, _ = _m4(qi) if m4 else _w_dw(qi, b, n, coef)
+                wi, _ = _shape(qi, shape) if shape else _w_dw(qi, b, n, coef)
                 out[i] += sm[pj] * wi
             if qj < 1.0:
-                wj, _ = _m4(qj) if m4 else _w_dw(qj, b, n, coef)
+                wj, _ = _shape(qj, shape) if shape else _w_dw(qj, b, n, coef)
                 out[j] += sm[pi] * wj
 
     @_jit
-    def _signed(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, m4, b, n, coef):
+    def _signed(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, shape, b, n, coef):
         out = np.zeros(n_ext)
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _signed_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, m4, b, n, coef, out)
+        _signed_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, shape, b, n, coef, out)
         return out
 
     @_pjit
-    def _signed_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, m4, b, n, coef, threads):
+    def _signed_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, shape, b, n, coef, threads):
         out_t = np.zeros((threads, n_ext))
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         for t in _nb.prange(threads):
             _signed_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, sm, h,
-                          m4, b, n, coef, out_t[t])
+                          shape, b, n, coef, out_t[t])
         return _add_rows(out_t)
 
 
@@ -1213,7 +1258,7 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     b, n, coef = kernel_table(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
             np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
-            _is_m4(kernel), b, n, coef)
+            _kind(kernel), b, n, coef)
     T = _threads(pairs.visited)
     return _density(*args) if T == 1 else _density_threads(*args, T)
 
@@ -1233,7 +1278,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
             viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
             float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
             empty if not conduction else np.ascontiguousarray(P, float),
-            _is_m4(kernel), b, n, coef)
+            _kind(kernel), b, n, coef)
     T = _threads(pairs.visited)
     return _forces(*args) if T == 1 else _forces_threads(*args, T)
 
@@ -1241,7 +1286,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef = kernel_table(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
-            m, h, float(kernel.sigma), int(kernel.dim), _is_m4(kernel), b, n, coef)
+            m, h, float(kernel.sigma), int(kernel.dim), _kind(kernel), b, n, coef)
     T = _threads(pairs.visited)
     return _gradients(*args) if T == 1 else _gradients_threads(*args, T)
 
@@ -1256,7 +1301,7 @@ if _nb is not None:
     _hjit = _nb.njit(cache=True, fastmath=False, nogil=True, error_model="numpy")  # F/dF may be 0/0
 
     @_hjit
-    def _h_pass_range(k0, k1, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, m4, b, n,
+    def _h_pass_range(k0, k1, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape, b, n,
                       coef, acc):
         """One pass's pair parts, ``acc[a] += (m_b w, m_b (nu w + q dw))`` for the ends ``a``
         still iterating (``going``), over ``cur[k0:k1]`` (or pairs ``k0:k1``)."""
@@ -1268,14 +1313,14 @@ if _nb is not None:
             if i < n_real and going[i]:
                 q = r * inv_h[i]
                 if q < 1.0:
-                    w, dw = _m4(q) if m4 else _w_dw(q, b, n, coef)
+                    w, dw = _shape(q, shape) if shape else _w_dw(q, b, n, coef)
                     mb = m[parent[j]]
                     acc[i, 0] += mb * w
                     acc[i, 1] += mb * (nu * w + q * dw)
             if j < n_real and going[j]:
                 q = r * inv_h[j]
                 if q < 1.0:
-                    w, dw = _m4(q) if m4 else _w_dw(q, b, n, coef)
+                    w, dw = _shape(q, shape) if shape else _w_dw(q, b, n, coef)
                     ma = m[parent[i]]
                     acc[j, 0] += ma * w
                     acc[j, 1] += ma * (nu * w + q * dw)
@@ -1344,7 +1389,7 @@ if _nb is not None:
 
     @_hjit
     def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                   drho, sigma, nu, w0, tol, round_off, max_iter, m4, b, n, coef):
+                   drho, sigma, nu, w0, tol, round_off, max_iter, shape, b, n, coef):
         """Up to ``max_iter`` passes; returns (passes, pairs visited, still iterating or -1)."""
         it = np.flatnonzero(going[:n_real])
         n_it = it.shape[0]
@@ -1364,7 +1409,7 @@ if _nb is not None:
                 acc[a, 0] = 0.0
                 acc[a, 1] = 0.0
                 inv_h[a] = 1.0 / h[a]
-            _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, m4, b,
+            _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape, b,
                           n, coef, acc)
             n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
                            round_off)
@@ -1377,7 +1422,7 @@ if _nb is not None:
 
     @_pjit
     def _h_iterate_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                           drho, sigma, nu, w0, tol, round_off, max_iter, m4, b, n, coef, threads):
+                           drho, sigma, nu, w0, tol, round_off, max_iter, shape, b, n, coef, threads):
         """:func:`_h_iterate` with each pass's pair sums in ``threads`` slices of the list,
         added in a fixed order (as :func:`_density_threads`)."""
         it = np.flatnonzero(going[:n_real])
@@ -1402,7 +1447,7 @@ if _nb is not None:
                     acc_t[t, a, 1] = 0.0
             for t in _nb.prange(threads):
                 _h_pass_range(count * t // threads, count * (t + 1) // threads, i_arr, j_arr, r_arr, cur, masked,
-                              parent, n_real, m, inv_h, going, nu, m4, b, n, coef, acc_t[t])
+                              parent, n_real, m, inv_h, going, nu, shape, b, n, coef, acc_t[t])
             for a_ in range(n_it):
                 a = it[a_]
                 s0 = 0.0
@@ -1432,7 +1477,7 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
     b, n, coef = kernel_table(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_real), m, h, target, lo, hi, safe, going,
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
-            int(max_iter), _is_m4(kernel), b, n, coef)
+            int(max_iter), _kind(kernel), b, n, coef)
     T = _threads(pairs.visited)
     passes, visited, state = _h_iterate(*args) if T == 1 else _h_iterate_threads(*args, T)
     return int(passes), int(visited), int(state)
@@ -1443,7 +1488,7 @@ def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
     multiplies by ``sigma/h_a^nu``), as :func:`reference.density.signed_density_ratio` sums."""
     b, n, coef = kernel_table(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_ext), np.ascontiguousarray(sign_m, float),
-            np.ascontiguousarray(h, float), _is_m4(kernel), b, n, coef)
+            np.ascontiguousarray(h, float), _kind(kernel), b, n, coef)
     T = _threads(pairs.visited)
     return _signed(*args) if T == 1 else _signed_threads(*args, T)
 

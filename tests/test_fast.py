@@ -112,8 +112,11 @@ def test_numba_matches_numpy_on_a_moving_state(switch, form):
 
 
 def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
-    """Negative control: a 1e-9 error in one kernel coefficient of the compiled path is caught."""
+    """The loops' table of a kernel's pieces (for a kernel not written out) equals NumPy's;
+    negative control: a 1e-9 error in one of its coefficients is caught."""
     real = fast.kernel_table
+    monkeypatch.setattr(fast, "_kind", lambda kernel: 0)
+    assert_same(*_pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97", kernel="wendland2"))
 
     def perturbed(kernel):
         b, n, coef = real(kernel)
@@ -122,7 +125,6 @@ def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
         return b, n, coef
 
     monkeypatch.setattr(fast, "kernel_table", perturbed)
-    # a table-driven kernel (M4 is written out in the loops; the comparisons above check it)
     ref, fst = _pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97", kernel="wendland2")
     with pytest.raises(AssertionError):
         assert_same(ref, fst)
@@ -407,3 +409,35 @@ def test_the_compiled_signed_density_ratio_is_the_numpy_one(dim, kernel):
     fst = signed_density_ratio(*args, sign, backend="numba")
     assert np.ptp(ref) > 0.5 and np.max(np.abs(ref - fst)) < 1e-12
     assert np.max(np.abs(ref - signed_density_ratio(*args, np.abs(sign), backend="numba"))) > 0.1
+
+
+def test_every_kernel_written_out_in_the_loops_is_the_kernel_s_table():
+    """The compiled loops' written-out shapes (M4, M6, Wendland C2/C4/C6 in their 1-D and
+    2-/3-D forms) against ``Kernel.w_and_dw`` across the support and past it; each kernel
+    and dimension has its own form, and a form taken for another kernel's is caught."""
+    import numba
+
+    from reference.kernels import KERNELS, get_kernel
+
+    @numba.njit
+    def shapes(q, kind):
+        w, dw = np.empty(q.size), np.empty(q.size)
+        for k in range(q.size):
+            w[k], dw[k] = fast._shape(q[k], kind)
+        return w, dw
+
+    q = np.linspace(0.0, 1.25, 20001)
+    kinds = set()
+    for name in KERNELS:
+        for dim in (1, 2, 3):
+            k = get_kernel(name, dim)
+            kind = fast._kind(k)
+            assert kind > 0, (name, dim)
+            kinds.add(kind)
+            w, dw = k.w_and_dw(q)
+            cw, cdw = shapes(q, kind)
+            assert np.max(np.abs(cw - w)) < 1e-14 and np.max(np.abs(cdw - dw)) < 1e-13, (name, dim)
+            assert np.all(cw[q >= 1.0] == 0.0) and np.all(cdw[q >= 1.0] == 0.0)
+    assert kinds == set(range(1, 9))
+    w, _ = get_kernel("wendland6", 3).w_and_dw(q)
+    assert np.max(np.abs(shapes(q, fast._kind(get_kernel("wendland6", 1)))[0] - w)) > 1e-3
