@@ -195,6 +195,18 @@ def _kind(kernel) -> int:
     return _SHAPES.get(tuple((b, n, tuple(p)) for b, n, p in kernel.pieces), 0)
 
 
+_TABLES: dict = {}  # id(kernel) -> (kernel, its table and written-out shape): each loop call reads them
+
+
+def _kernel_args(kernel):
+    """``(b, n, coef, shape)`` of :func:`kernel_table` and :func:`_kind` for ``kernel``, made
+    once per kernel object (it is kept alive here, so its id is not reused)."""
+    held = _TABLES.get(id(kernel))
+    if held is None or held[0] is not kernel:
+        held = _TABLES[id(kernel)] = (kernel, (*kernel_table(kernel), _kind(kernel)))
+    return held[1]
+
+
 def kernel_table(kernel):
     """A kernel's truncated-power pieces as arrays for the compiled loops:
     ``b`` (k,), ``n`` (k,), ``coef`` (k, d) low-to-high polynomial coefficients (zero-padded)."""
@@ -1255,10 +1267,10 @@ def pair_min(pairs, parent, values, src, out, h, out_all=None):
 def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     """Pair parts of ``rho`` and ``-d rho/d h`` (self terms added by the caller), as
     :func:`reference.density.density_sums`."""
-    b, n, coef = kernel_table(kernel)
+    b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
             np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
-            _kind(kernel), b, n, coef)
+            shape, b, n, coef)
     T = _threads(pairs.visited)
     return _density(*args) if T == 1 else _density_threads(*args, T)
 
@@ -1266,7 +1278,7 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
 def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
                viscosity, conduction=0.0, u=None, P=None):
     """Pair sums of :func:`reference.forces.compute_derivatives` (per extended particle)."""
-    b, n, coef = kernel_table(kernel)
+    b, n, coef, shape = _kernel_args(kernel)
     empty = np.empty(0)
     viscous = viscosity is not None
     form = 0 if (not viscous or viscosity.form == "monaghan97") else 1
@@ -1278,15 +1290,15 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
             viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
             float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
             empty if not conduction else np.ascontiguousarray(P, float),
-            _kind(kernel), b, n, coef)
+            shape, b, n, coef)
     T = _threads(pairs.visited)
     return _forces(*args) if T == 1 else _forces_threads(*args, T)
 
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
-    b, n, coef = kernel_table(kernel)
+    b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
-            m, h, float(kernel.sigma), int(kernel.dim), _kind(kernel), b, n, coef)
+            m, h, float(kernel.sigma), int(kernel.dim), shape, b, n, coef)
     T = _threads(pairs.visited)
     return _gradients(*args) if T == 1 else _gradients_threads(*args, T)
 
@@ -1474,10 +1486,10 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
     compute_density`'s loop, compiled). Returns (passes, pairs visited, state): state 0 when
     every one converged, -1 when a root lies past the search radius (search again), else
     the count left unconverged after ``max_iter`` passes."""
-    b, n, coef = kernel_table(kernel)
+    b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_real), m, h, target, lo, hi, safe, going,
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
-            int(max_iter), _kind(kernel), b, n, coef)
+            int(max_iter), shape, b, n, coef)
     T = _threads(pairs.visited)
     passes, visited, state = _h_iterate(*args) if T == 1 else _h_iterate_threads(*args, T)
     return int(passes), int(visited), int(state)
@@ -1486,9 +1498,9 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
 def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
     """``sum_b sign_b m_b w(r_ab/h_a)`` per extended particle (the shape only: the caller
     multiplies by ``sigma/h_a^nu``), as :func:`reference.density.signed_density_ratio` sums."""
-    b, n, coef = kernel_table(kernel)
+    b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_ext), np.ascontiguousarray(sign_m, float),
-            np.ascontiguousarray(h, float), _kind(kernel), b, n, coef)
+            np.ascontiguousarray(h, float), shape, b, n, coef)
     T = _threads(pairs.visited)
     return _signed(*args) if T == 1 else _signed_threads(*args, T)
 

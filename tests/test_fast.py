@@ -116,6 +116,7 @@ def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
     negative control: a 1e-9 error in one of its coefficients is caught."""
     real = fast.kernel_table
     monkeypatch.setattr(fast, "_kind", lambda kernel: 0)
+    monkeypatch.setattr(fast, "_TABLES", {})  # the loops' arguments per kernel, made anew
     assert_same(*_pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97", kernel="wendland2"))
 
     def perturbed(kernel):
@@ -125,6 +126,7 @@ def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
         return b, n, coef
 
     monkeypatch.setattr(fast, "kernel_table", perturbed)
+    monkeypatch.setattr(fast, "_TABLES", {})
     ref, fst = _pair("sedov", dict(n=10, dim=2), "balsara", "monaghan97", kernel="wendland2")
     with pytest.raises(AssertionError):
         assert_same(ref, fst)
