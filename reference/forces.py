@@ -58,7 +58,7 @@ FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch
 def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, c, gamma,
                         viscosity: Viscosity | None, alpha=None, balsara=None,
                         grad_h: bool = True, antisymmetric: bool = True, fault: str | None = None,
-                        backend: str = "numpy", conduction: float = 0.0, u=None) -> Derivatives:
+                        backend: str = "numpy", conduction: float = 0.0, u=None, rho_g1=None) -> Derivatives:
     """Accelerations and heating of the real particles.
 
     ``viscosity=None`` skips the viscous terms entirely (isentropic scenes).
@@ -73,6 +73,7 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     step and the viscosity, from the sound speed of gamma = 5/3 whatever the gas's). ``backend="numba"`` evaluates the same pair sums compiled
     (:mod:`.fast`); the negative controls always run here. ``conduction`` is Price's
     ``alpha_u`` (0: no conduction term), ``u`` the specific thermal energies it needs.
+    ``rho_g1``: ``rho^(gamma-1)`` when the caller has it (:func:`.eos.powers`).
     """
     if fault not in FAULTS:
         raise ValueError(f"unknown fault {fault!r}")
@@ -103,7 +104,7 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         a, du, duv, v_sig_ext = fast.force_sums(kernel, pairs, ext.v, p, inv_h, rows["dnorm"], fP, m, c, rho, h,
                                                 rows.get("alpha"), alpha_const, balsara, viscosity,
                                                 conduction=conduction, u=u, P=P)
-        return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
+        return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1)
     pairs = pairs.compact()
     K = {name: k for k, name in enumerate(rows)}
     props = ext.of_parents(np.vstack(list(rows.values())))
@@ -168,13 +169,14 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         vs = np.where((q_i < 1.0) | (q_j < 1.0), vs, 0.0)  # skin pairs do not interact
         np.maximum.at(v_sig_ext, i, vs)
         np.maximum.at(v_sig_ext, j, vs)
-    return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault)
+    return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1)
 
 
-def _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault):
+def _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1=None):
     """The real particles' derivatives from the pair sums."""
     v_sig = np.maximum(c, v_sig_ext[:n])
     du_visc = duv[:n]
     du_dt = du[:n] + du_visc
-    dA_dt = (gamma - 1.0) / rho ** (gamma - 1.0) * (du_dt if fault == "entropy_from_total" else du_visc)
+    rho_g1 = rho ** (gamma - 1.0) if rho_g1 is None else rho_g1
+    dA_dt = (gamma - 1.0) / rho_g1 * (du_dt if fault == "entropy_from_total" else du_visc)
     return Derivatives(a=a[:n], du_dt=du_dt, dA_dt=dA_dt, du_dt_visc=du_visc, v_sig=v_sig)

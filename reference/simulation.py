@@ -313,10 +313,11 @@ class Simulation:
                 getattr(s, name)[rows] = value
         return pw
 
-    def _derivatives(self, s: State, active=None, rows=None):
+    def _derivatives(self, s: State, active=None, rows=None, rho_powers=None):
         """The derivatives of every particle, or (``active``, bool (N,), and its indices
         ``rows`` when the caller has them) those of the active ones over the pairs the last
-        density pass summed, merged into :attr:`derivs`."""
+        density pass summed, merged into :attr:`derivs`; ``rho_powers``: those the EOS
+        computed of these ``rho`` (:meth:`_eos`)."""
         visc = self.viscosity
         self._use_threads()
         cache = self._cache if active is None else replace(self._cache, pairs=self._pairs)
@@ -340,7 +341,8 @@ class Simulation:
                                   alpha=s.alpha, balsara=balsara, grad_h=self.config.grad_h,
                                   antisymmetric=self.config.antisymmetric,
                                   fault=self.config.fault if self.config.fault in FAULTS else None,
-                                  backend=self.backend, conduction=self.config.conduction, u=s.u)
+                                  backend=self.backend, conduction=self.config.conduction, u=s.u,
+                                  rho_g1=None if rho_powers is None else rho_powers[0])
         if active is None:
             return new
         return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), rows)
@@ -367,8 +369,7 @@ class Simulation:
         """Density, EOS and derivatives of ``s`` (the current state by default)."""
         s = self.state if s is None else s
         self._density(s)
-        self._eos(s)
-        return self._derivatives(s)
+        return self._derivatives(s, rho_powers=self._eos(s))
 
     # -- restart: everything the next step reads, so a resumed run is bit-for-bit ----
     _AUX = ("div_v", "curl_v", "shear2_v", "R_cd", "_div_prev", "drho_dh")
@@ -450,7 +451,7 @@ class Simulation:
             s.A = Q_half + half * d.dA_dt
         self._density(s)  # (evaluate, keeping the powers of the new rho for the EOS after the kick)
         rho_powers = self._eos(s)
-        new = self._derivatives(s)
+        new = self._derivatives(s, rho_powers=rho_powers)
         s.v = v_half + half * new.a
         if energy_form:
             s.u = Q_half + half * new.du_dt

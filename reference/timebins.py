@@ -229,7 +229,7 @@ class Timeline:
         # last half-kick; the EOS of everybody once their density is known
         sim._density(s, act, rows)
         rho_powers = sim._eos(s)
-        new = sim._derivatives(s, act, rows)
+        new = sim._derivatives(s, act, rows, rho_powers=rho_powers)
         L = (self.t1[rows] - self.t0[rows]) * self.unit
         s.v[rows] = self.v_half[rows] + 0.5 * L[:, None] * new.a[rows]
         Q = self._Q(s).copy()
