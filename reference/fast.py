@@ -1,5 +1,5 @@
 """The compiled backend: the same pair sums as :mod:`.density` and :mod:`.forces`, as numba
-loops over the pair list.
+loops over the pair list, and the h iteration (every pass and Newton step) as one call.
 
 The NumPy code is the reference and the documentation of every sum; this module repeats
 them pair by pair (each unordered pair visited once, both ends updated: a serial
@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["available", "resolve", "warm_up", "density_sums", "force_sums", "gradient_sums", "pair_min",
-           "touching", "release_buffers"]
+__all__ = ["available", "resolve", "warm_up", "density_sums", "h_iterate", "force_sums", "gradient_sums",
+           "signed_sums", "pair_min", "touching", "release_buffers"]
 
 BACKENDS = ("auto", "numpy", "numba")
 # below this many particles the loops run serially whatever the thread count: starting the

@@ -20,7 +20,9 @@ from .scenes import end_time
 from .simulation import Config, Simulation, SimulationError
 from .viscosity import Viscosity
 
-__all__ = ["make_config", "make_simulation", "run_scene", "default_timesteps"]
+__all__ = ["make_config", "make_simulation", "run_scene", "default_timesteps", "compile_loops"]
+
+_COMPILED: set = set()  # the thread counts this process has compiled the loops for (compile_loops)
 
 
 def default_timesteps(scene) -> str:
@@ -214,3 +216,68 @@ def _last_readable(done, dim, notify):
                    f"renamed {done[k].name}.unreadable; resuming from the snapshot before it")
             done[k].rename(done[k].with_name(done[k].name + ".unreadable"))
     raise ValueError(f"{done[0].parent}: no snapshot can be read: start the run again with --overwrite")
+
+
+def compile_loops(threads=(1,)) -> float:
+    """Compile (or load from numba's on-disk cache) every compiled loop a run can use, at
+    each of ``threads`` (the threaded drivers are loops of their own), once per process;
+    the seconds it took. Processes started together (the suite's workers, pytest's) would
+    otherwise compile the same loops at once into the same cache, which numba does not
+    guard against (numba issues 4807 and 10128: a cache written by two processes at once
+    can be read back inconsistent), so the compilation holds a lock file: the first
+    process compiles, the next load what it wrote. Small runs through the public path
+    compile what runs use: individual steps with Cullen & Dehnen's switch in 2-D (masked
+    lists, the limiter's minima, the prediction, gradients), a walled tube with Balsara's
+    switch and conduction in 1-D, a periodic box in 3-D."""
+    import time
+
+    from . import fast, scenes
+
+    todo = [t for t in threads if t not in _COMPILED]
+    if not todo or not fast.available():
+        return 0.0
+    t0 = time.perf_counter()
+    runs = [(scenes.get_scene("sedov", n=8, dim=2), dict(viscosity="cullen_dehnen", timesteps="individual")),
+            (scenes.get_scene("sod", n=40, layout="walls"), dict(viscosity="balsara", conduction=1.0)),
+            (scenes.get_scene("uniform", n=5, dim=3), dict(viscosity="none", formulation="energy"))]
+    with _compile_lock():
+        fast.warm_up()
+        saved = fast.THREADED_MIN_PARTICLES
+        fast.THREADED_MIN_PARTICLES = 0  # so that these small systems take the threaded loops
+        try:
+            for T in todo:
+                for scene, opts in runs:
+                    sim = make_simulation(scene, make_config(scene, backend="numba", threads=T, **opts))
+                    sim.run(sim.state.t + 3.0 * sim.timestep())
+                _COMPILED.add(T)
+        finally:
+            fast.THREADED_MIN_PARTICLES = saved
+            fast.set_threads(1)
+    return time.perf_counter() - t0
+
+
+def _compile_lock():
+    """An exclusive lock on a file beside numba's cache of :mod:`.fast` (where fcntl exists;
+    elsewhere no lock)."""
+    import contextlib
+    import hashlib
+    import tempfile
+
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX
+        return contextlib.nullcontext()
+    from . import fast
+
+    key = hashlib.sha1(Path(fast.__file__).resolve().as_posix().encode()).hexdigest()[:12]
+    path = Path(tempfile.gettempdir()) / f"sphverify-compile-{key}.lock"
+
+    @contextlib.contextmanager
+    def held():
+        with open(path, "a") as fh:
+            fcntl.flock(fh, fcntl.LOCK_EX)
+            try:
+                yield
+            finally:
+                fcntl.flock(fh, fcntl.LOCK_UN)
+    return held()

@@ -193,3 +193,24 @@ def test_limiter_and_waking_minima_in_one_pass(threads):
         assert np.array_equal(out_all, want_all) and np.array_equal(out, want_w)
         alone = fast.pair_min(pairs, parent, values, wakers, np.full(n, 40), h)
         assert np.array_equal(alone, want_w)
+
+
+def test_processes_compile_the_loops_one_at_a_time():
+    """The compilation lock (runner.compile_loops) is one file for every process of this
+    installation: while another process holds it, this one waits."""
+    import subprocess
+    import sys
+    import time
+
+    hold = ("from reference import runner; import time; lock = runner._compile_lock(); lock.__enter__(); "
+            "print('held', flush=True); time.sleep(2.5)")
+    other = subprocess.Popen([sys.executable, "-c", hold], stdout=subprocess.PIPE, text=True)
+    try:
+        assert other.stdout.readline().strip() == "held"
+        t0 = time.perf_counter()
+        with runner._compile_lock():
+            waited = time.perf_counter() - t0
+    finally:
+        other.wait(timeout=30)
+    assert waited > 1.0
+    assert runner.compile_loops((1, 2)) == 0.0  # compiled at the session's start, once per process

@@ -76,6 +76,8 @@ def _run_reference(problem, scene, cfg):
         for m in monitors:
             m.observe(sim.state, sim)
 
+    if cfg.backend == "numba":  # the workers start together: one compiles, the others load (compile_loops)
+        runner.compile_loops((cfg.threads or 1,))
     res = runner.run_scene(scene, cfg, monitor=observe if monitors else None)
     extra = {"neighbour_builds": res.neighbour_builds, "h_iterations": res.h_iterations}
     for m in monitors:
