@@ -107,6 +107,16 @@ def test_report_files(tmp_path):
     assert data["orders"]["sod/default"]["order_rho"] == doc["orders"]["sod/default"]["order_rho"]
     for name in ("profiles_sod.png", "convergence_sod.png", "conservation.png"):
         assert (tmp_path / "plots" / name).stat().st_size > 5000
+    # the problems' sections drawn in two processes (as the suite's jobs) are those of one, to the byte
+    serial = tmp_path / "serial"
+    write_report(results, serial, tier="quick", wall_s=1.0, jobs=1, executor="local")
+    def body(text):  # all but the header's clock time and job count
+        return [line for line in text.splitlines() if not line.startswith("Generated ")]
+    assert body((serial / "index.md").read_text().replace(str(serial), str(tmp_path))) == body(md)
+    drawn = sorted(p.name for p in (tmp_path / "plots").iterdir())
+    assert drawn == sorted(p.name for p in (serial / "plots").iterdir()) and len(drawn) >= 4
+    for name in drawn:
+        assert (serial / "plots" / name).read_bytes() == (tmp_path / "plots" / name).read_bytes(), name
 
 
 def test_study_tiers():

@@ -533,6 +533,33 @@ def _run_table(prob, labels):
     return lines
 
 
+_SECTIONS: dict = {}  # what the forked section writers read (_problem_sections)
+
+
+def _problem_sections(order, by, plots, jobs) -> list:
+    """Each problem's section in ``order`` (:func:`_problem_lines`, which draws its plots),
+    drawn in ``jobs`` forked processes where there are several (the suite's own count):
+    the figures are most of a report's time (48 in the quick tier, ~0.5 s each). The same
+    lines and files as one process writes."""
+    import multiprocessing
+
+    jobs = min(int(jobs or 1), len(order))
+    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+        return [_problem_lines(name, by[name], plots) for name in order]
+    from concurrent.futures import ProcessPoolExecutor
+
+    _SECTIONS.update(by=by, plots=plots)
+    try:
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+            return list(pool.map(_section_of, order))
+    finally:
+        _SECTIONS.clear()
+
+
+def _section_of(name):
+    return _problem_lines(name, _SECTIONS["by"][name], _SECTIONS["plots"])
+
+
 def _problem_lines(name, labels, plots):
     """A problem's section: title, literature, its runs, its own measurements, its plots."""
     prob = _problem(name)
@@ -671,8 +698,8 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     plot_conservation(profiled, plots / "conservation.png")
     lines += ["", "## Conservation over time", "", "![energy conservation](plots/conservation.png)", ""]
     order = [p for p in problems.names() if p in by] + sorted(set(by) - set(problems.REGISTRY))
-    for name in order:
-        lines += _problem_lines(name, by[name], plots)
+    for section in _problem_sections(order, by, plots, jobs):
+        lines += section
     if consistency is not None:
         lines += consistency_lines(*consistency, plots)
     lines += ["## Reproduce", "", f"`{command} --out {out_dir}` "
