@@ -1401,7 +1401,7 @@ if _nb is not None:
 
     @_hjit
     def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                   drho, sigma, nu, w0, tol, round_off, max_iter, shape, b, n, coef):
+                   drho, sigma, nu, w0, tol, round_off, max_iter, narrow, shape, b, n, coef):
         """Up to ``max_iter`` passes; returns (passes, pairs visited, still iterating or -1)."""
         it = np.flatnonzero(going[:n_real])
         n_it = it.shape[0]
@@ -1427,14 +1427,14 @@ if _nb is not None:
                            round_off)
             if n_it <= 0:
                 return passes, visited, n_it
-            if 2 * n_it <= width:
+            if narrow and 2 * n_it <= width:
                 cur = _h_narrow(i_arr, j_arr, cur, masked, count, parent, going)
                 masked, count, width = True, cur.shape[0], n_it
         return passes, visited, n_it
 
     @_pjit
     def _h_iterate_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                           drho, sigma, nu, w0, tol, round_off, max_iter, shape, b, n, coef, threads):
+                           drho, sigma, nu, w0, tol, round_off, max_iter, narrow, shape, b, n, coef, threads):
         """:func:`_h_iterate` with each pass's pair sums in ``threads`` slices of the list,
         added in a fixed order (as :func:`_density_threads`)."""
         it = np.flatnonzero(going[:n_real])
@@ -1473,23 +1473,25 @@ if _nb is not None:
                            round_off)
             if n_it <= 0:
                 return passes, visited, n_it
-            if 2 * n_it <= width:
+            if narrow and 2 * n_it <= width:
                 cur = _h_narrow(i_arr, j_arr, cur, masked, count, parent, going)
                 masked, count, width = True, cur.shape[0], n_it
         return passes, visited, n_it
 
 
 def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, rho, drho, tol, round_off,
-              max_iter):
+              max_iter, narrow=True):
     """The h iteration of the particles with ``going`` set, in place on the real-particle
     arrays ``h``, ``lo``, ``hi``, ``going``, ``rho``, ``drho`` (:func:`reference.density.
     compute_density`'s loop, compiled). Returns (passes, pairs visited, state): state 0 when
     every one converged, -1 when a root lies past the search radius (search again), else
-    the count left unconverged after ``max_iter`` passes."""
+    the count left unconverged after ``max_iter`` passes. ``narrow``: once half the
+    particles have converged, the passes sum only the pairs with an end still iterating (as
+    NeighbourCache.narrow does; False only to show that it changes no number)."""
     b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_real), m, h, target, lo, hi, safe, going,
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
-            int(max_iter), shape, b, n, coef)
+            int(max_iter), bool(narrow), shape, b, n, coef)
     T = _threads(pairs.visited)
     passes, visited, state = _h_iterate(*args) if T == 1 else _h_iterate_threads(*args, T)
     return int(passes), int(visited), int(state)

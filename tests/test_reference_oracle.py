@@ -187,6 +187,8 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
     assert_allclose(res.f, 1.0 / (1.0 + res.h / (dim * rho) * drho), rtol=1e-11)
     with monkeypatch.context() as mp:
         mp.setattr(NeighbourCache, "narrow", lambda self, pairs, active: pairs)
+        real = fast.h_iterate  # the compiled iteration narrows inside its one call
+        mp.setattr(fast, "h_iterate", lambda *args: real(*args, narrow=False))
         whole = solve()
     for name in ("rho", "h", "f", "drho_dh"):
         assert np.array_equal(getattr(res, name), getattr(whole, name)), name
@@ -202,6 +204,24 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
                 return replace(pairs, sel=pairs.sel[keep[pairs.sel]])
             return replace(pairs, sel=np.flatnonzero(keep)) if backend == "numba" else pairs.subset(keep)
         mp.setattr(NeighbourCache, "narrow", both_ends)
+        real = fast.h_iterate
+
+        def narrowed_to_both_ends(kernel, pairs, parent, n, m, h, target, lo, hi, safe, going, *rest):
+            # the compiled iteration with that narrowing: pass by pass (its state is in the
+            # arrays) until half have converged, then over the pairs with both ends iterating
+            args, max_iter = (parent, n, m, h, target, lo, hi, safe, going, *rest[:-1]), rest[-1]
+            passes = seen = 0
+            width = np.count_nonzero(going)
+            while passes < max_iter:
+                done, visited, left = real(kernel, pairs, *args, 1, narrow=False)
+                passes, seen = passes + done, seen + visited
+                if left <= 0 or 2 * left <= width:
+                    break
+            if left <= 0 or passes == max_iter:
+                return passes, seen, left
+            more = real(kernel, both_ends(res.cache, pairs, going), *args, max_iter - passes, narrow=False)
+            return passes + more[0], seen + more[1], more[2]
+        mp.setattr(fast, "h_iterate", narrowed_to_both_ends)
         broken = solve()
     assert not np.allclose(broken.rho, dense_density(kernel, x, m, broken.h, L)[0], rtol=1e-6)
 
