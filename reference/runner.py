@@ -10,6 +10,7 @@ This is the documented Python API behind ``sphverify run``::
 from __future__ import annotations
 
 import csv
+import os
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -257,8 +258,9 @@ def compile_loops(threads=(1,)) -> float:
 
 
 def _compile_lock():
-    """An exclusive lock on a file beside numba's cache of :mod:`.fast` (where fcntl exists;
-    elsewhere no lock)."""
+    """An exclusive lock on a file in the temporary folder named for this user and this
+    installation's :mod:`.fast` (where fcntl exists and the file can be opened; otherwise
+    no lock: the loops then compile as they did before)."""
     import contextlib
     import hashlib
     import tempfile
@@ -270,11 +272,17 @@ def _compile_lock():
     from . import fast
 
     key = hashlib.sha1(Path(fast.__file__).resolve().as_posix().encode()).hexdigest()[:12]
-    path = Path(tempfile.gettempdir()) / f"sphverify-compile-{key}.lock"
+    user = os.getuid() if hasattr(os, "getuid") else 0
+    path = Path(tempfile.gettempdir()) / f"sphverify-compile-{user}-{key}.lock"
 
     @contextlib.contextmanager
     def held():
-        with open(path, "a") as fh:
+        try:
+            fh = open(path, "a")
+        except OSError:  # a read-only temporary folder: compile unguarded
+            yield
+            return
+        with fh:
             fcntl.flock(fh, fcntl.LOCK_EX)
             try:
                 yield
