@@ -1399,10 +1399,35 @@ if _nb is not None:
                 c += 1
         return c
 
+    @_pjit
+    def _h_pass_threads(count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape, b, n,
+                        coef, it, n_it, acc_t, acc):
+        """One pass's pair parts in ``acc_t.shape[0]`` slices of the list, each into its own
+        rows, added in a fixed order into ``acc`` for the particles ``it[:n_it]`` (as
+        :func:`_density_threads`)."""
+        threads = acc_t.shape[0]
+        for a_ in range(n_it):
+            for t in range(threads):
+                acc_t[t, it[a_], 0] = 0.0
+                acc_t[t, it[a_], 1] = 0.0
+        for t in _nb.prange(threads):
+            _h_pass_range(count * t // threads, count * (t + 1) // threads, i_arr, j_arr, r_arr, cur, masked,
+                          parent, n_real, m, inv_h, going, nu, shape, b, n, coef, acc_t[t])
+        for a_ in range(n_it):
+            a = it[a_]
+            s0 = 0.0
+            s1 = 0.0
+            for t in range(threads):
+                s0 += acc_t[t, a, 0]
+                s1 += acc_t[t, a, 1]
+            acc[a, 0] = s0
+            acc[a, 1] = s1
+
     @_hjit
     def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                   drho, sigma, nu, w0, tol, round_off, max_iter, narrow, shape, b, n, coef):
-        """Up to ``max_iter`` passes; returns (passes, pairs visited, still iterating or -1)."""
+                   drho, sigma, nu, w0, tol, round_off, max_iter, narrow, shape, b, n, coef, threads):
+        """Up to ``max_iter`` passes, each summed serially or (``threads`` > 1) in slices
+        (:func:`_h_pass_threads`); returns (passes, pairs visited, still iterating or -1)."""
         it = np.flatnonzero(going[:n_real])
         n_it = it.shape[0]
         width = n_it
@@ -1410,6 +1435,7 @@ if _nb is not None:
         masked = n_sel >= 0
         count = n_sel if masked else i_arr.shape[0]
         acc = np.zeros((n_real, 2))
+        acc_t = np.zeros((threads if threads > 1 else 0, n_real, 2))
         inv_h = np.empty(n_real)
         passes = 0
         visited = 0
@@ -1421,54 +1447,12 @@ if _nb is not None:
                 acc[a, 0] = 0.0
                 acc[a, 1] = 0.0
                 inv_h[a] = 1.0 / h[a]
-            _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape, b,
-                          n, coef, acc)
-            n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
-                           round_off)
-            if n_it <= 0:
-                return passes, visited, n_it
-            if narrow and 2 * n_it <= width:
-                cur = _h_narrow(i_arr, j_arr, cur, masked, count, parent, going)
-                masked, count, width = True, cur.shape[0], n_it
-        return passes, visited, n_it
-
-    @_pjit
-    def _h_iterate_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                           drho, sigma, nu, w0, tol, round_off, max_iter, narrow, shape, b, n, coef, threads):
-        """:func:`_h_iterate` with each pass's pair sums in ``threads`` slices of the list,
-        added in a fixed order (as :func:`_density_threads`)."""
-        it = np.flatnonzero(going[:n_real])
-        n_it = it.shape[0]
-        width = n_it
-        cur = sel
-        masked = n_sel >= 0
-        count = n_sel if masked else i_arr.shape[0]
-        acc_t = np.zeros((threads, n_real, 2))
-        acc = np.zeros((n_real, 2))
-        inv_h = np.empty(n_real)
-        passes = 0
-        visited = 0
-        for _ in range(max_iter):
-            passes += 1
-            visited += count
-            for a_ in range(n_it):
-                a = it[a_]
-                inv_h[a] = 1.0 / h[a]
-                for t in range(threads):
-                    acc_t[t, a, 0] = 0.0
-                    acc_t[t, a, 1] = 0.0
-            for t in _nb.prange(threads):
-                _h_pass_range(count * t // threads, count * (t + 1) // threads, i_arr, j_arr, r_arr, cur, masked,
-                              parent, n_real, m, inv_h, going, nu, shape, b, n, coef, acc_t[t])
-            for a_ in range(n_it):
-                a = it[a_]
-                s0 = 0.0
-                s1 = 0.0
-                for t in range(threads):
-                    s0 += acc_t[t, a, 0]
-                    s1 += acc_t[t, a, 1]
-                acc[a, 0] = s0
-                acc[a, 1] = s1
+            if threads > 1:
+                _h_pass_threads(count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape,
+                                b, n, coef, it, n_it, acc_t, acc)
+            else:
+                _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu,
+                              shape, b, n, coef, acc)
             n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
                            round_off)
             if n_it <= 0:
@@ -1493,7 +1477,7 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
             int(max_iter), bool(narrow), shape, b, n, coef)
     T = _threads(pairs.visited)
-    passes, visited, state = _h_iterate(*args) if T == 1 else _h_iterate_threads(*args, T)
+    passes, visited, state = _h_iterate(*args, T)
     return int(passes), int(visited), int(state)
 
 

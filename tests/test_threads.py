@@ -79,8 +79,9 @@ def test_a_lost_slice_is_caught(monkeypatch):
             return real(i_arr[:keep], j_arr[:keep], r_arr[:keep], sel, n_sel, *rest)
         return loop
 
-    for name in ("_density_threads", "_h_iterate_threads"):  # the sums at a given h, and the h iteration's
-        monkeypatch.setattr(fast, name, lossy(getattr(fast, name)))
+    monkeypatch.setattr(fast, "_density_threads", lossy(fast._density_threads))  # the sums at a given h
+    iterate = fast._h_iterate  # and the h iteration's, where it runs threaded (its last argument)
+    monkeypatch.setattr(fast, "_h_iterate", lambda *args: (lossy(iterate) if args[-1] > 1 else iterate)(*args))
     scene = scenes.get_scene("sedov", n=10, dim=2)
     with pytest.raises(AssertionError):
         assert_same(_sim(scene, 1), _sim(scene, 2))
