@@ -320,8 +320,9 @@ def signed_density_ratio(kernel: Kernel, pairs: Pairs, ext: Extended, m, rho, h,
     if backend == "numba":  # the same sums, compiled (reference.fast); sigma/h^nu once per particle
         from . import fast
 
-        shape = fast.signed_sums(kernel, pairs, p, ext.x.shape[0], sign * m, h)
-        return kernel.sigma / h**kernel.dim * (shape[:n] + sign * m * kernel.w0) / rho
+        sign_m = sign * m
+        shape = fast.signed_sums(kernel, pairs, p, ext.x.shape[0], sign_m, h)
+        return kernel.sigma / h**kernel.dim * (shape[:n] + sign_m * kernel.w0) / rho
     pairs = pairs.compact()
     out = np.zeros(ext.x.shape[0])
     for s in chunks(len(pairs)):

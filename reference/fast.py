@@ -1443,14 +1443,14 @@ if _nb is not None:
             passes += 1
             visited += count
             for a_ in range(n_it):
-                a = it[a_]
-                acc[a, 0] = 0.0
-                acc[a, 1] = 0.0
-                inv_h[a] = 1.0 / h[a]
-            if threads > 1:
+                inv_h[it[a_]] = 1.0 / h[it[a_]]
+            if threads > 1:  # (writes acc's rows of the iterating particles)
                 _h_pass_threads(count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape,
                                 b, n, coef, it, n_it, acc_t, acc)
             else:
+                for a_ in range(n_it):
+                    acc[it[a_], 0] = 0.0
+                    acc[it[a_], 1] = 0.0
                 _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu,
                               shape, b, n, coef, acc)
             n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,

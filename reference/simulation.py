@@ -367,9 +367,14 @@ class Simulation:
 
     def evaluate(self, s: State | None = None):
         """Density, EOS and derivatives of ``s`` (the current state by default)."""
-        s = self.state if s is None else s
+        return self._evaluate(self.state if s is None else s)[0]
+
+    def _evaluate(self, s: State):
+        """:meth:`evaluate`, and the powers of the new ``rho`` its EOS computed (a step's EOS
+        after the kick reuses them)."""
         self._density(s)
-        return self._derivatives(s, rho_powers=self._eos(s))
+        rho_powers = self._eos(s)
+        return self._derivatives(s, rho_powers=rho_powers), rho_powers
 
     # -- restart: everything the next step reads, so a resumed run is bit-for-bit ----
     _AUX = ("div_v", "curl_v", "shear2_v", "R_cd", "_div_prev", "drho_dh")
@@ -449,9 +454,7 @@ class Simulation:
             s.u = Q_half + half * d.du_dt
         else:
             s.A = Q_half + half * d.dA_dt
-        self._density(s)  # (evaluate, keeping the powers of the new rho for the EOS after the kick)
-        rho_powers = self._eos(s)
-        new = self._derivatives(s, rho_powers=rho_powers)
+        new, rho_powers = self._evaluate(s)
         s.v = v_half + half * new.a
         if energy_form:
             s.u = Q_half + half * new.du_dt
