@@ -68,8 +68,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import mpmath
 import numpy as np
-from scipy import integrate
 
 from ._validate import check_gamma, check_nu, check_positive
 
@@ -167,12 +167,15 @@ class _Closed:
         def F(w):
             lam, f, g, h = self.fgh(w)
             return (g * f * f + h) * lam ** (self.nu - 1) * lam * self.dln_lambda_dw(w)
-        mid = 0.5 * self.w_max
-        top = np.log(mid)
-        opts = dict(epsabs=0.0, epsrel=1e-13, limit=1000)
-        inner, _ = integrate.quad(lambda s: F(np.exp(s)) * np.exp(s), top - _LN_W_SPAN, top, **opts)
-        outer, _ = integrate.quad(lambda u: F(self.w_max - np.exp(u)) * np.exp(u), top - _LN_W_SPAN, top, **opts)
-        return inner + outer
+        top = np.log(0.5 * self.w_max)
+        # Double-exponential (tanh-sinh) quadrature in double precision (mpmath's fp
+        # context), on pieces that shrink towards the middle, where the integrand lives.
+        # Not scipy.integrate: its import costs about 0.5 s of CPU per process here, paid
+        # by every run and check of a blast.
+        pieces = [top - _LN_W_SPAN, top - 60.0, top - 20.0, top - 5.0, top]
+        inner = mpmath.fp.quad(lambda s: float(F(np.exp(s)) * np.exp(s)), pieces)
+        outer = mpmath.fp.quad(lambda u: float(F(self.w_max - np.exp(u)) * np.exp(u)), pieces)
+        return float(inner + outer)
 
     def w_of_lambda(self, lam_target):
         """Invert lambda(V) for an array of lambda_inner < lambda <= 1 (bracketed Newton in ln w)."""
