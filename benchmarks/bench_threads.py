@@ -54,6 +54,43 @@ for _ in range(int(sys.argv[2])):
 """
 
 
+FORCE_LOOP = r"""
+import sys, time
+import numpy as np
+from reference import fast, scenes, runner
+serial, threaded = fast._forces, fast._forces_threads
+seen = {}
+def spy(*a):
+    seen["args"] = a
+    return serial(*a)
+fast._forces = spy
+sc = scenes.get_scene("sedov", dim=3, n=int(sys.argv[1]))
+sim = runner.make_simulation(sc, runner.make_config(sc, backend="numba", threads=1))
+fast.set_threads(1)
+sim.evaluate()
+fast._forces = serial
+a = seen["args"]
+fast.set_threads(2)
+threaded(*a, 2)
+one, two = [], []
+for _ in range(int(sys.argv[2])):  # interleaved calls: the machine's drift falls on both
+    t = time.perf_counter(); serial(*a); one.append(time.perf_counter() - t)
+    t = time.perf_counter(); threaded(*a, 2); two.append(time.perf_counter() - t)
+r = np.array(one) / np.array(two)
+print(np.median(one), np.median(two), np.percentile(r, 10), np.median(r), np.percentile(r, 90))
+"""
+
+
+def force_loop_speedup(n, reps):
+    """The compiled force loop alone, serial against two threads (numba's prange over two
+    equal slices), call by call: seconds of each (medians) and the ratio's 10th, 50th and
+    90th percentiles. Two equal slices finish when the slower one does: where the second
+    core is slower for a while (shared by another VM, say), so is the loop."""
+    out = subprocess.run([sys.executable, "-c", FORCE_LOOP, str(n), str(reps)], cwd=ROOT, check=True,
+                         capture_output=True, text=True).stdout.split()
+    return [float(v) for v in out]
+
+
 def pair_loop(n, reps):
     """One process evaluating the forces ``reps`` times on one thread (a pair loop)."""
     return [sys.executable, "-c", PAIR_LOOP, str(n), str(reps)]
@@ -119,6 +156,10 @@ def main():
     print(f"\nthe machine's two-way limit on the force loop: {limit:.2f} (one process alone {alone:.2f} s, two at "
           f"once {both:.2f} s); the solver's two-thread speed-up {speedup:.2f} is {(speedup - 1) / (limit - 1):.0%} "
           "of the way from 1 to that limit (target 90%)")
+    one, two, r10, r50, r90 = force_loop_speedup(args.n, 40)
+    print(f"the force loop alone, 40 interleaved calls: {one * 1e3:.1f} ms on one thread, {two * 1e3:.1f} ms on two "
+          f"(medians); speed-up {r50:.2f} (10th-90th percentile {r10:.2f}-{r90:.2f}), "
+          f"{(r50 - 1) / (limit - 1):.0%} of the way to the limit")
 
 
 if __name__ == "__main__":
