@@ -313,7 +313,7 @@ class Sedov(_Radial):
     lattice: str = "cubic"
 
     def exact(self):
-        from analytic import sedov  # imports scipy.integrate (0.5 s): only for the scenes that need it
+        from analytic import sedov  # (and mpmath, 0.05 s): only for the scenes that need it
 
         return sedov.solve(gamma=self.gamma, nu=self.dim, energy=self.energy, rho0=self.rho0)
 

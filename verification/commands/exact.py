@@ -146,7 +146,7 @@ def _print_radial(title, scalars, samples):
 def _sedov(args):
     from verification.output.jsonio import dumps
 
-    from analytic import sedov  # scipy.integrate: imported by the command that needs it, not by every CLI call
+    from analytic import sedov  # (and mpmath): imported by the command that needs it, not by every CLI call
 
     sol = sedov.solve(gamma=_one(args.gamma, "--gamma"), nu=_nu(args.nu), energy=_one(args.energy, "--energy"),
                       rho0=_one(args.rho0, "--rho0"), omega=_one(args.omega, "--omega"))

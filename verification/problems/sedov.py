@@ -138,7 +138,7 @@ class SedovFamily(Problem):
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):
-        from analytic import sedov  # scipy.integrate: imported only for blasts
+        from analytic import sedov  # (and mpmath, 0.05 s): imported only for blasts
 
         sol = sedov.solve(gamma=gamma, nu=snap.dim, energy=float(params["energy"]), rho0=float(params["rho0"]))
         R = float(sol.shock_radius(t))
