@@ -156,8 +156,9 @@ def main():
     print(f"\nthe machine's two-way limit on the force loop: {limit:.2f} (one process alone {alone:.2f} s, two at "
           f"once {both:.2f} s); the solver's two-thread speed-up {speedup:.2f} is {(speedup - 1) / (limit - 1):.0%} "
           "of the way from 1 to that limit (target 90%)")
-    one, two, r10, r50, r90 = force_loop_speedup(args.n, 40)
-    print(f"the force loop alone, 40 interleaved calls: {one * 1e3:.1f} ms on one thread, {two * 1e3:.1f} ms on two "
+    calls = 40
+    one, two, r10, r50, r90 = force_loop_speedup(args.n, calls)
+    print(f"the force loop alone, {calls} interleaved calls: {one * 1e3:.1f} ms on one thread, {two * 1e3:.1f} ms on two "
           f"(medians); speed-up {r50:.2f} (10th-90th percentile {r10:.2f}-{r90:.2f}), "
           f"{(r50 - 1) / (limit - 1):.0%} of the way to the limit")
 

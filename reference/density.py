@@ -32,6 +32,8 @@ from .pairsum import CHUNK, Index, chunks, scatter_add, scatter_add_vec
 __all__ = ["NeighbourCache", "DensityResult", "DensityError", "compute_density", "density_sums", "interpolate"]
 
 _ROUND_OFF = 4 * np.finfo(float).eps  # |F| this small relative to m eta^nu: converged at any step size
+_PAST_REACH = 1.0 - 1e-12  # a bracket's lower end this close to the search radius: the root lies past it
+_REGROW = 1.25  # ... and those particles' h is set to this times the radius, searched again
 
 
 @dataclass
@@ -407,11 +409,12 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
             from . import fast
 
             passes, seen, left = fast.h_iterate(kernel, pairs, cache.ext.parent, n, m, h, target, lo, hi, safe,
-                                                active, rho, drho, tol, _ROUND_OFF, max_iter)
+                                                active, rho, drho, tol, _ROUND_OFF, _PAST_REACH, _REGROW,
+                                                max_iter)
             iterations += passes
             visited += seen
             if left < 0:  # a root past the search radius: search again at the grown h
-                beyond = active & (lo >= safe * (1.0 - 1e-12))
+                beyond = active & (lo >= safe * _PAST_REACH)
                 cache = None
                 continue
             converged = left == 0
@@ -432,11 +435,11 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
             hi_k = np.where(F > 0, np.minimum(hi[it], hk), hi[it])
             lo[it], hi[it] = lo_k, hi_k
             safe_k = safe[it]
-            out = lo_k >= safe_k * (1.0 - 1e-12)  # root past the search radius
+            out = lo_k >= safe_k * _PAST_REACH  # root past the search radius
             if out.any():
                 beyond = np.zeros(n, bool)
                 beyond[it[out]] = True
-                h[it[out]] = 1.25 * safe_k[out]
+                h[it[out]] = _REGROW * safe_k[out]
                 regrow = True
                 break
             dF = drk * hk_nu + nu * rk * hk ** (nu - 1)

@@ -1350,11 +1350,13 @@ if _nb is not None:
         return out[:c]
 
     @_hjit
-    def _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol, round_off):
+    def _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol, round_off, past,
+                regrow):
         """The sums of the iterating particles ``it[:n_it]`` to ``rho``, ``drho``, their
         brackets updated, and their Newton steps; returns the count still iterating
-        (``it`` compacted in order), or -1 if a root lies past the search radius (those
-        particles' h set to 1.25 times it, nobody else's h moved: the caller searches again)."""
+        (``it`` compacted in order), or -1 if a root lies past the search radius (``lo``
+        above ``past`` times it: those particles' h set to ``regrow`` times it, nobody
+        else's h moved; the caller searches again)."""
         out = False
         for a_ in range(n_it):
             a = it[a_]
@@ -1370,13 +1372,13 @@ if _nb is not None:
                 lo[a] = max(lo[a], ha)
             if F > 0:
                 hi[a] = min(hi[a], ha)
-            if lo[a] >= safe[a] * (1.0 - 1e-12):
+            if lo[a] >= safe[a] * past:
                 out = True
         if out:
             for a_ in range(n_it):
                 a = it[a_]
-                if lo[a] >= safe[a] * (1.0 - 1e-12):
-                    h[a] = 1.25 * safe[a]
+                if lo[a] >= safe[a] * past:
+                    h[a] = regrow * safe[a]
             return -1
         c = 0
         for a_ in range(n_it):
@@ -1425,7 +1427,8 @@ if _nb is not None:
 
     @_hjit
     def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
-                   drho, sigma, nu, w0, tol, round_off, max_iter, narrow, shape, b, n, coef, threads):
+                   drho, sigma, nu, w0, tol, round_off, past, regrow, max_iter, narrow, shape, b, n, coef,
+                   threads):
         """Up to ``max_iter`` passes, each summed serially or (``threads`` > 1) in slices
         (:func:`_h_pass_threads`); returns (passes, pairs visited, still iterating or -1)."""
         it = np.flatnonzero(going[:n_real])
@@ -1454,7 +1457,7 @@ if _nb is not None:
                 _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu,
                               shape, b, n, coef, acc)
             n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
-                           round_off)
+                           round_off, past, regrow)
             if n_it <= 0:
                 return passes, visited, n_it
             if narrow and 2 * n_it <= width:
@@ -1463,19 +1466,20 @@ if _nb is not None:
         return passes, visited, n_it
 
 
-def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, rho, drho, tol, round_off,
-              max_iter, narrow=True):
+def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, rho, drho, tol, round_off, past,
+              regrow, max_iter, narrow=True):
     """The h iteration of the particles with ``going`` set, in place on the real-particle
     arrays ``h``, ``lo``, ``hi``, ``going``, ``rho``, ``drho`` (:func:`reference.density.
     compute_density`'s loop, compiled). Returns (passes, pairs visited, state): state 0 when
     every one converged, -1 when a root lies past the search radius (search again), else
-    the count left unconverged after ``max_iter`` passes. ``narrow``: once half the
+    the count left unconverged after ``max_iter`` passes. ``tol``, ``round_off``, ``past`` and
+    ``regrow`` are the NumPy loop's convergence and regrowth constants. ``narrow``: once half the
     particles have converged, the passes sum only the pairs with an end still iterating (as
     NeighbourCache.narrow does; False only to show that it changes no number)."""
     b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_real), m, h, target, lo, hi, safe, going,
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
-            int(max_iter), bool(narrow), shape, b, n, coef)
+            float(past), float(regrow), int(max_iter), bool(narrow), shape, b, n, coef)
     T = _threads(pairs.visited)
     passes, visited, state = _h_iterate(*args, T)
     return int(passes), int(visited), int(state)
@@ -1507,7 +1511,7 @@ def warm_up() -> float:
     parent = np.arange(8, dtype=np.int64)
     density_sums(k, pairs, ones, ones * 0.3)
     h_iterate(k, pairs, parent, 8, ones / 8, ones * 0.3, ones * (k.eta / 8), np.zeros(8), np.full(8, np.inf),
-              ones * 0.3, np.ones(8, bool), np.zeros(8), np.zeros(8), 1e-10, 1e-15, 100)
+              ones * 0.3, np.ones(8, bool), np.zeros(8), np.zeros(8), 1e-10, 1e-15, 1.0 - 1e-12, 1.25, 100)
     for visc in (None, Viscosity()):
         force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, visc)
     force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,
