@@ -71,21 +71,23 @@ sim.evaluate()
 fast._forces = serial
 a = seen["args"]
 fast.set_threads(2)
-threaded(*a, 2)
+S = 2 * getattr(fast, "SLICES_PER_THREAD", 1)  # the slices of two threads (1 per thread: the code before slices)
+if hasattr(fast, "_slabs"):  # each slice's rows
+    S = fast._slabs("forces", S, a[6].shape[0], a[6].shape[1] + 3)
+threaded(*a, S)
 one, two = [], []
 for _ in range(int(sys.argv[2])):  # interleaved calls: the machine's drift falls on both
     t = time.perf_counter(); serial(*a); one.append(time.perf_counter() - t)
-    t = time.perf_counter(); threaded(*a, 2); two.append(time.perf_counter() - t)
+    t = time.perf_counter(); threaded(*a, S); two.append(time.perf_counter() - t)
 r = np.array(one) / np.array(two)
 print(np.median(one), np.median(two), np.percentile(r, 10), np.median(r), np.percentile(r, 90))
 """
 
 
 def force_loop_speedup(n, reps):
-    """The compiled force loop alone, serial against two threads (numba's prange over two
-    equal slices), call by call: seconds of each (medians) and the ratio's 10th, 50th and
-    90th percentiles. Two equal slices finish when the slower one does: where the second
-    core is slower for a while (shared by another VM, say), so is the loop."""
+    """The compiled force loop alone, serial against two threads (the loop's slices taken
+    by whichever thread is free), call by call: seconds of each (medians) and the ratio's
+    10th, 50th and 90th percentiles."""
     out = subprocess.run([sys.executable, "-c", FORCE_LOOP, str(n), str(reps)], cwd=ROOT, check=True,
                          capture_output=True, text=True).stdout.split()
     return [float(v) for v in out]

@@ -32,8 +32,17 @@ BACKENDS = ("auto", "numpy", "numba")
 # threads costs more than they save (measured: ~1e4 pairs per thread to break even)
 THREADED_MIN_PARTICLES = 2000
 _THREADS = {"n": 1}  # the thread count of the loops: set_threads()
+# a threaded loop is cut into this many slices per thread, handed out one at a time to
+# whichever thread comes free (:func:`_take`), each summed into its own rows, the rows then
+# added in slice order: a thread slowed by another process takes fewer slices, and the
+# numbers depend on the thread count alone, never on which thread ran what. Measured (the
+# force loop of a 3-D Sedov at 32^3 on two threads, 40 interleaved calls): 1, 2, 4 and 8
+# slices per thread took 27.3, 24.9, 23.9 and 25.4 ms (medians); each slice's rows cost
+# memory (10^6 particles in 3-D: a peak of 2.75 GiB with 2 per thread, 3.0 GiB with 4)
+SLICES_PER_THREAD = 2
 CELL_FRACTION = 1.0  # cell side over the median search radius (measured fastest of 0.5, 0.75, 1: Sedov 3-D 32^3)
 _PAIRS_PER_PARTICLE = {}  # per dimension, from the last search: the next one's buffer size
+_SLICE_PAIRS = {}  # per (dimension, slices): the last threaded search's pairs per particle of each slice
 _NOTICE = {"shown": False}
 
 
@@ -113,6 +122,8 @@ os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 try:  # numba is a core dependency; a platform without wheels falls back to NumPy
     import numba as _nb
+    from numba.core import cgutils as _cgutils
+    from numba.extending import intrinsic as _intrinsic
 except ImportError:  # pragma: no cover - exercised only where numba cannot be installed
     _nb = None
 
@@ -169,10 +180,22 @@ def use_threads(n: int) -> None:
         _THREADS["n"] = n
 
 
-def _threads(pairs_count: int) -> int:
-    """The threads for a loop over ``pairs_count`` pairs (1 for short loops)."""
+def _slabs(kind: str, slices: int, rows: int, width: int | None = None) -> np.ndarray:
+    """Each slice's own rows of a threaded sum, ``(slices, rows, width)`` (or ``(slices,
+    rows)``), not zeroed (the thread taking a slice zeroes its rows), in memory kept from
+    the last call (:class:`_Recycled`): rows fresh from the system cost a page fault per
+    4 kB at every call (a 3-D Sedov run at 32^3 on two threads with 8 slices had 30% more
+    page faults than with 2 slices until its rows were kept)."""
+    shape = (slices, rows) if width is None else (slices, rows, width)
+    size = math.prod(shape)
+    return _RECYCLED.empty("slabs-" + kind, size, float)[:size].reshape(shape)
+
+
+def _slices(pairs_count: int) -> int:
+    """The slices of a loop over ``pairs_count`` pairs: :data:`SLICES_PER_THREAD` per
+    thread, or 1 (the serial loop) for a short loop or one thread."""
     T = _THREADS["n"]
-    return T if T > 1 and pairs_count >= 8 * THREADED_MIN_PARTICLES else 1
+    return T * SLICES_PER_THREAD if T > 1 and pairs_count >= 8 * THREADED_MIN_PARTICLES else 1
 
 
 # The kernels written out in the loops (:func:`_shape`), by their pieces exactly as
@@ -223,6 +246,18 @@ def kernel_table(kernel):
 if _nb is not None:
     _jit = _nb.njit(cache=True, fastmath=False, nogil=True)
     _pjit = _nb.njit(cache=True, fastmath=False, nogil=True, parallel=True)  # the threaded drivers
+
+    @_intrinsic
+    def _take(typingctx, ticket):
+        """The next slice: ``ticket[0]`` before adding 1 to it, atomically (so that the
+        threads of a ``prange`` share out the slices as each comes free, where ``prange``
+        alone gives each thread a fixed share, which waits for the slowest)."""
+        def codegen(context, builder, signature, args):
+            ty = signature.args[0]
+            arr = context.make_array(ty)(context, builder, args[0])
+            ptr = _cgutils.get_item_pointer(context, builder, ty, arr, [context.get_constant(_nb.types.intp, 0)])
+            return builder.atomic_rmw("add", ptr, context.get_constant(_nb.types.int64, 1), "monotonic")
+        return _nb.types.int64(ticket), codegen
 
     @_jit
     def _w_dw(q, b, n, coef):
@@ -347,14 +382,20 @@ if _nb is not None:
         return acc[:, 0].copy(), acc[:, 1].copy()
 
     @_pjit
-    def _density_threads(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, shape, b, n, coef, threads):
+    def _density_threads(i_arr, j_arr, r_arr, sel, n_sel, m, h, sigma, nu, gather, shape, b, n, coef, acc_t):
+        """``acc_t``: a slice's rows each (:func:`_slabs`), zeroed by the thread taking it."""
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        acc_t = np.zeros((threads, m.shape[0], 2))
+        threads = acc_t.shape[0]
         part = _density_part(m, h, sigma, nu)
-        for t in _nb.prange(threads):
-            _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, part, nu,
-                           gather, shape, b, n, coef, acc_t[t])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                acc_t[t][:] = 0.0
+                _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, part, nu,
+                               gather, shape, b, n, coef, acc_t[t])
+                t = _take(ticket)
         acc = _add_rows(acc_t)
         return acc[:, 0].copy(), acc[:, 1].copy()
 
@@ -474,16 +515,21 @@ if _nb is not None:
 
     @_pjit
     def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha,
-                        alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, threads):
+                        alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc_t):
         n_ext, dim = v_ext.shape
-        acc_t = np.zeros((threads, n_ext, dim + 3))
+        threads = acc_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
-        for t in _nb.prange(threads):
-            _forces_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
-                          parent, part, alpha_const, alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta,
-                          eps, viscous, alpha_u, u, P, shape, b, n, coef, acc_t[t])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                acc_t[t][:] = 0.0
+                _forces_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
+                              parent, part, alpha_const, alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta,
+                              eps, viscous, alpha_u, u, P, shape, b, n, coef, acc_t[t])
+                t = _take(ticket)
         acc = _add_rows(acc_t)  # (the signal speeds' column: the largest, not the sum)
         for p in _nb.prange(n_ext):
             s = 0.0
@@ -531,14 +577,18 @@ if _nb is not None:
 
     @_pjit
     def _gradients_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, m, h, sigma, nu, shape, b, n, coef,
-                           threads):
-        n_ext, dim = v_ext.shape
-        grad_t = np.zeros((threads, n_ext, dim * dim))
+                           grad_t):
+        threads = grad_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        for t in _nb.prange(threads):
-            _gradients_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
-                             parent, m, h, sigma, nu, shape, b, n, coef, grad_t[t])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                grad_t[t][:] = 0.0
+                _gradients_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij,
+                                 v_ext, parent, m, h, sigma, nu, shape, b, n, coef, grad_t[t])
+                t = _take(ticket)
         return _add_rows(grad_t)
 
     @_jit
@@ -570,13 +620,18 @@ if _nb is not None:
         return out
 
     @_pjit
-    def _signed_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, shape, b, n, coef, threads):
-        out_t = np.zeros((threads, n_ext))
+    def _signed_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, n_ext, sm, h, shape, b, n, coef, out_t):
+        threads = out_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        for t in _nb.prange(threads):
-            _signed_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, sm, h,
-                          shape, b, n, coef, out_t[t])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                out_t[t][:] = 0.0
+                _signed_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, sm, h,
+                              shape, b, n, coef, out_t[t])
+                t = _take(ticket)
         return _add_rows(out_t)
 
 
@@ -608,9 +663,13 @@ if _nb is not None:
         the pairs found per range."""
         T = bounds.shape[0] - 1
         found = np.zeros(T, np.int64)
-        for t in _nb.prange(T):
-            found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, rcell, lo, periodic, size, ncell, start, order,
-                                         out_a, out_b, out_x, out_r, offsets[t], caps[t], first)
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(T):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < T:
+                found[t] = _cell_pairs_range(bounds[t], bounds[t + 1], xs, rs, rcell, lo, periodic, size, ncell, start,
+                                             order, out_a, out_b, out_x, out_r, offsets[t], caps[t], first)
+                t = _take(ticket)
         return found
 
     @_pjit
@@ -818,9 +877,13 @@ if _nb is not None:
     def _separations_threads(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r, threads):
         K = n_sel if n_sel >= 0 else i_arr.shape[0]
         masked = n_sel >= 0
-        for t in _nb.prange(threads):  # each pair's own entries: the same numbers as the serial loop
-            _separations_range(K * t // threads, K * (t + 1) // threads, x, i_arr, j_arr, sel, masked, periodic,
-                               out_x, out_r)
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # each pair's own entries: the same numbers as the serial loop
+            t = _take(ticket)
+            while t < threads:
+                _separations_range(K * t // threads, K * (t + 1) // threads, x, i_arr, j_arr, sel, masked, periodic,
+                                   out_x, out_r)
+                t = _take(ticket)
 
     @_jit
     def _separations_range(k0, k1, x, i_arr, j_arr, sel, masked, periodic, out_x, out_r):
@@ -890,8 +953,8 @@ def find_pairs(x, radius, periodic):
         per = 0.5 * n / float(np.prod(np.where(extent > 0, extent, 1.0))) * ball
     itype = _index_dtype(n)
     order = order.astype(itype)
-    T = _THREADS["n"] if n >= THREADED_MIN_PARTICLES else 1
-    if T == 1:
+    S = _THREADS["n"] * SLICES_PER_THREAD if _THREADS["n"] > 1 and n >= THREADED_MIN_PARTICLES else 1
+    if S == 1:
         cap = int(per * 1.25 * n) + 16
         while True:
             i, j, x_ij, r_ij, cap = _pair_buffers(cap, itype, dim)
@@ -904,23 +967,33 @@ def find_pairs(x, radius, periodic):
         # views of the buffers (their unused tails, ~20%, stay allocated: cheaper than copies)
         return Pairs(i[:P], j[:P], x_ij[:, :P], r_ij[:P],
                      cells=CellIndex(cell, first, rcell, size3, ncell3, per3))
-    # threaded: each thread searches for a range of cells holding an equal share of the
-    # particles, into its own part of the buffers; the parts are then moved down to follow
+    # threaded: each slice is a range of cells holding an equal share of the particles,
+    # searched into its own part of the buffers; the parts are then moved down to follow
     # each other, so the list is the serial search's, pair for pair and bit for bit
-    bounds = np.searchsorted(start, (np.arange(T + 1) * n) // T).astype(np.int64)
+    # (in a periodic box the first slices find more pairs per particle than the last: a pair
+    # is found from its lower cell, and the first cells' neighbours across the wrap come
+    # last; so each slice's room follows what the last search found per particle there)
+    bounds = np.searchsorted(start, (np.arange(S + 1) * n) // S).astype(np.int64)
     bounds[0], bounds[-1] = 0, start.shape[0] - 1
-    caps = (per * 1.25 * np.diff(start[bounds])).astype(np.int64) + 16
+    held = np.diff(start[bounds])
+    share = _SLICE_PAIRS.get((dim, S), np.full(S, per))
+    want = (1.25 * share * held).astype(np.int64) + 16
+    i, j, x_ij, r_ij, tot = _pair_buffers(int(want.sum()), itype, dim)
     while True:
-        i, j, x_ij, r_ij, tot = _pair_buffers(int(caps.sum()), itype, dim)
-        caps[-1] += tot - int(caps.sum())  # the last part takes the buffers' room
+        caps = want.copy()
+        caps[-1] += tot - int(want.sum())  # the last part takes the buffers' room
         offsets = np.concatenate([[0], np.cumsum(caps)[:-1]]).astype(np.int64)
         found = _cell_pairs_threads(xs, rs, rcell, lo3, per3, size3, ncell3, start, order, i, j, x_ij, r_ij, bounds,
                                     offsets, caps, first)
         if np.all(found <= caps):
             break
-        caps = np.maximum(caps, found)
+        want = np.maximum(want, found)
+        if want.sum() > tot:  # else again in the buffers in hand, parted otherwise
+            i = j = x_ij = r_ij = None  # (theirs to recycle)
+            i, j, x_ij, r_ij, tot = _pair_buffers(int(want.sum()), itype, dim)
     P = int(found.sum())
     _PAIRS_PER_PARTICLE[dim] = P / n
+    _SLICE_PAIRS[(dim, S)] = found / np.maximum(held, 1)
     _close_parts(offsets, found, i, j, x_ij, r_ij)
     moved = offsets - np.concatenate([[0], np.cumsum(found)[:-1]])  # how far each part went down
     first[:-1] -= np.repeat(moved, np.diff(bounds))
@@ -940,8 +1013,8 @@ def separations(x, i, j, periodic, out_x, out_r, sel=None):
     """Pair geometry in place; with ``sel`` (pair indices) only for those pairs."""
     args = (np.ascontiguousarray(x, float), i, j, *((_ALL, -1) if sel is None else (sel, sel.shape[0])),
             np.ascontiguousarray(periodic, float), out_x, out_r)
-    T = _threads(i.shape[0] if sel is None else sel.shape[0])
-    _separations(*args) if T == 1 else _separations_threads(*args, T)
+    S = _slices(i.shape[0] if sel is None else sel.shape[0])
+    _separations(*args) if S == 1 else _separations_threads(*args, S)
     return out_x, out_r
 
 
@@ -961,9 +1034,13 @@ if _nb is not None:
         K = n_sel if masked else i_arr.shape[0]
         out = np.empty(K, np.int64)
         found = np.empty(threads, np.int64)
-        for t in _nb.prange(threads):
-            k0 = K * t // threads
-            found[t] = _touching_range(k0, K * (t + 1) // threads, i_arr, j_arr, sel, masked, on, out[k0:])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                k0 = K * t // threads
+                found[t] = _touching_range(k0, K * (t + 1) // threads, i_arr, j_arr, sel, masked, on, out[k0:])
+                t = _take(ticket)
         return out[:_move_down(out, (np.arange(threads) * K) // threads, found)]
 
     @_jit
@@ -1069,9 +1146,13 @@ if _nb is not None:
         bounds = np.searchsorted(room, (np.arange(threads + 1) * room[n_cells]) // threads)
         bounds[0], bounds[threads] = 0, n_cells
         found = np.zeros(threads, np.int64)
-        for t in _nb.prange(threads):
-            found[t] = _touching_cells_range(bounds[t], bounds[t + 1], i_arr, j_arr, on, scan, first, out,
-                                             room[bounds[t]])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                found[t] = _touching_cells_range(bounds[t], bounds[t + 1], i_arr, j_arr, on, scan, first, out,
+                                                 room[bounds[t]])
+                t = _take(ticket)
         return out[:_move_down(out, room[bounds[:threads]], found)]
 
 
@@ -1107,10 +1188,14 @@ if _nb is not None:
     def _predict_threads(now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate, h0, f, f0,
                          lnf_rate, sign, predict_h, v, Q, rho_out, h_out, f_out, threads):
         n = t0.shape[0]
-        for t in _nb.prange(threads):
-            _predict_range(n * t // threads, n * (t + 1) // threads, now, t_a, unit, t0, t1, act, v_half, a, Q_half,
-                           dQ, rho, rho0, lnrho_rate, h0, f, f0, lnf_rate, sign, predict_h, v, Q, rho_out, h_out,
-                           f_out)
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                _predict_range(n * t // threads, n * (t + 1) // threads, now, t_a, unit, t0, t1, act, v_half, a, Q_half,
+                               dQ, rho, rho0, lnrho_rate, h0, f, f0, lnf_rate, sign, predict_h, v, Q, rho_out, h_out,
+                               f_out)
+                t = _take(ticket)
 
 
 def predict(line, now, act, a, dQ, rho, h, f, sign, predict_h):
@@ -1127,11 +1212,11 @@ def predict(line, now, act, a, dQ, rho, h, f, sign, predict_h):
     args = (float(now), line.t_a, line.unit, line.t0, line.t1, act, line.v_half, a, line.Q_half, dQ, rho,
             line.rho0, line.lnrho_rate, line.h0, f, line.f0, line.lnf_rate, float(sign), bool(predict_h),
             v, Q, rho_out, h_out, f_out)
-    T = _threads(8 * n)
-    if T == 1:
+    S = _slices(8 * n)
+    if S == 1:
         _predict(*args)
     else:
-        _predict_threads(*args, T)
+        _predict_threads(*args, S)
     return v, Q, rho_out, h_out, f_out
 
 
@@ -1164,13 +1249,21 @@ if _nb is not None:
         n = x.shape[0]
         d = np.empty(n)
         most = np.zeros(threads)
-        for t in _nb.prange(threads):
-            most[t] = _distances_range(n * t // threads, n * (t + 1) // threads, x, x_built, periodic, d)
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                most[t] = _distances_range(n * t // threads, n * (t + 1) // threads, x, x_built, periodic, d)
+                t = _take(ticket)
         safe = np.empty(n)
         m = most.max()
-        for t in _nb.prange(threads):
-            for p in range(n * t // threads, n * (t + 1) // threads):
-                safe[p] = reach[p] - d[p] - m
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                for p in range(n * t // threads, n * (t + 1) // threads):
+                    safe[p] = reach[p] - d[p] - m
+                t = _take(ticket)
         return safe
 
 
@@ -1178,8 +1271,8 @@ def safe_radius(x, x_built, periodic, reach):
     """:meth:`reference.density.NeighbourCache.safe_radius` without fences, in one pass:
     ``reach_i - |dx_i| - max |dx|`` with ``dx`` each particle's displacement (minimum image)."""
     args = (np.ascontiguousarray(x, float), x_built, np.ascontiguousarray(periodic, float), reach)
-    T = _threads(8 * x.shape[0])
-    return _safe_radius(*args) if T == 1 else _safe_radius_threads(*args, T)
+    S = _slices(8 * x.shape[0])
+    return _safe_radius(*args) if S == 1 else _safe_radius_threads(*args, S)
 
 
 def touching(pairs, on):
@@ -1192,15 +1285,15 @@ def touching(pairs, on):
     together (a count-then-write scan, reading the list twice, was measured slower than the
     serial scan: 4.1 against 3.2 ms for 1.3e6 pairs on 2 cores; so was gathering the active
     particles' own pairs from a per-particle index, Sedov 3-D 48^3)."""
-    T = _threads(pairs.visited)
+    S = _slices(pairs.visited)
     cells = pairs.cells
     if pairs.sel is None and isinstance(cells, CellIndex):
         scan = _cells_to_scan(on, cells.cell, cells.first, cells.rcell, cells.size, cells.ncell, cells.periodic)
-        if T == 1:
+        if S == 1:
             return _touching_cells(pairs.i, pairs.j, on, scan, cells.first)
-        return _touching_cells_threads(pairs.i, pairs.j, on, scan, cells.first, T)
+        return _touching_cells_threads(pairs.i, pairs.j, on, scan, cells.first, S)
     args = (pairs.i, pairs.j, *_sel(pairs), on)
-    return _touching(*args) if T == 1 else _touching_threads(*args, T)
+    return _touching(*args) if S == 1 else _touching_threads(*args, S)
 
 
 if _nb is not None:
@@ -1218,11 +1311,15 @@ if _nb is not None:
         both = out_all.shape[0] > 0
         parts = np.empty((threads, out.shape[0]), out.dtype)
         parts_all = np.empty((threads, out_all.shape[0]), out.dtype)
-        for t in _nb.prange(threads):
-            parts[t] = out
-            parts_all[t] = out_all
-            _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, values,
-                            src, parts[t], parts_all[t], h)
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                parts[t] = out
+                parts_all[t] = out_all
+                _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent,
+                                values, src, parts[t], parts_all[t], h)
+                t = _take(ticket)
         for p in _nb.prange(out.shape[0]):
             for t in range(threads):
                 out[p] = min(out[p], parts[t, p])
@@ -1256,11 +1353,11 @@ def pair_min(pairs, parent, values, src, out, h, out_all=None):
     all of them, when ``out_all`` is given."""
     h = np.ascontiguousarray(h, float)
     out_all = np.empty(0, out.dtype) if out_all is None else out_all
-    T = _threads(pairs.visited)
-    if T == 1:
+    S = _slices(pairs.visited)
+    if S == 1:
         _pair_min(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, out_all, h)
     else:
-        _pair_min_threads(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, out_all, h, T)
+        _pair_min_threads(pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, values, src, out, out_all, h, S)
     return out
 
 
@@ -1271,8 +1368,8 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), np.ascontiguousarray(m_ext, float),
             np.ascontiguousarray(h_ext, float), float(kernel.sigma), int(kernel.dim), bool(gather),
             shape, b, n, coef)
-    T = _threads(pairs.visited)
-    return _density(*args) if T == 1 else _density_threads(*args, T)
+    S = _slices(pairs.visited)
+    return _density(*args) if S == 1 else _density_threads(*args, _slabs("density", S, m_ext.shape[0], 2))
 
 
 def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
@@ -1291,16 +1388,16 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
             float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
             empty if not conduction else np.ascontiguousarray(P, float),
             shape, b, n, coef)
-    T = _threads(pairs.visited)
-    return _forces(*args) if T == 1 else _forces_threads(*args, T)
+    S = _slices(pairs.visited)
+    return _forces(*args) if S == 1 else _forces_threads(*args, _slabs("forces", S, v_ext.shape[0], v_ext.shape[1] + 3))
 
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
             m, h, float(kernel.sigma), int(kernel.dim), shape, b, n, coef)
-    T = _threads(pairs.visited)
-    return _gradients(*args) if T == 1 else _gradients_threads(*args, T)
+    S = _slices(pairs.visited)
+    return _gradients(*args) if S == 1 else _gradients_threads(*args, _slabs("gradients", S, v_ext.shape[0], v_ext.shape[1] ** 2))
 
 
 if _nb is not None:
@@ -1412,9 +1509,13 @@ if _nb is not None:
             for t in range(threads):
                 acc_t[t, it[a_], 0] = 0.0
                 acc_t[t, it[a_], 1] = 0.0
-        for t in _nb.prange(threads):
-            _h_pass_range(count * t // threads, count * (t + 1) // threads, i_arr, j_arr, r_arr, cur, masked,
-                          parent, n_real, m, inv_h, going, nu, shape, b, n, coef, acc_t[t])
+        ticket = np.zeros(1, np.int64)
+        for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
+            t = _take(ticket)
+            while t < threads:
+                _h_pass_range(count * t // threads, count * (t + 1) // threads, i_arr, j_arr, r_arr, cur, masked,
+                              parent, n_real, m, inv_h, going, nu, shape, b, n, coef, acc_t[t])
+                t = _take(ticket)
         for a_ in range(n_it):
             a = it[a_]
             s0 = 0.0
@@ -1428,9 +1529,11 @@ if _nb is not None:
     @_hjit
     def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
                    drho, sigma, nu, w0, tol, round_off, past, regrow, max_iter, narrow, shape, b, n, coef,
-                   threads):
-        """Up to ``max_iter`` passes, each summed serially or (``threads`` > 1) in slices
-        (:func:`_h_pass_threads`); returns (passes, pairs visited, still iterating or -1)."""
+                   acc_t):
+        """Up to ``max_iter`` passes, each summed serially or, where ``acc_t`` has more than
+        one slab (``(slices, n_real, 2)``, of which only the iterating particles' rows are
+        written or read), in slices (:func:`_h_pass_threads`); returns (passes, pairs
+        visited, still iterating or -1)."""
         it = np.flatnonzero(going[:n_real])
         n_it = it.shape[0]
         width = n_it
@@ -1438,7 +1541,7 @@ if _nb is not None:
         masked = n_sel >= 0
         count = n_sel if masked else i_arr.shape[0]
         acc = np.zeros((n_real, 2))
-        acc_t = np.zeros((threads if threads > 1 else 0, n_real, 2))
+        threads = acc_t.shape[0]
         inv_h = np.empty(n_real)
         passes = 0
         visited = 0
@@ -1480,8 +1583,9 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_real), m, h, target, lo, hi, safe, going,
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
             float(past), float(regrow), int(max_iter), bool(narrow), shape, b, n, coef)
-    T = _threads(pairs.visited)
-    passes, visited, state = _h_iterate(*args, T)
+    S = _slices(pairs.visited)
+    acc_t = _slabs("h", S, int(n_real), 2) if S > 1 else np.empty((0, int(n_real), 2))
+    passes, visited, state = _h_iterate(*args, acc_t)
     return int(passes), int(visited), int(state)
 
 
@@ -1491,8 +1595,8 @@ def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
     b, n, coef, shape = _kernel_args(kernel)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), parent, int(n_ext), np.ascontiguousarray(sign_m, float),
             np.ascontiguousarray(h, float), shape, b, n, coef)
-    T = _threads(pairs.visited)
-    return _signed(*args) if T == 1 else _signed_threads(*args, T)
+    S = _slices(pairs.visited)
+    return _signed(*args) if S == 1 else _signed_threads(*args, _slabs("signed", S, int(n_ext)))
 
 
 def warm_up() -> float:

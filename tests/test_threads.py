@@ -1,7 +1,8 @@
-"""The threaded compiled loops (issue 23) against the serial ones: the same pair list pair
-for pair, sums equal to round-off (not bit for bit: the threads' partial sums are added
-in another grouping), and bit for bit from run to run at one thread count. The loops go
-threaded only above a size; the tests lower it so small systems take the threaded path."""
+"""The threaded compiled loops (issues 23, 41) against the serial ones: the same pair list
+pair for pair, sums equal to round-off (not bit for bit: the slices' partial sums are added
+in another grouping), and bit for bit from run to run at one thread count, whichever thread
+took which slice. The loops go threaded only above a size; the tests lower it so small
+systems take the threaded path."""
 import numpy as np
 import pytest
 
@@ -70,6 +71,40 @@ def test_threaded_individual_steps_equal_serial_and_repeat_bit_for_bit():
         assert np.max(np.abs(getattr(a, name) - ref)) < 1e-10 * np.max(np.abs(ref)), name
 
 
+def test_threaded_numbers_do_not_depend_on_which_thread_ran_a_slice(monkeypatch):
+    """The slices of a threaded loop go to whichever thread is free, so which thread sums
+    what changes with the load; each slice's sums have their own rows, added in slice
+    order, so the numbers must not: a run on two threads equals, bit for bit, the same
+    slices all taken by one thread, and a run with the other core kept busy by another
+    process (individual steps: every threaded loop, the search, h, forces, limiter)."""
+    import subprocess
+    import sys
+
+    scene = scenes.get_scene("sedov", n=16, dim=2, t_end=0.02)
+    cfg = runner.make_config(scene, backend="numba", threads=2, timesteps="individual")
+    free = runner.run_scene(scene, cfg).state
+    busy = subprocess.Popen([sys.executable, "-c", "while True: pass"])
+    try:
+        loaded = runner.run_scene(scene, cfg).state
+    finally:
+        busy.kill()
+        busy.wait()
+    real = fast._nb.set_num_threads
+    monkeypatch.setattr(fast._nb, "set_num_threads", lambda n: real(1))  # numba's pool: one worker
+    fast.set_threads(2)
+    assert fast._slices(10**9) == 2 * fast.SLICES_PER_THREAD and fast._nb.get_num_threads() == 1
+    alone = runner.run_scene(scene, cfg).state
+    real(2)
+    for name in ("x", "v", "rho", "h", "A"):
+        assert np.array_equal(getattr(free, name), getattr(alone, name)), name
+        assert np.array_equal(getattr(free, name), getattr(loaded, name)), name
+    # negative control: the comparison sees a grouping that differs (3 slices per thread:
+    # as a per-thread sum would differ with the load)
+    monkeypatch.setattr(fast, "SLICES_PER_THREAD", 3)
+    other = runner.run_scene(scene, cfg).state
+    assert not all(np.array_equal(getattr(free, name), getattr(other, name)) for name in ("v", "rho", "A"))
+
+
 def test_a_lost_slice_is_caught(monkeypatch):
     """Negative control: a threaded density that drops the last thread's slice of pairs
     (a reduction bug) fails the comparison with the serial sums."""
@@ -80,8 +115,9 @@ def test_a_lost_slice_is_caught(monkeypatch):
         return loop
 
     monkeypatch.setattr(fast, "_density_threads", lossy(fast._density_threads))  # the sums at a given h
-    iterate = fast._h_iterate  # and the h iteration's, where it runs threaded (its last argument)
-    monkeypatch.setattr(fast, "_h_iterate", lambda *args: (lossy(iterate) if args[-1] > 1 else iterate)(*args))
+    iterate = fast._h_iterate  # and the h iteration's, where it runs threaded (its last argument: the slabs)
+    monkeypatch.setattr(fast, "_h_iterate",
+                        lambda *args: (lossy(iterate) if args[-1].shape[0] > 1 else iterate)(*args))
     scene = scenes.get_scene("sedov", n=10, dim=2)
     with pytest.raises(AssertionError):
         assert_same(_sim(scene, 1), _sim(scene, 2))
