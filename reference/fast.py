@@ -90,7 +90,8 @@ _RECYCLED = _Recycled()
 
 
 def release_buffers() -> None:
-    """Let go of the search's kept buffers (a run's end: a list still alive keeps its own)."""
+    """Let go of the search's kept buffers and the threaded sums' rows (a run's end: a list
+    still alive keeps its own)."""
     _RECYCLED.clear()
 
 
@@ -427,15 +428,15 @@ if _nb is not None:
             pi = parent[i]
             pj = parent[j]
             r = r_arr[k]
+            qi = r * part[pi, 0]
+            qj = r * part[pj, 0]
+            if qi >= 1.0 and qj >= 1.0:
+                continue  # a skin pair: no force, no signal speed, and its velocities and x_ij go unread
             inv_r = 1.0 / r if r > 0.0 else 1.0
             w = 0.0
             for d in range(dim):
                 w += (v_ext[i, d] - v_ext[j, d]) * x_ij[d, k]
             w *= inv_r
-            qi = r * part[pi, 0]
-            qj = r * part[pj, 0]
-            if qi >= 1.0 and qj >= 1.0:
-                continue  # a skin pair: no force, and it does not count for the signal speed
             _, dwi = _shape(qi, shape) if shape else (_w_dw(qi, b, n, coef) if qi < 1.0 else (0.0, 0.0))
             _, dwj = _shape(qj, shape) if shape else (_w_dw(qj, b, n, coef) if qj < 1.0 else (0.0, 0.0))
             dWi = dwi * part[pi, 1]

@@ -187,9 +187,19 @@ def _search(x, rad, L, threads):
         fast.set_threads(1)
 
 
+def _fresh_search():
+    """The search's state between calls let go: its kept buffers and the sizes it learnt
+    (pairs per particle, per slice), which set the next buffer's size, and with it which
+    held buffer a search may reuse: else the tests below depend on the tests run before."""
+    fast._RECYCLED.clear()
+    fast._PAIRS_PER_PARTICLE.clear()
+    fast._SLICE_PAIRS.clear()
+
+
 def _kept_list_survives(threads):
     """Keep a list while three more searches run (each replacing the last, so the recycled
     buffers go round): is the kept list unchanged?"""
+    _fresh_search()
     x1, x2, rad, L = _lists()
     kept = _search(x1, rad, L, threads)
     copy = [a.copy() for a in (kept.i, kept.j, kept.x_ij, kept.r_ij)]
@@ -205,9 +215,8 @@ def test_search_buffers_are_reused_only_when_no_list_holds_them(threads):
     that is gone gives its memory to the next search (no fresh pages)."""
     import weakref
 
-    fast._RECYCLED.clear()
     assert _kept_list_survives(threads)
-    fast._RECYCLED.clear()
+    _fresh_search()
     x1, x2, rad, L = _lists()
     first = _search(x1, rad, L, threads)
     second = _search(x2, rad, L, threads)  # the first is alive: fresh buffers
@@ -223,10 +232,9 @@ def test_search_buffers_are_reused_only_when_no_list_holds_them(threads):
 def test_reuse_that_ignores_live_lists_is_caught(monkeypatch):
     """Negative control: a recycler that takes every held buffer for free writes over the
     kept list, and the check above sees it."""
-    fast._RECYCLED.clear()
     monkeypatch.setattr(fast._Recycled, "_references", staticmethod(lambda held, k: fast._RECYCLED._free))
     assert not _kept_list_survives(1)
-    fast._RECYCLED.clear()
+    _fresh_search()
 
 
 def _activity(x, mode, rng):
