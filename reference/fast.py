@@ -329,10 +329,11 @@ if _nb is not None:
 
     # Each pair sum is a loop body over a range of the pair list (``_*_range``, writing
     # into the arrays it is given) and two drivers: the serial one runs the whole range
-    # into one set of sums; the threaded one (``threads`` > 1) gives each of ``threads``
-    # equal slices of the list its own set and adds them in a fixed order, so a run is
-    # the same bit for bit at the same thread count and equal to the serial sums to
-    # round-off (the additions are grouped differently). Each loop writes the kernel choice
+    # into one set of sums; the threaded one (``threads`` > 1: the number of slices, taken
+    # by the threads as they come free, :func:`_take`) gives each of the equal slices of
+    # the list its own set and adds them in a fixed order, so a run is the same bit for
+    # bit at the same thread count and equal to the serial sums to round-off (the additions
+    # are grouped differently). Each loop writes the kernel choice
     # out (M4, else the table): an inlined helper taking the table's arrays made numba count
     # references to them at every pair, and the loops ran up to 4x slower (2026-12-20).
 
@@ -1139,7 +1140,7 @@ if _nb is not None:
 
     @_pjit
     def _touching_cells_threads(i_arr, j_arr, on, scan, first, threads):
-        """Each thread's share of the scanned ranges into its own part of the output, the
+        """Each slice of the scanned ranges into its own part of the output, the
         parts then moved down: the serial result."""
         n_cells = scan.shape[0]
         room = _scanned_room(scan, first)
@@ -1282,7 +1283,7 @@ def touching(pairs, on):
     from the cell search without a selection is scanned only in the ranges of the cells
     an active particle may have pairs in (:class:`CellIndex`: Sedov 3-D 48^3, 5.0 -> 1.6 s
     of scanning in a run), with the same result. Threaded,
-    each thread scans a slice into its own part of the output, and the parts are moved
+    each slice is scanned into its own part of the output, and the parts are moved
     together (a count-then-write scan, reading the list twice, was measured slower than the
     serial scan: 4.1 against 3.2 ms for 1.3e6 pairs on 2 cores; so was gathering the active
     particles' own pairs from a per-particle index, Sedov 3-D 48^3)."""
