@@ -11,7 +11,11 @@ from reference.simulation import Config, Simulation
 
 from test_fast import CASES, assert_same
 
-pytestmark = pytest.mark.skipif(not fast.available(), reason="numba is not importable here")
+pytestmark = [
+    pytest.mark.skipif(not fast.available(), reason="numba is not importable here"),
+    pytest.mark.skipif(fast.available() and fast._nb.config.NUMBA_NUM_THREADS < 2,
+                       reason="numba's thread pool has one thread here (NUMBA_NUM_THREADS, or one core)"),
+]
 
 
 @pytest.fixture(autouse=True)
