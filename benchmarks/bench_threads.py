@@ -160,8 +160,8 @@ def main():
           "of the way from 1 to that limit (target 90%)")
     calls = 40
     one, two, r10, r50, r90 = force_loop_speedup(args.n, calls)
-    print(f"the force loop alone, {calls} interleaved calls: {one * 1e3:.1f} ms on one thread, {two * 1e3:.1f} ms on two "
-          f"(medians); speed-up {r50:.2f} (10th-90th percentile {r10:.2f}-{r90:.2f}), "
+    print(f"the force loop alone, {calls} interleaved calls: {one * 1e3:.1f} ms on one thread, {two * 1e3:.1f} ms on "
+          f"two (medians); speed-up {r50:.2f} (10th-90th percentile {r10:.2f}-{r90:.2f}), "
           f"{(r50 - 1) / (limit - 1):.0%} of the way to the limit")
 
 

@@ -955,7 +955,7 @@ def find_pairs(x, radius, periodic):
         per = 0.5 * n / float(np.prod(np.where(extent > 0, extent, 1.0))) * ball
     itype = _index_dtype(n)
     order = order.astype(itype)
-    S = _THREADS["n"] * SLICES_PER_THREAD if _THREADS["n"] > 1 and n >= THREADED_MIN_PARTICLES else 1
+    S = _slices(8 * n)  # (threaded from THREADED_MIN_PARTICLES particles, as the per-particle loops)
     if S == 1:
         cap = int(per * 1.25 * n) + 16
         while True:
@@ -1391,7 +1391,9 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
             empty if not conduction else np.ascontiguousarray(P, float),
             shape, b, n, coef)
     S = _slices(pairs.visited)
-    return _forces(*args) if S == 1 else _forces_threads(*args, _slabs("forces", S, v_ext.shape[0], v_ext.shape[1] + 3))
+    if S == 1:
+        return _forces(*args)
+    return _forces_threads(*args, _slabs("forces", S, v_ext.shape[0], v_ext.shape[1] + 3))
 
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
@@ -1399,7 +1401,9 @@ def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
             m, h, float(kernel.sigma), int(kernel.dim), shape, b, n, coef)
     S = _slices(pairs.visited)
-    return _gradients(*args) if S == 1 else _gradients_threads(*args, _slabs("gradients", S, v_ext.shape[0], v_ext.shape[1] ** 2))
+    if S == 1:
+        return _gradients(*args)
+    return _gradients_threads(*args, _slabs("gradients", S, v_ext.shape[0], v_ext.shape[1] ** 2))
 
 
 if _nb is not None:
