@@ -31,7 +31,7 @@ BACKENDS = ("auto", "numpy", "numba")
 # below this many particles the loops run serially whatever the thread count: starting the
 # threads costs more than they save (measured: ~1e4 pairs per thread to break even)
 THREADED_MIN_PARTICLES = 2000
-_THREADS = {"n": 1}  # the thread count of the loops: set_threads()
+_THREADS = {"n": 1, "workers": 1}  # the loops' thread count (set_threads), and numba's (Workers)
 # a threaded loop is cut into this many slices per thread, handed out one at a time to
 # whichever thread comes free (:func:`_take`), each summed into its own rows, the rows then
 # added in slice order: a thread slowed by another process takes fewer slices, and the
@@ -44,6 +44,10 @@ CELL_FRACTION = 1.0  # cell side over the median search radius (measured fastest
 _PAIRS_PER_PARTICLE = {}  # per dimension, from the last search: the next one's buffer size
 _SLICE_PAIRS = {}  # per (dimension, slices): the last threaded search's pairs per particle of each slice
 _NOTICE = {"shown": False}
+try:
+    _TICKS = os.sysconf("SC_CLK_TCK")  # /proc/stat's unit
+except (AttributeError, ValueError, OSError):  # pragma: no cover - not POSIX
+    _TICKS = 100
 
 
 class _Recycled:
@@ -150,13 +154,18 @@ def resolve(backend: str) -> str:
     return "numba"
 
 
-def available_cores() -> int:
-    """The cores this process may run on (its CPU affinity, as ``taskset`` or a container
-    sets it), not the machine's count."""
+def available_cpus() -> set:
+    """The CPUs this process may run on (its CPU affinity, as ``taskset`` or a container
+    sets it), not the machine's."""
     try:
-        return max(1, len(os.sched_getaffinity(0)))
+        return os.sched_getaffinity(0)
     except (AttributeError, OSError):  # pragma: no cover - platforms without affinity
-        return max(1, os.cpu_count() or 1)
+        return set(range(os.cpu_count() or 1))
+
+
+def available_cores() -> int:
+    """How many cores this process may run on (:func:`available_cpus`)."""
+    return max(1, len(available_cpus()))
 
 
 def set_threads(n: int | None) -> int:
@@ -167,18 +176,123 @@ def set_threads(n: int | None) -> int:
         raise ValueError(f"threads must be at least 1, got {n}")
     if _nb is not None:
         n = min(n, _nb.config.NUMBA_NUM_THREADS)  # numba's pool is sized at start-up
-    _THREADS["n"] = 0  # so that use_threads sets numba's count as well
+    _THREADS["n"] = _THREADS["workers"] = 0  # so that use_threads sets numba's count as well
     use_threads(n)
     return n
 
 
 def use_threads(n: int) -> None:
     """Switch to ``n`` threads already validated by :func:`set_threads` (cheap: called
-    before every evaluation)."""
+    before every evaluation). ``n`` sets the loops' slices; how many of numba's threads
+    take them follows the machine's load (:class:`Workers`)."""
     if _THREADS["n"] != n:
-        if _nb is not None and n > 1:
-            _nb.set_num_threads(n)
         _THREADS["n"] = n
+        WORKERS.reset(n)
+    if _nb is not None and n > 1:
+        w = WORKERS.follow()
+        if w != _THREADS["workers"]:
+            _nb.set_num_threads(w)
+            _THREADS["workers"] = w
+
+
+def _cpu_idle(cpus) -> float | None:
+    """Seconds the CPUs ``cpus`` have been idle since boot (``/proc/stat``), or None."""
+    try:
+        with open("/proc/stat") as f:
+            lines = f.read().splitlines()[1:]
+    except OSError:
+        return None
+    ticks = 0
+    for line in lines:
+        name, *fields = line.split()
+        if not name.startswith("cpu"):
+            break
+        if int(name[3:]) in cpus:
+            ticks += int(fields[3])
+    return ticks / _TICKS
+
+
+def _run_queue_wait() -> float | None:
+    """Seconds this process's threads have spent runnable but waiting for a CPU
+    (``/proc/self/task/*/schedstat``, its second field), or None."""
+    try:
+        tasks = os.listdir("/proc/self/task")
+    except OSError:
+        return None
+    waited = 0
+    for task in tasks:
+        try:
+            with open(f"/proc/self/task/{task}/schedstat") as f:
+                waited += int(f.read().split()[1])
+        except (OSError, IndexError, ValueError):  # a thread gone since the listing
+            continue
+    return waited * 1e-9
+
+
+class Workers:
+    """How many of numba's threads take a threaded loop's slices, following the load.
+
+    A loop's slices are set by the thread count asked for, and its numbers by its slices
+    alone (:data:`SLICES_PER_THREAD`), so the threads that take them may change at any
+    evaluation without changing a bit. Beside a busy core, a second thread waits on that
+    core's run queue, and every loop waits at its end for the slice that thread holds:
+    measured here (3-D Sedov 24^3 on two threads, another process keeping one core busy),
+    this process's threads spent 0.76 s a second waiting for a CPU, against 0.001 s on an
+    idle machine and with one thread beside the busy core. So: every :data:`EVERY` seconds
+    of wall, one worker fewer where the threads waited more than :data:`WAITING` seconds a
+    second, and one more where the CPUs this process may use were idle more than
+    :data:`IDLE` seconds a second. Where ``/proc`` cannot tell (not Linux), every thread
+    works. ``SPHVERIFY_FOLLOW_LOAD=0`` turns it off."""
+
+    EVERY = 0.2
+    WAITING = 0.25
+    IDLE = 0.6
+
+    def __init__(self):
+        self.on = os.environ.get("SPHVERIFY_FOLLOW_LOAD", "1") != "0"
+        self.threads = self.workers = 1
+        self.changes = 0  # how often the workers changed
+        self.clock = time.perf_counter
+        self._last = None
+
+    def reset(self, threads: int) -> None:
+        """Every thread works, from a first reading now."""
+        self.threads = self.workers = threads
+        self._last = self.read() if self.on and threads > 1 else None
+
+    def read(self):
+        """(wall, run-queue wait, idle CPU seconds) now, or None where ``/proc`` cannot tell."""
+        waited = _run_queue_wait()
+        idle = _cpu_idle(available_cpus())
+        if waited is None or idle is None:
+            return None
+        return self.clock(), waited, idle
+
+    def follow(self) -> int:
+        """The workers for the next loops (at most one reading per :data:`EVERY` s)."""
+        if not self.on or self.threads == 1:
+            return self.threads
+        if self._last is not None and self.clock() - self._last[0] < self.EVERY:
+            return self.workers
+        now = self.read()
+        if now is None:  # /proc cannot tell: every thread works
+            self.on = False
+            self.workers = self.threads
+            return self.threads
+        if self._last is not None:
+            wall = now[0] - self._last[0]
+            waiting, idle = (now[1] - self._last[1]) / wall, (now[2] - self._last[2]) / wall
+            if waiting > self.WAITING and self.workers > 1:
+                self.workers -= 1
+                self.changes += 1
+            elif idle > self.IDLE and self.workers < self.threads:
+                self.workers += 1
+                self.changes += 1
+        self._last = now
+        return self.workers
+
+
+WORKERS = Workers()
 
 
 def _slabs(kind: str, slices: int, rows: int, width: int | None = None) -> np.ndarray:

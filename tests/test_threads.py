@@ -109,6 +109,77 @@ def test_threaded_numbers_do_not_depend_on_which_thread_ran_a_slice(monkeypatch)
     assert not all(np.array_equal(getattr(free, name), getattr(other, name)) for name in ("v", "rho", "A"))
 
 
+def test_workers_follow_the_load():
+    """The governor of numba's workers: one fewer when this process's threads wait for a
+    CPU, one more when the CPUs it may use sit idle, never beyond the threads asked for
+    nor below one, at most one reading per interval; and every thread where /proc
+    cannot tell."""
+    w = fast.Workers()
+    w.on = True
+    clock = {"t": 0.0}
+    readings = iter([(0.0, 0.0, 0.0),     # reset: the first reading
+                     (0.3, 0.2, 0.0),     # waited 0.67 s a second: one worker fewer
+                     (0.6, 0.4, 0.0),     # waits more, but one worker is the least
+                     (0.9, 0.4, 0.1),     # idle 0.33 s a second: not enough to add one
+                     (1.2, 0.4, 0.4),     # idle 1.0 s a second: one more
+                     (1.5, 0.4, 0.7)])    # idle again, but two is what was asked for
+    w.clock = lambda: clock["t"]
+    w.read = lambda: next(readings)
+    w.reset(2)
+    seen = []
+    for t in (0.1, 0.3, 0.35, 0.6, 0.9, 1.2, 1.5):
+        clock["t"] = t
+        seen.append(w.follow())
+    assert seen == [2, 1, 1, 1, 1, 2, 2] and w.changes == 2
+    w.read = lambda: None  # /proc cannot tell
+    clock["t"] = 2.0
+    w.workers = 1
+    assert w.follow() == 2 and not w.on and w.follow() == 2
+
+
+def test_proc_readings_where_linux_has_them():
+    """The governor's two readings, as this machine gives them: this process's threads'
+    run-queue wait and its CPUs' idle time, both seconds since their start, growing."""
+    import sys
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("reads /proc")
+    waited, idle = fast._run_queue_wait(), fast._cpu_idle(fast.available_cpus())
+    if waited is None or idle is None:
+        pytest.skip("this kernel has no schedstat or /proc/stat")
+    assert 0.0 <= waited and 0.0 < idle
+    assert fast._cpu_idle({-1}) == 0.0  # a CPU that is not there is never idle
+    assert fast._run_queue_wait() >= waited
+
+
+def test_workers_changing_at_every_evaluation_change_no_bit(monkeypatch):
+    """The slices are set by the threads asked for, the workers that take them by the
+    load: a run whose workers change at every evaluation (1, 2, 1, ...) equals a run with
+    both threads throughout, bit for bit."""
+    scene = scenes.get_scene("sedov", n=16, dim=2, t_end=0.02)
+    cfg = runner.make_config(scene, backend="numba", threads=2, timesteps="individual")
+    monkeypatch.setattr(fast.WORKERS, "on", False)
+    steady = runner.run_scene(scene, cfg).state
+    counts = []
+
+    def alternate():
+        counts.append(1 + len(counts) % 2)
+        return counts[-1]
+
+    monkeypatch.setattr(fast.WORKERS, "follow", alternate)
+    varied = runner.run_scene(scene, cfg).state
+    assert counts.count(1) > 10 and counts.count(2) > 10
+    for name in ("x", "v", "rho", "h", "A"):
+        assert np.array_equal(getattr(steady, name), getattr(varied, name)), name
+    # negative control: slices that follow the workers (as numba's own thread count would)
+    # change the grouping of the sums with the load, and the comparison sees it
+    monkeypatch.setattr(fast, "_slices", lambda pairs: fast._THREADS["workers"] * fast.SLICES_PER_THREAD
+                        if fast._THREADS["workers"] > 1 and pairs >= 8 * fast.THREADED_MIN_PARTICLES else 1)
+    counts.clear()
+    loaded = runner.run_scene(scene, cfg).state
+    assert not all(np.array_equal(getattr(steady, name), getattr(loaded, name)) for name in ("v", "rho", "A"))
+
+
 def test_a_lost_slice_is_caught(monkeypatch):
     """Negative control: a threaded density that drops the last thread's slice of pairs
     (a reduction bug) fails the comparison with the serial sums."""
