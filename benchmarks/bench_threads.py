@@ -10,7 +10,8 @@ and the wall-time speed-up. Then this machine's two-thread limit: two independen
 of a compiled pair loop run at once in two processes against each alone (memory
 bandwidth and shared caches set it below 2), and the solver's two-thread speed-up as a
 fraction of that limit (the target: 90%). ``OMP_WAIT_POLICY`` is left to reference.fast
-(passive) unless set; ``--spin`` measures the spinning default beside it.
+(passive) unless set; ``--spin`` measures the spinning default beside it. The workers follow
+the load (reference.fast.Workers); ``--fixed`` measures two threads that all work beside it.
 """
 from __future__ import annotations
 
@@ -35,10 +36,12 @@ def child(cmd, env=None):
     return (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime), wall
 
 
-def sedov(n, threads, out, policy=None):
+def sedov(n, threads, out, policy=None, fixed=False):
     env = dict(os.environ)
     if policy:
         env["OMP_WAIT_POLICY"] = policy
+    if fixed:  # every thread works, whatever the load (reference.fast.Workers off)
+        env["SPHVERIFY_FOLLOW_LOAD"] = "0"
     return child([sys.executable, "-m", "verification.cli", "run", "sedov", "--dim", "3", "--n", str(n), "--t-end",
                   "0.05", "--threads", str(threads), "--out", out, "--overwrite"], env)
 
@@ -129,32 +132,34 @@ def main():
     ap.add_argument("--n", type=int, default=24)
     ap.add_argument("--rounds", type=int, default=3)
     ap.add_argument("--spin", action="store_true", help="also measure OpenMP's spinning default (ACTIVE waits)")
+    ap.add_argument("--fixed", action="store_true",
+                    help="also measure two threads that all work whatever the load (SPHVERIFY_FOLLOW_LOAD=0)")
     args = ap.parse_args()
     out = "/tmp/sphverify-bench-threads"
-    policies = [None] + (["ACTIVE"] if args.spin else [])
-    cases = [(load, t, pol) for load in ("idle", "busy") for t in (1, 2) for pol in (policies if t == 2 else [None])]
+    variants = [(None, False)] + ([("ACTIVE", False)] if args.spin else []) + ([(None, True)] if args.fixed else [])
+    cases = [(load, t, *v) for load in ("idle", "busy") for t in (1, 2) for v in (variants if t == 2 else [(None, False)])]
     best = {c: (float("inf"), float("inf")) for c in cases}
     sedov(args.n, 1, out)  # the compiled cache, loaded once before timing
     for _ in range(args.rounds):  # interleaved: each round runs every case once
         for c in cases:
-            load, threads, pol = c
+            load, threads, pol, fixed = c
             if load == "busy":
                 with Busy():
-                    cpu, wall = sedov(args.n, threads, out, pol)
+                    cpu, wall = sedov(args.n, threads, out, pol, fixed)
             else:
-                cpu, wall = sedov(args.n, threads, out, pol)
+                cpu, wall = sedov(args.n, threads, out, pol, fixed)
             best[c] = (min(best[c][0], cpu), min(best[c][1], wall))
     print(f"3-D Sedov {args.n}^3 to t = 0.05, whole process, minimum over {args.rounds} interleaved rounds")
-    print(f"{'other core':>10s} {'threads':>8s} {'wait':>8s} {'CPU s':>7s} {'wall s':>7s} {'CPU / 1 thread':>15s} "
-          f"{'speed-up':>9s}")
+    print(f"{'other core':>10s} {'threads':>8s} {'wait':>8s} {'workers':>8s} {'CPU s':>7s} {'wall s':>7s} "
+          f"{'CPU / 1 thread':>15s} {'speed-up':>9s}")
     for c in cases:
-        load, threads, pol = c
-        cpu1, wall1 = best[(load, 1, None)]
+        load, threads, pol, fixed = c
+        cpu1, wall1 = best[(load, 1, None, False)]
         cpu, wall = best[c]
-        print(f"{load:>10s} {threads:8d} {(pol or 'passive').lower():>8s} {cpu:7.2f} {wall:7.2f} {cpu / cpu1:15.2f} "
-              f"{wall1 / wall:9.2f}")
+        print(f"{load:>10s} {threads:8d} {(pol or 'passive').lower():>8s} {'fixed' if fixed else 'follow':>8s} "
+              f"{cpu:7.2f} {wall:7.2f} {cpu / cpu1:15.2f} {wall1 / wall:9.2f}")
     limit, alone, both = two_thread_limit(args.n, 20)
-    speedup = best[("idle", 1, None)][1] / best[("idle", 2, None)][1]
+    speedup = best[("idle", 1, None, False)][1] / best[("idle", 2, None, False)][1]
     print(f"\nthe machine's two-way limit on the force loop: {limit:.2f} (one process alone {alone:.2f} s, two at "
           f"once {both:.2f} s); the solver's two-thread speed-up {speedup:.2f} is {(speedup - 1) / (limit - 1):.0%} "
           "of the way from 1 to that limit (target 90%)")
