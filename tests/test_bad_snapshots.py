@@ -154,7 +154,26 @@ def test_a_series_with_and_without_times_is_refused(tmp_path, capsys):
     assert main(["conserve", str(timed), str(untimed)]) == 2
     err = capsys.readouterr().err
     assert "untimed.hdf5 holds no time" in err and len(err.strip().splitlines()) == 1, err
-    assert main(["conserve", str(untimed), str(untimed)]) == 0  # none timed: the order given
+    again = _edit(_swift(tmp_path, "untimed2"), lambda h: h["Header"].attrs.__delitem__("Time"))
+    assert main(["conserve", str(untimed), str(again)]) == 0  # none timed: the order given
+
+
+def test_a_series_of_two_runs_or_one_file_twice_is_refused(tmp_path, capsys):
+    """Two outputs of one time with other particle counts come from two runs (SWIFT's Sod
+    tube at 450 and 900 particles, both at t = 0.2), and a file given twice (by another
+    path) is one output: a drift over either means nothing."""
+    import shutil
+
+    data = Path(__file__).parent / "data" / "swift"
+    a, b = data / "sodshock_1d_450.hdf5", data / "sodshock_1d_900.hdf5"
+    assert main(["conserve", str(a), str(b)]) == 2
+    err = capsys.readouterr().err
+    assert "two runs" in err and "Traceback" not in err, err
+    assert main(["conserve", str(a), str(data / ".." / "swift" / a.name)]) == 2
+    assert "given twice" in capsys.readouterr().err
+    copy = tmp_path / a.name
+    shutil.copy(a, copy)  # the same output at another path: one time, one particle count, allowed
+    assert main(["conserve", str(a), str(copy)]) == 0
 
 
 def _split(src, folder, name, parts, virtual=False):

@@ -73,7 +73,7 @@ def test_written_files_get_the_umask_mode(tmp_path, capsys):
     old = os.umask(0o022)
     try:
         assert main(["check", SWIFT, "--problem", "sod", "--plot", str(tmp_path / "p.png")]) == 0
-        assert main(["conserve", SWIFT, SWIFT, "--junit", str(tmp_path / "c.xml")]) in (0, 1)
+        assert main(["conserve", SWIFT, "--junit", str(tmp_path / "c.xml")]) in (0, 1)
     finally:
         os.umask(old)
     for name in ("p.png", "c.xml"):

@@ -1,6 +1,8 @@
 """``sphverify conserve SNAPSHOT...``: conservation across a time series, for CI."""
 from __future__ import annotations
 
+import os
+
 from verification.commands.args import UsageError, parse_floats, parse_number
 
 
@@ -30,7 +32,19 @@ def run(args):
     from verification.readers import read_snapshot
 
     mass = None if args.mass is None else parse_floats(args.mass, "--mass", 1)[0]
+    seen = {}
+    for path in args.snapshots:
+        real = os.path.realpath(path)
+        if real in seen:
+            raise UsageError(f"{path} is given twice (as {seen[real]} too): a series holds each output once")
+        seen[real] = path
     snaps = [read_snapshot(p, mass=mass) for p in args.snapshots]
+    at = {}
+    for s in snaps:  # one run writes one output a time; two of a time with other particles are two runs
+        other = at.setdefault(s.time, s) if s.time is not None else s
+        if other is not s and other.n != s.n:
+            raise UsageError(f"{other.path} and {s.path} are both at t = {s.time:g} but hold {other.n} and {s.n} "
+                             "particles: outputs of two runs, not one series")
     runs = {s.run_id for s in snaps if s.run_id is not None}
     if len(runs) > 1:
         first = {}
