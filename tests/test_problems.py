@@ -297,6 +297,10 @@ def test_a_file_that_is_no_blast_is_refused_when_judged_as_one(tmp_path):
 
     with pytest.raises(ValueError, match=r"not a sedov set-up.*28% of the exact shock's post-shock pressure"):
         check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "sedov")
+    # PySPH's tube: its lowest-pressure tenth spans the rarefaction (0.10-0.30), a spread
+    # that rounded the parameter p0 to the set-up's 0 and let the tube be judged as a blast
+    with pytest.raises(ValueError, match=r"not a sedov set-up.*ambient pressure \(0.1094\)"):
+        check_snapshot(read_snapshot("tests/data/pysph/sod_shocktube_adke_720.npz"), "sedov")
     sc = scenes.get_scene("sedov", dim=1, n=200, energy=0.5, rho0=0.7, p0=1e-5, t_end=0.05)
     runner.run_scene(sc, runner.make_config(sc), out_dir=tmp_path, snapshots=1)
     blast = check_snapshot(read_snapshot(sorted(tmp_path.glob("snapshot_*.hdf5"))[-1]), "sedov")

@@ -153,7 +153,9 @@ def run(args):
     if args.json:
         print(dumps(sm))
     else:
-        print(f"{sm['file']} ({sm['code']}): {sm['problem']} at t = {sm['time']:.6g}, gamma = {sm['gamma']:.6g} "
+        # the family and the file's dimension (a 1-D blast is no row "sedov2d")
+        print(f"{sm['file']} ({sm['code']}): {sm['family']} {sm['dim']}-D at t = {sm['time']:.6g}, "
+              f"gamma = {sm['gamma']:.6g} "
               f"({sm['gamma_source']}), {sm['n']} of {sm['n_total']} particles in region {sm['region']}")
         print("  parameters: " + ", ".join(f"{k} = {_shown(v['value'])} ({v['source']})"
                                            for k, v in sm["parameters"].items()))

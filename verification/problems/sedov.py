@@ -84,14 +84,11 @@ class SedovFamily(Problem):
         u = snap.u if snap.u is not None else snap.P / ((gamma - 1.0) * snap.rho)
         periodic = bool(snap.periodic) and snap.box is not None
         centre0 = box_centre(snap)
-        # the ambient gas: the tenth of the particles at the lowest pressure (the blast's
-        # pressure exceeds the ambient everywhere inside its shock, wherever it is centred)
-        outer = snap.P <= np.quantile(snap.P, 0.1)
+        outer, p0 = _ambient(snap)
         if periodic:
             rho0 = float(np.sum(snap.m) / np.prod(snap.box))
         else:  # the set-up's mass per volume, not the code's densities (which are judged)
             rho0 = _filled_box_density(snap, float(np.median(snap.rho[outer])), notes)
-        p0 = float(np.median(snap.P[outer]))
         volume = float(np.prod(snap.box)) if periodic else float(np.sum(snap.m / snap.rho))
         e = u + 0.5 * np.einsum("nd,nd->n", snap.v, snap.v)
         E_total = float(np.sum(snap.m * e))
@@ -130,7 +127,10 @@ class SedovFamily(Problem):
         return 2.0 * float(params["rho0"]) * (2.0 * R / ((snap.dim + 2) * t)) ** 2 / (gamma + 1.0)
 
     def setup_mismatch(self, snap, t, gamma, params):
-        p0, p_shock = float(params["p0"]), self._post_shock_pressure(snap, t, gamma, params)
+        # the file's own ambient pressure as well as the parameter: a spread ambient gas
+        # (a shock tube's low-pressure tenth spans its rarefaction) rounds p0 to the set-up's 0
+        p0 = max(float(params["p0"]), _ambient(snap)[1] if snap.P is not None else 0.0)
+        p_shock = self._post_shock_pressure(snap, t, gamma, params)
         if p_shock > 0 and p0 > REFUSED_COUNTER_PRESSURE * p_shock:
             return (f"the ambient pressure ({p0:.4g}) is {p0 / p_shock:.0%} of the exact shock's post-shock pressure "
                     f"({p_shock:.4g}); the Sedov-Taylor solution assumes none (above {REFUSED_COUNTER_PRESSURE:.0%} "
@@ -193,6 +193,14 @@ def filled_box_volume(x) -> float:
     for _ in range(50):
         a = float(np.prod(extent + a) / n) ** (1.0 / dim)
     return float(np.prod(extent + a))
+
+
+def _ambient(snap):
+    """The ambient gas, the tenth of the particles at the lowest pressure (the blast's
+    pressure exceeds the ambient everywhere inside its shock, wherever it is centred), and
+    its median pressure."""
+    outer = snap.P <= np.quantile(snap.P, 0.1)
+    return outer, float(np.median(snap.P[outer]))
 
 
 def _filled_box_density(snap, outer_rho, notes) -> float:
