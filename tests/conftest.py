@@ -8,4 +8,10 @@ def pytest_sessionstart(session):
     from reference import fast, runner
 
     if fast.available():
-        runner.compile_loops((1, 2))
+        try:
+            runner.compile_loops((1, 2))
+        except Exception as exc:  # a broken solver: the tests say what broke, not pytest's INTERNALERROR
+            import sys
+
+            print(f"\nconftest: compiling the loops ahead failed ({type(exc).__name__}: {exc}); "
+                  "the tests compile them as they go", file=sys.stderr)
