@@ -269,3 +269,26 @@ def test_a_nan_in_an_unused_pysph_coordinate_is_refused(tmp_path, capsys):
     f = tmp_path / "ynan.npz"
     write_pysph_npz(f, {"x": x, "y": np.full_like(x, np.nan), "u": u, "rho": rho, "p": p, "e": e, "m": m}, 0.2)
     _refused(capsys, f, needle="positions contain NaN")
+
+
+@pytest.mark.parametrize("layout", ["gadget2-le", "gadget2-be", "gadget4-le", "format2"])
+def test_a_gadget_binary_snapshot_is_named_not_misread(tmp_path, capsys, layout):
+    """GADGET's binary snapshots (SnapFormat 1 and 2) are not read; one used to be taken for
+    a Phantom dump, whose reader failed with "Is this a Phantom data file?". It is now named,
+    with what to do instead; a Phantom dump is still read."""
+    import struct
+
+    order = ">" if layout.endswith("-be") else "<"
+    size = 192 if layout.startswith("gadget4") else 256
+    header = struct.pack(order + "6i6dd", 10, 0, 0, 0, 0, 0, *([0.1] + [0.0] * 5), 0.2).ljust(size, b"\0")
+    blocks = [header, struct.pack(order + "30f", *([0.5] * 30))]
+    f = tmp_path / "snapshot_000"
+    with open(f, "wb") as fh:
+        if layout == "format2":
+            fh.write(struct.pack("<i4si", 8, b"HEAD", size + 8) + struct.pack("<i", 8))
+        for b in blocks:
+            fh.write(struct.pack(order + "i", len(b)) + b + struct.pack(order + "i", len(b)))
+    assert main(["check", str(f), "--problem", "sod"]) == 2
+    err = capsys.readouterr().err
+    assert "GADGET binary snapshot" in err and "SnapFormat 3" in err and "Phantom" not in err, err
+    assert main(["check", str(Path(__file__).parent / "data" / "phantom" / "shock_00001"), "--problem", "sod"]) == 0
