@@ -196,20 +196,21 @@ def use_threads(n: int) -> None:
 
 
 def _cpu_idle(cpus) -> float | None:
-    """Seconds the CPUs ``cpus`` have been idle since boot (``/proc/stat``), or None."""
+    """Seconds the CPUs ``cpus`` have been idle since boot (``/proc/stat``), or None where
+    the file cannot be read or parsed, or lists none of them (a container numbering its
+    CPUs otherwise)."""
     try:
         with open("/proc/stat") as f:
-            lines = f.read().splitlines()[1:]
-    except OSError:
+            lines = f.read().splitlines()
+        ticks, seen = 0, 0
+        for line in lines:
+            name, *fields = line.split() or ("",)
+            if name.startswith("cpu") and name[3:].isdigit() and int(name[3:]) in cpus:
+                ticks += int(fields[3])
+                seen += 1
+    except (OSError, ValueError, IndexError):
         return None
-    ticks = 0
-    for line in lines:
-        name, *fields = line.split()
-        if not name.startswith("cpu"):
-            break
-        if int(name[3:]) in cpus:
-            ticks += int(fields[3])
-    return ticks / _TICKS
+    return ticks / _TICKS if seen else None
 
 
 def _run_queue_wait() -> float | None:

@@ -148,8 +148,24 @@ def test_proc_readings_where_linux_has_them():
     if waited is None or idle is None:
         pytest.skip("this kernel has no schedstat or /proc/stat")
     assert 0.0 <= waited and 0.0 < idle
-    assert fast._cpu_idle({-1}) == 0.0  # a CPU that is not there is never idle
+    assert fast._cpu_idle({-1}) is None  # none of the CPUs listed: cannot tell
     assert fast._run_queue_wait() >= waited
+
+
+def test_an_unreadable_proc_stat_turns_the_governor_off(monkeypatch, tmp_path):
+    """A /proc/stat the governor cannot parse (another kernel's, a sandbox's) must not stop
+    a run: it cannot tell, so every thread works."""
+    import builtins
+
+    odd = tmp_path / "stat"
+    odd.write_text("cpu  1 2 3\ncpu\ncpuX 1 2 3 4\ncpu0 1 2\nintr 5\n")
+    real_open = builtins.open
+    monkeypatch.setattr(builtins, "open", lambda f, *a, **k: real_open(odd if f == "/proc/stat" else f, *a, **k))
+    assert fast._cpu_idle({0}) is None
+    w = fast.Workers()
+    w.on = True
+    w.reset(2)
+    assert w.follow() == 2 and not w.on
 
 
 def test_workers_changing_at_every_evaluation_change_no_bit(monkeypatch):
