@@ -482,11 +482,16 @@ if _nb is not None:
 
     @_jit
     def _density_part(m, h, sigma, nu):
-        """The particles' ``m``, ``1/h`` and ``sigma/h^nu`` as rows (:func:`_density_range`)."""
-        inv_h = 1.0 / h
-        norm = sigma * inv_h**nu
+        """The particles' ``m``, ``1/h`` and ``sigma/h^nu`` as rows (:func:`_density_range`).
+        Written as a loop, as the other per-particle helpers: numba's array expressions
+        took 4 s of a first compilation here, the loop a tenth of it, with the same bits."""
         part = np.empty((m.shape[0], 4))
-        part[:, 0], part[:, 1], part[:, 2], part[:, 3] = m, inv_h, norm, 0.0
+        for p in range(m.shape[0]):
+            inv = 1.0 / h[p]
+            part[p, 0] = m[p]
+            part[p, 1] = inv
+            part[p, 2] = sigma * inv**nu
+            part[p, 3] = 0.0
         return part
 
     @_jit
@@ -494,7 +499,7 @@ if _nb is not None:
         masked = n_sel >= 0
         acc = np.zeros((m.shape[0], 2))
         K = n_sel if masked else i_arr.shape[0]
-        _density_range(0, K, i_arr, j_arr, r_arr, sel, masked, _density_part(m, h, sigma, nu), nu, gather, shape, b, n,
+        _density_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, _density_part(m, h, sigma, nu), nu, gather, shape, b, n,
                        coef, acc)
         return acc[:, 0].copy(), acc[:, 1].copy()
 
@@ -603,19 +608,32 @@ if _nb is not None:
     @_jit
     def _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara):
         """The particles' rows of :func:`_forces_range` (``alpha``, Balsara: 0 where unused)."""
-        part = np.zeros((m.shape[0], 8))
-        part[:, 0], part[:, 1], part[:, 2], part[:, 3], part[:, 4], part[:, 5] = inv_h, dnorm, fP, m, c, rho
-        if alpha.shape[0] > 0:
-            part[:, 6] = alpha
-        if balsara.shape[0] > 0:
-            part[:, 7] = balsara
+        part = np.empty((m.shape[0], 8))
+        use_alpha, use_bals = alpha.shape[0] > 0, balsara.shape[0] > 0
+        for p in range(m.shape[0]):
+            part[p, 0] = inv_h[p]
+            part[p, 1] = dnorm[p]
+            part[p, 2] = fP[p]
+            part[p, 3] = m[p]
+            part[p, 4] = c[p]
+            part[p, 5] = rho[p]
+            part[p, 6] = alpha[p] if use_alpha else 0.0
+            part[p, 7] = balsara[p] if use_bals else 0.0
         return part
 
     @_jit
     def _forces_out(acc, dim):
         """``a``, ``du``, ``du`` of viscosity and ``v_sig`` from the rows of :func:`_forces_range`."""
-        return (np.ascontiguousarray(acc[:, :dim]), acc[:, dim].copy(), acc[:, dim + 1].copy(),
-                acc[:, dim + 2].copy())
+        n_ext = acc.shape[0]
+        a = np.empty((n_ext, dim))
+        du, du_visc, v_sig = np.empty(n_ext), np.empty(n_ext), np.empty(n_ext)
+        for p in range(n_ext):
+            for d in range(dim):
+                a[p, d] = acc[p, d]
+            du[p] = acc[p, dim]
+            du_visc[p] = acc[p, dim + 1]
+            v_sig[p] = acc[p, dim + 2]
+        return a, du, du_visc, v_sig
 
     @_jit
     def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
@@ -625,7 +643,7 @@ if _nb is not None:
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
-        _forces_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
+        _forces_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
                       alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape,
                       b, n, coef, acc)
         return _forces_out(acc, dim)
@@ -688,7 +706,7 @@ if _nb is not None:
         grad = np.zeros((n_ext, dim * dim))
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _gradients_range(0, K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent,
+        _gradients_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent,
                          m, h, sigma, nu, shape, b, n, coef, grad)
         return grad
 
@@ -733,7 +751,7 @@ if _nb is not None:
         out = np.zeros(n_ext)
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _signed_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, shape, b, n, coef, out)
+        _signed_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, shape, b, n, coef, out)
         return out
 
     @_pjit
@@ -769,7 +787,7 @@ if _nb is not None:
     @_jit
     def _cell_pairs(xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a, out_b, out_x, out_r, first):
         """The pairs of every cell (:func:`_cell_pairs_range` over all of them)."""
-        return _cell_pairs_range(0, start.shape[0] - 1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a,
+        return _cell_pairs_range(np.int64(0), start.shape[0] - 1, xs, rs, rcell, lo, periodic, size, ncell, start, order, out_a,
                                  out_b, out_x, out_r, 0, out_a.shape[0], first)
 
     @_pjit
@@ -988,7 +1006,7 @@ if _nb is not None:
     def _separations(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r):
         K = n_sel if n_sel >= 0 else i_arr.shape[0]
         masked = n_sel >= 0
-        _separations_range(0, K, x, i_arr, j_arr, sel, masked, periodic, out_x, out_r)
+        _separations_range(np.int64(0), K, x, i_arr, j_arr, sel, masked, periodic, out_x, out_r)
 
     @_pjit
     def _separations_threads(x, i_arr, j_arr, sel, n_sel, periodic, out_x, out_r, threads):
@@ -1037,7 +1055,7 @@ def find_pairs(x, radius, periodic):
     x = np.ascontiguousarray(x, float)
     n, dim = x.shape
     radius = np.ascontiguousarray(radius, float)
-    periodic = np.ascontiguousarray(periodic, float)
+    periodic = _lengths(periodic)
     if n == 0:
         empty = np.empty(0, _index_dtype(0))
         return Pairs(empty, empty, np.empty((dim, 0)), np.empty(0))
@@ -1126,10 +1144,32 @@ def _sel(pairs):
     return (_ALL, -1) if pairs.sel is None else (pairs.sel, pairs.sel.shape[0])
 
 
+def _whole(x_ij):
+    """``x_ij`` as the loops take it, whatever view of the search's buffers it is: the
+    whole ``(dim, capacity)`` buffer (a C array; its first columns are the pairs', the
+    rest go unread), so that every call has one array type. Numba compiles a loop again
+    for each layout and each writable flag it is given: a view of the first ``P`` of
+    ``capacity`` columns is C-contiguous in 1-D and not in 2-D and 3-D, and those
+    duplicates were 8 of the 37 s of a first compilation."""
+    if x_ij.flags.c_contiguous and x_ij.flags.writeable:
+        return x_ij
+    step = x_ij.strides[0] // x_ij.itemsize
+    if x_ij.strides[1] == x_ij.itemsize and step >= x_ij.shape[1] and x_ij.strides[0] % x_ij.itemsize == 0 \
+            and x_ij.flags.writeable:
+        return np.lib.stride_tricks.as_strided(x_ij, shape=(x_ij.shape[0], step), strides=x_ij.strides)
+    return np.array(x_ij, dtype=float, order="C")
+
+
+def _lengths(periodic):
+    """The box lengths as the loops take them: a writable float array (a domain's are
+    read-only, and numba compiles a loop again for a read-only array)."""
+    return np.array(periodic, dtype=float)
+
+
 def separations(x, i, j, periodic, out_x, out_r, sel=None):
     """Pair geometry in place; with ``sel`` (pair indices) only for those pairs."""
     args = (np.ascontiguousarray(x, float), i, j, *((_ALL, -1) if sel is None else (sel, sel.shape[0])),
-            np.ascontiguousarray(periodic, float), out_x, out_r)
+            _lengths(periodic), _whole(out_x), out_r)
     S = _slices(i.shape[0] if sel is None else sel.shape[0])
     _separations(*args) if S == 1 else _separations_threads(*args, S)
     return out_x, out_r
@@ -1141,7 +1181,7 @@ if _nb is not None:
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
         out = np.empty(K, np.int64)
-        return out[:_touching_range(0, K, i_arr, j_arr, sel, masked, on, out)]
+        return out[:_touching_range(np.int64(0), K, i_arr, j_arr, sel, masked, on, out)]
 
     @_pjit
     def _touching_threads(i_arr, j_arr, sel, n_sel, on, threads):
@@ -1251,7 +1291,7 @@ if _nb is not None:
     def _touching_cells(i_arr, j_arr, on, scan, first):
         room = _scanned_room(scan, first)
         out = np.empty(room[-1], np.int64)
-        return out[:_touching_cells_range(0, scan.shape[0], i_arr, j_arr, on, scan, first, out, 0)]
+        return out[:_touching_cells_range(np.int64(0), scan.shape[0], i_arr, j_arr, on, scan, first, out, np.int64(0))]
 
     @_pjit
     def _touching_cells_threads(i_arr, j_arr, on, scan, first, threads):
@@ -1298,7 +1338,7 @@ if _nb is not None:
     @_jit
     def _predict(now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate, h0, f, f0, lnf_rate,
                  sign, predict_h, v, Q, rho_out, h_out, f_out):
-        _predict_range(0, t0.shape[0], now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate,
+        _predict_range(np.int64(0), t0.shape[0], now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate,
                        h0, f, f0, lnf_rate, sign, predict_h, v, Q, rho_out, h_out, f_out)
 
     @_pjit
@@ -1357,7 +1397,7 @@ if _nb is not None:
     @_jit
     def _safe_radius(x, x_built, periodic, reach):
         d = np.empty(x.shape[0])
-        most = _distances_range(0, x.shape[0], x, x_built, periodic, d)
+        most = _distances_range(np.int64(0), x.shape[0], x, x_built, periodic, d)
         return reach - d - most
 
     @_pjit
@@ -1387,7 +1427,7 @@ if _nb is not None:
 def safe_radius(x, x_built, periodic, reach):
     """:meth:`reference.density.NeighbourCache.safe_radius` without fences, in one pass:
     ``reach_i - |dx_i| - max |dx|`` with ``dx`` each particle's displacement (minimum image)."""
-    args = (np.ascontiguousarray(x, float), x_built, np.ascontiguousarray(periodic, float), reach)
+    args = (np.ascontiguousarray(x, float), x_built, _lengths(periodic), reach)
     S = _slices(8 * x.shape[0])
     return _safe_radius(*args) if S == 1 else _safe_radius_threads(*args, S)
 
@@ -1418,7 +1458,7 @@ if _nb is not None:
     def _pair_min(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, out_all, h):
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        _pair_min_range(0, K, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, out_all, h)
+        _pair_min_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, parent, values, src, out, out_all, h)
 
     @_pjit
     def _pair_min_threads(i_arr, j_arr, r_arr, sel, n_sel, parent, values, src, out, out_all, h, threads):
@@ -1496,7 +1536,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
     empty = np.empty(0)
     viscous = viscosity is not None
     form = 0 if (not viscous or viscosity.form == "monaghan97") else 1
-    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), _whole(pairs.x_ij), np.ascontiguousarray(v_ext, float), parent,
             inv_h, dnorm, fP, m, c, rho, h,
             empty if alpha is None else np.ascontiguousarray(alpha, float),
             0.0 if alpha_const is None else float(alpha_const),
@@ -1513,7 +1553,7 @@ def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alp
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
     b, n, coef, shape = _kernel_args(kernel)
-    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), pairs.x_ij, np.ascontiguousarray(v_ext, float), parent,
+    args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), _whole(pairs.x_ij), np.ascontiguousarray(v_ext, float), parent,
             m, h, float(kernel.sigma), int(kernel.dim), shape, b, n, coef)
     S = _slices(pairs.visited)
     if S == 1:
@@ -1651,10 +1691,12 @@ if _nb is not None:
     def _h_iterate(i_arr, j_arr, r_arr, sel, n_sel, parent, n_real, m, h, target, lo, hi, safe, going, rho,
                    drho, sigma, nu, w0, tol, round_off, past, regrow, max_iter, narrow, shape, b, n, coef,
                    acc_t):
-        """Up to ``max_iter`` passes, each summed serially or, where ``acc_t`` has more than
-        one slab (``(slices, n_real, 2)``, of which only the iterating particles' rows are
-        written or read), in slices (:func:`_h_pass_threads`); returns (passes, pairs
-        visited, still iterating or -1)."""
+        """Up to ``max_iter`` passes, each summed serially (``acc_t`` None) or in the slices
+        of ``acc_t`` (``(slices, n_real, 2)``, of which only the iterating particles' rows
+        are written or read: :func:`_h_pass_threads`); returns (passes, pairs visited, still
+        iterating or -1). A serial call types ``acc_t`` as None, which removes the threaded
+        branch before compilation: a run on one thread never compiles the threaded pass
+        (4 s of a first compilation)."""
         it = np.flatnonzero(going[:n_real])
         n_it = it.shape[0]
         width = n_it
@@ -1662,7 +1704,6 @@ if _nb is not None:
         masked = n_sel >= 0
         count = n_sel if masked else i_arr.shape[0]
         acc = np.zeros((n_real, 2))
-        threads = acc_t.shape[0]
         inv_h = np.empty(n_real)
         passes = 0
         visited = 0
@@ -1671,14 +1712,14 @@ if _nb is not None:
             visited += count
             for a_ in range(n_it):
                 inv_h[it[a_]] = 1.0 / h[it[a_]]
-            if threads > 1:  # (writes acc's rows of the iterating particles)
+            if acc_t is not None:  # (writes acc's rows of the iterating particles)
                 _h_pass_threads(count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu, shape,
                                 b, n, coef, it, n_it, acc_t, acc)
             else:
                 for a_ in range(n_it):
                     acc[it[a_], 0] = 0.0
                     acc[it[a_], 1] = 0.0
-                _h_pass_range(0, count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu,
+                _h_pass_range(np.int64(0), count, i_arr, j_arr, r_arr, cur, masked, parent, n_real, m, inv_h, going, nu,
                               shape, b, n, coef, acc)
             n_it = _h_step(it, n_it, acc, m, h, target, lo, hi, safe, going, rho, drho, sigma, nu, w0, tol,
                            round_off, past, regrow)
@@ -1705,7 +1746,7 @@ def h_iterate(kernel, pairs, parent, n_real, m, h, target, lo, hi, safe, going, 
             rho, drho, float(kernel.sigma), int(kernel.dim), float(kernel.w0), float(tol), float(round_off),
             float(past), float(regrow), int(max_iter), bool(narrow), shape, b, n, coef)
     S = _slices(pairs.visited)
-    acc_t = _slabs("h", S, int(n_real), 2) if S > 1 else np.empty((0, int(n_real), 2))
+    acc_t = _slabs("h", S, int(n_real), 2) if S > 1 else None
     passes, visited, state = _h_iterate(*args, acc_t)
     return int(passes), int(visited), int(state)
 

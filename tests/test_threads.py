@@ -206,9 +206,9 @@ def test_a_lost_slice_is_caught(monkeypatch):
         return loop
 
     monkeypatch.setattr(fast, "_density_threads", lossy(fast._density_threads))  # the sums at a given h
-    iterate = fast._h_iterate  # and the h iteration's, where it runs threaded (its last argument: the slabs)
+    iterate = fast._h_iterate  # and the h iteration's, where it runs threaded (its last argument: the slabs, None serially)
     monkeypatch.setattr(fast, "_h_iterate",
-                        lambda *args: (lossy(iterate) if args[-1].shape[0] > 1 else iterate)(*args))
+                        lambda *args: (iterate if args[-1] is None else lossy(iterate))(*args))
     scene = scenes.get_scene("sedov", n=10, dim=2)
     with pytest.raises(AssertionError):
         assert_same(_sim(scene, 1), _sim(scene, 2))
