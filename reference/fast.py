@@ -20,7 +20,7 @@ import math
 import os
 import sys
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -1761,29 +1761,86 @@ def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
     return _signed(*args) if S == 1 else _signed_threads(*args, _slabs("signed", S, int(n_ext)))
 
 
-def warm_up() -> float:
-    """Compile (or load from numba's cache) every loop; the seconds it took."""
+# The loops in groups that processes started together compile at once, each a group
+# (:func:`reference.runner.compile_loops`): the loops a group's warm-up calls from Python,
+# whose compiled callees no other group's reach but those of "kernel", which every process
+# warms first, one after the other. Numba does not guard a loop's cache against two
+# processes writing it at once (numba issues 4807 and 10128), so no loop may be in two
+# groups: tests/test_fast.py checks that on the call graph of this module.
+WARM_GROUPS = {
+    "kernel": ("_w_dw", "_add_rows"),
+    "search": ("_cell_sort", "_cell_pairs", "_cell_pairs_threads", "_close_parts", "_cells_to_scan",
+               "_touching_cells", "_touching_cells_threads", "_touching", "_touching_threads"),
+    "density": ("_density", "_density_threads", "_h_iterate", "_signed", "_signed_threads"),
+    "forces": ("_forces", "_forces_threads", "_gradients", "_gradients_threads"),
+    "steps": ("_separations", "_separations_threads", "_safe_radius", "_safe_radius_threads", "_pair_min",
+              "_pair_min_threads", "_predict", "_predict_threads"),
+}  # (in order of their cost: a process takes the next group free)
+
+
+def warm_up(groups=tuple(WARM_GROUPS), threads: int = 1) -> float:
+    """Compile (or load from numba's cache) the loops of ``groups`` (:data:`WARM_GROUPS`;
+    every loop by default), the threaded drivers too when ``threads`` > 1; the seconds it
+    took. The calls are small, with the argument types of a run's calls (a loop called
+    with other types compiles again)."""
     if _nb is None:
         return 0.0
+    from types import SimpleNamespace
+
     from .kernels import get_kernel
-    from .neighbours import find_pairs
+    from .neighbours import find_pairs as tree_pairs
     from .viscosity import Viscosity
 
     t0 = time.perf_counter()
-    x = np.linspace(0.0, 1.0, 8)[:, None]
-    pairs = find_pairs(x, np.full(8, 0.3), np.zeros(1))
-    k = get_kernel("cubic", 1)
-    ones = np.ones(8)
-    parent = np.arange(8, dtype=np.int64)
-    density_sums(k, pairs, ones, ones * 0.3)
-    h_iterate(k, pairs, parent, 8, ones / 8, ones * 0.3, ones * (k.eta / 8), np.zeros(8), np.full(8, np.inf),
-              ones * 0.3, np.ones(8, bool), np.zeros(8), np.zeros(8), 1e-10, 1e-15, 1.0 - 1e-12, 1.25, 100)
-    for visc in (None, Viscosity()):
-        force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, visc)
-    force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,
-               conduction=1.0, u=ones, P=ones)
-    gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
-    signed_sums(k, pairs, parent, 8, ones, ones * 0.3)
-    pair_min(pairs, parent, np.zeros(8, np.int64), np.ones(8, bool), np.zeros(8, np.int64), ones * 0.3)
-    separations(x, pairs.i, pairs.j, np.zeros(1), pairs.x_ij, pairs.r_ij, sel=touching(pairs, np.ones(8, bool)))
+    saved, saved_threads = THREADED_MIN_PARTICLES, _THREADS["n"]
+    if threads > 1:  # so that these few particles take the threaded drivers
+        globals()["THREADED_MIN_PARTICLES"] = 0
+        set_threads(threads)
+    try:
+        k = get_kernel("cubic", 1)
+        x = np.linspace(0.0, 1.0, 8)[:, None]
+        ones = np.ones(8)
+        on = np.ones(8, bool)
+        parent = np.arange(8, dtype=np.int64)
+        radius = np.full(8, 0.3)
+        none = np.zeros(1)  # no periodic length
+        if "kernel" in groups:
+            b, n, coef, _ = _kernel_args(get_kernel("wendland2", 1))  # a kernel read from its table
+            _w_dw(0.5, b, n, coef)
+            if threads > 1:
+                _add_rows(np.zeros((2, 8, 2)))
+                _add_rows(np.zeros((2, 8)))
+        pairs = tree_pairs(x, radius, none)  # the k-d tree's list, as the NumPy search makes it
+        if "search" in groups:
+            cells = find_pairs(x, radius, none)  # the compiled search's, with its cell index
+            touching(replace(cells, sel=touching(cells, on)), on)
+        if "steps" in groups:
+            sel = np.arange(len(pairs), dtype=np.int64)
+            separations(x, pairs.i, pairs.j, none, pairs.x_ij, pairs.r_ij, sel=sel)
+            safe_radius(x, x.copy(), none, radius)
+            pair_min(pairs, parent, np.zeros(8, np.int64), on, np.zeros(8, np.int64), radius,
+                     out_all=np.zeros(8, np.int64))
+            ticks = np.zeros(8, np.int64)
+            line = SimpleNamespace(t_a=0.0, unit=1.0, t0=ticks, t1=ticks + 1, v_half=np.zeros((8, 1)),
+                                   Q_half=ones.copy(), rho0=ones.copy(), lnrho_rate=np.zeros(8), h0=ones.copy(),
+                                   f0=ones.copy(), lnf_rate=np.zeros(8))
+            predict(line, 0.5, on, np.zeros((8, 1)), np.zeros(8), ones, ones, ones, 1.0, True)
+        if "density" in groups:
+            density_sums(k, pairs, ones, ones * 0.3)
+            h_iterate(k, pairs, parent, 8, ones / 8, ones * 0.3, ones * (k.eta / 8), np.zeros(8),
+                      np.full(8, np.inf), ones * 0.3, np.ones(8, bool), np.zeros(8), np.zeros(8), 1e-10, 1e-15,
+                      1.0 - 1e-12, 1.25, 100)
+            signed_sums(k, pairs, parent, 8, ones, ones * 0.3)
+        if "forces" in groups:
+            for visc in (None, Viscosity()):
+                force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0,
+                           None, visc)
+            force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None,
+                       None, conduction=1.0, u=ones, P=ones)
+            gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
+    finally:
+        globals()["THREADED_MIN_PARTICLES"] = saved
+        if threads > 1:
+            set_threads(saved_threads)
     return time.perf_counter() - t0
+

@@ -222,14 +222,19 @@ def _last_readable(done, dim, notify):
 def compile_loops(threads=(1,)) -> float:
     """Compile (or load from numba's on-disk cache) every compiled loop a run can use, at
     each of ``threads`` (the threaded drivers are loops of their own), once per process;
-    the seconds it took. Processes started together (the suite's workers, pytest's) would
-    otherwise compile the same loops at once into the same cache, which numba does not
-    guard against (numba issues 4807 and 10128: a cache written by two processes at once
-    can be read back inconsistent), so the compilation holds a lock file: the first
-    process compiles, the next load what it wrote. Small runs through the public path
-    compile what runs use: individual steps with Cullen & Dehnen's switch in 2-D (masked
-    lists, the limiter's minima, the prediction, gradients), a walled tube with Balsara's
-    switch and conduction in 1-D, a periodic box in 3-D."""
+    the seconds it took.
+
+    Processes started together (the suite's workers, pytest's) would otherwise compile the
+    same loops at once into the same cache, which numba does not guard against (numba
+    issues 4807 and 10128: a cache written by two processes at once can be read back
+    inconsistent). So each group of loops (:data:`reference.fast.WARM_GROUPS`, which share
+    no loop) compiles under a lock file of its own: a process takes the groups no other
+    process holds, then waits for the others' and loads what they wrote. Two processes
+    compile a cold cache in about half the time one takes (numba compiles on one core).
+    The shared "kernel" group comes first, and the small runs last, one process at a
+    time, to compile what the groups' calls miss: individual steps with Cullen & Dehnen's
+    switch in 2-D (masked lists, the limiter's minima, the prediction, gradients), a
+    walled tube with Balsara's switch and conduction in 1-D, a periodic box in 3-D."""
     import time
 
     from . import fast, scenes
@@ -241,8 +246,23 @@ def compile_loops(threads=(1,)) -> float:
     runs = [(scenes.get_scene("sedov", n=8, dim=2), dict(viscosity="cullen_dehnen", timesteps="individual")),
             (scenes.get_scene("sod", n=40, layout="walls"), dict(viscosity="balsara", conduction=1.0)),
             (scenes.get_scene("uniform", n=5, dim=3), dict(viscosity="none", formulation="energy"))]
-    with _compile_lock():
-        fast.warm_up()
+    def warm(group):  # a group at every thread count (its loops' signatures differ with it)
+        for T in todo:
+            fast.warm_up((group,), T)
+
+    with _compile_lock("kernel"):
+        warm("kernel")
+    waiting = []
+    for g in (g for g in fast.WARM_GROUPS if g != "kernel"):  # those nobody compiles now, then the others' (loaded)
+        with _compile_lock(g, wait=False) as held:
+            if held:
+                warm(g)
+            else:
+                waiting.append(g)
+    for g in waiting:
+        with _compile_lock(g):
+            warm(g)
+    with _compile_lock("runs"):
         saved = fast.THREADED_MIN_PARTICLES
         fast.THREADED_MIN_PARTICLES = 0  # so that these small systems take the threaded loops
         try:
@@ -257,10 +277,12 @@ def compile_loops(threads=(1,)) -> float:
     return time.perf_counter() - t0
 
 
-def _compile_lock():
-    """An exclusive lock on a file in the temporary folder named for this user and this
-    installation's :mod:`.fast` (where fcntl exists and the file can be opened; otherwise
-    no lock: the loops then compile as they did before)."""
+def _compile_lock(name: str = "runs", wait: bool = True):
+    """An exclusive lock on a file in the temporary folder named for this user, this
+    installation's :mod:`.fast` and ``name`` (where fcntl exists and the file can be
+    opened; otherwise no lock: the loops then compile as they did before). The context
+    gives True when the lock is held (or there is none to take), False when ``wait`` is
+    False and another process holds it."""
     import contextlib
     import hashlib
     import tempfile
@@ -268,24 +290,28 @@ def _compile_lock():
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX
-        return contextlib.nullcontext()
+        return contextlib.nullcontext(True)
     from . import fast
 
     key = hashlib.sha1(Path(fast.__file__).resolve().as_posix().encode()).hexdigest()[:12]
     user = os.getuid() if hasattr(os, "getuid") else 0
-    path = Path(tempfile.gettempdir()) / f"sphverify-compile-{user}-{key}.lock"
+    path = Path(tempfile.gettempdir()) / f"sphverify-compile-{user}-{key}-{name}.lock"
 
     @contextlib.contextmanager
     def held():
         try:
             fh = open(path, "a")
         except OSError:  # a read-only temporary folder: compile unguarded
-            yield
+            yield True
             return
         with fh:
-            fcntl.flock(fh, fcntl.LOCK_EX)
             try:
-                yield
+                fcntl.flock(fh, fcntl.LOCK_EX | (0 if wait else fcntl.LOCK_NB))
+            except BlockingIOError:
+                yield False
+                return
+            try:
+                yield True
             finally:
                 fcntl.flock(fh, fcntl.LOCK_UN)
     return held()

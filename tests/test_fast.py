@@ -1,5 +1,7 @@
 """The compiled backend (reference.fast) against the NumPy reference to round-off, in 1-3-D,
 periodic/open/walls, with and without viscosity and every switch (issue 11)."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -7,6 +9,7 @@ from reference import fast, runner, scenes
 from reference.simulation import Config
 
 pytestmark = pytest.mark.skipif(not fast.available(), reason="numba is not importable here")
+ROOT = Path(__file__).resolve().parents[1]
 
 CASES = [  # (scene, scene options, viscosity switch or None, viscosity form)
     ("sod", dict(n=120), None, "monaghan97"),
@@ -148,6 +151,103 @@ def test_backend_choice_and_fallback(monkeypatch, capsys):
 
 def test_warm_up_reports_compile_time():
     assert fast.warm_up() >= 0.0
+
+
+def _loop_calls():
+    """The cached loops of reference/fast.py and, for each, the loops it calls by name."""
+    import ast
+
+    tree = ast.parse(open(fast.__file__).read())
+    loops = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.FunctionDef) and any(ast.unparse(d) in ("_jit", "_pjit", "_hjit")
+                                                     for d in node.decorator_list):
+            loops[node.name] = {c.func.id for c in ast.walk(node)
+                                if isinstance(c, ast.Call) and isinstance(c.func, ast.Name)}
+    return {name: calls & set(loops) for name, calls in loops.items()}
+
+
+def _shared_loops(groups, calls):
+    """The loops two groups' warm-ups would both compile (outside the "kernel" group,
+    which every process warms first, one after another)."""
+    def reach(entries):
+        seen, todo = set(), list(entries)
+        while todo:
+            f = todo.pop()
+            if f not in seen:
+                seen.add(f)
+                todo += calls.get(f, ())
+        return seen
+
+    closures = {g: reach(entries) for g, entries in groups.items()}
+    shared = set()
+    names = [g for g in groups if g != "kernel"]
+    for a in names:
+        for b in names[names.index(a) + 1:]:
+            shared |= (closures[a] & closures[b]) - closures["kernel"]
+    return shared, set().union(*closures.values())
+
+
+def test_no_loop_is_compiled_by_two_warm_up_groups():
+    """Processes compile the groups of fast.WARM_GROUPS at once (runner.compile_loops), and
+    numba does not guard a loop's cache against two writers: no loop may be reached from
+    two groups, and every loop is in one (else it compiles later, one process at a time).
+    Negative control: a group that also calls a loop of another group is caught."""
+    calls = _loop_calls()
+    assert len(calls) > 40  # the parse found the loops
+    shared, covered = _shared_loops(fast.WARM_GROUPS, calls)
+    assert shared == set()
+    assert set(calls) - covered == set()
+    bad = dict(fast.WARM_GROUPS, forces=fast.WARM_GROUPS["forces"] + ("_density_range",))
+    assert _shared_loops(bad, calls)[0] == {"_density_range"}
+
+
+WARM_THEN_RUN = r"""
+import sys
+import numpy as np
+from reference import fast, runner, scenes
+
+def signatures():
+    return {name: len(f.signatures) for name, f in vars(fast).items() if hasattr(f, "signatures")}
+
+for T in (1, 2):
+    fast.warm_up(threads=T)
+warmed = signatures()
+fast.THREADED_MIN_PARTICLES = 0
+for T in (1, 2):
+    for scene, opts in [(scenes.get_scene("sedov", n=8, dim=2), dict(viscosity="cullen_dehnen", timesteps="individual")),
+                        (scenes.get_scene("sod", n=60, layout="walls"), dict(viscosity="balsara", conduction=1.0)),
+                        (scenes.get_scene("sod", n=60), {}),
+                        (scenes.get_scene("sedov", n=6, dim=3), dict(timesteps="individual")),
+                        (scenes.get_scene("uniform", n=5, dim=3), dict(viscosity="none", formulation="energy"))]:
+        sim = runner.make_simulation(scene, runner.make_config(scene, backend="numba", threads=T, **opts))
+        sim.run(sim.state.t + 3.0 * sim.timestep())
+if sys.argv[1] == "read-only":  # the negative control: a read-only box, as a domain holds it
+    periodic = np.zeros(1)
+    periodic.flags.writeable = False
+    fast._separations(np.zeros((2, 1)), np.zeros(1, np.int32), np.ones(1, np.int32), fast._ALL, -1, periodic,
+                      np.zeros((1, 1)), np.zeros(1))
+ran = signatures()
+print(sorted(name for name in ran if ran[name] != warmed.get(name, 0)))
+"""
+
+
+@pytest.mark.parametrize("control", [False, True])
+def test_runs_call_the_loops_with_the_types_warm_up_compiled(control):
+    """A run that calls a loop with other argument types than fast.warm_up (another array
+    layout, a read-only array) compiles it again, outside the groups that processes
+    compile at once. In a new process, whose loops hold only what it loads: warm up at one
+    and two threads, run 1-3-D scenes on both, and no loop may have gained a signature.
+    Negative control: a call with a read-only box adds one."""
+    import ast
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", WARM_THEN_RUN, "read-only" if control else "-"],
+                         capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    gained = set(ast.literal_eval(out.stdout.strip().splitlines()[-1]))  # (its callee too, when compiled)
+    assert "_separations" in gained if control else gained == set()
 
 
 @pytest.mark.parametrize("dim,n,periodic,spread", [(1, 500, True, 1.0), (1, 400, False, 10.0), (2, 900, True, 4.0),

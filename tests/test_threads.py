@@ -324,8 +324,9 @@ def test_limiter_and_waking_minima_in_one_pass(threads):
 
 
 def test_processes_compile_the_loops_one_at_a_time():
-    """The compilation lock (runner.compile_loops) is one file for every process of this
-    installation: while another process holds it, this one waits."""
+    """The compilation locks (runner.compile_loops) are files shared by every process of
+    this installation, one per group of loops: while another process holds one, this one
+    waits for it, or (not waiting) is told it is taken and may take another group."""
     import subprocess
     import sys
     import time
@@ -335,6 +336,10 @@ def test_processes_compile_the_loops_one_at_a_time():
     other = subprocess.Popen([sys.executable, "-c", hold], stdout=subprocess.PIPE, text=True)
     try:
         assert other.stdout.readline().strip() == "held"
+        with runner._compile_lock(wait=False) as held:
+            assert held is False
+        with runner._compile_lock("forces", wait=False) as held:
+            assert held is True
         t0 = time.perf_counter()
         with runner._compile_lock():
             waited = time.perf_counter() - t0

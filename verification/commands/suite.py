@@ -70,7 +70,7 @@ def _baseline(path):
 def run(args):
     from verification.output.jsonio import atomic_write_text, check_output_path, dumps
     from verification.output.junit import junit_xml
-    from verification.studies.report import write_report
+    from verification.studies.report import start_reference_consistency, stop_reference_consistency, write_report
     from verification import problems as registry
     from verification.studies.suite import adapter_study, run_beside, run_suite, study
     from verification.studies.verdicts import compare_baseline, junit_cases
@@ -126,16 +126,24 @@ def run(args):
     if not specs:
         raise UsageError("no run of the problems asked for can be done through an adapter (walled tubes need the reference)")
     t0 = time.perf_counter()
-    results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
-                        progress=not args.no_progress, adapter=args.adapter, timeout=timeout)
-    from verification.studies.suite import run_codes
+    if not args.adapter:  # the report's consistency study of the reference's kernels, beside the runs
+        start_reference_consistency()
+    try:
+        results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
+                            progress=not args.no_progress, adapter=args.adapter, timeout=timeout)
+        from verification.studies.suite import run_codes
 
-    code_runs, unsupported = run_codes(codes, out, tier=tier, problem_names=problems, jobs=jobs, executor=args.executor,
-                                       scheduler=args.scheduler, progress=not args.no_progress, log=sys.stderr)
-    results += code_runs
-    for spec in args.beside or []:
-        results += run_beside(spec, out, tier=tier, problem_names=problems, jobs=jobs, executor=args.executor,
-                              scheduler=args.scheduler, progress=not args.no_progress, timeout=timeout, log=sys.stderr)
+        code_runs, unsupported = run_codes(codes, out, tier=tier, problem_names=problems, jobs=jobs,
+                                           executor=args.executor, scheduler=args.scheduler,
+                                           progress=not args.no_progress, log=sys.stderr)
+        results += code_runs
+        for spec in args.beside or []:
+            results += run_beside(spec, out, tier=tier, problem_names=problems, jobs=jobs, executor=args.executor,
+                                  scheduler=args.scheduler, progress=not args.no_progress, timeout=timeout,
+                                  log=sys.stderr)
+    except BaseException:  # stopped, or a failure: no report, so no study beside it
+        stop_reference_consistency()
+        raise
     comparisons = compare_baseline(results, baseline, tol, args.baseline) if baseline is not None else None
     doc = write_report(results, out, tier=tier, wall_s=time.perf_counter() - t0, jobs=jobs, executor=args.executor,
                        adapter=args.adapter, baseline=comparisons, strict=args.strict, problems_asked=problems,

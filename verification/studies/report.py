@@ -8,7 +8,6 @@ its own measurements and plots) is the problem's (:mod:`verification.problems`).
 from __future__ import annotations
 
 import datetime
-import functools
 import os
 import platform
 from pathlib import Path
@@ -595,11 +594,79 @@ CONSISTENCY_KERNELS = ("cubic", "quintic", "wendland2", "wendland4", "wendland6"
 CONSISTENCY_ETAS = (2.2, 2.8, 3.6, 4.5, 5.64)  # Wendland C6 in 2-D: ~15 to ~100 neighbours
 
 
-@functools.lru_cache(maxsize=2)
+_CONSISTENCY: dict = {}  # dim -> the study's answer, or the _Beside computing it
+
+
+class _Beside:
+    """A computation in a forked process of its own, beside the suite's runs."""
+
+    def __init__(self, fn, *args):
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        from verification.studies.suite import _die_with_parent
+
+        self.pool = ProcessPoolExecutor(max_workers=1, mp_context=multiprocessing.get_context("fork"),
+                                        initializer=_die_with_parent)  # (and stops when the suite is stopped)
+        self.future = self.pool.submit(fn, *args)
+
+    def result(self):
+        """Its answer, or None if its process died or raised (the caller computes it then,
+        where an error shows)."""
+        try:
+            return self.future.result()
+        except Exception:
+            return None
+        finally:
+            self.pool.shutdown()
+
+    def stop(self):
+        for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
+            proc.terminate()
+        self.pool.shutdown(wait=False, cancel_futures=True)
+
+
+def start_reference_consistency(dim=2) -> None:
+    """Start :func:`reference_consistency` in a forked process of its own, to run beside the
+    suite's runs (its few seconds then overlap theirs, where the report used to wait for
+    it); the report's call takes its answer. Nothing where fork is missing or the answer is
+    known already."""
+    import multiprocessing
+
+    if dim not in _CONSISTENCY and "fork" in multiprocessing.get_all_start_methods():
+        _CONSISTENCY[dim] = _Beside(_consistency_alone, dim)
+
+
+def stop_reference_consistency() -> None:
+    """Stop a study started beside the runs whose report will not be written."""
+    for dim, held in list(_CONSISTENCY.items()):
+        if isinstance(held, _Beside):
+            held.stop()
+            del _CONSISTENCY[dim]
+
+
+def _consistency_alone(dim):
+    from reference import runner
+
+    runner.compile_loops((1,))  # with the suite's workers, under their locks
+    return _consistency_study(dim)
+
+
 def reference_consistency(dim=2):
     """The consistency study (:mod:`verification.checks.consistency`) of each of the
     reference's kernels in ``dim`` dimensions (a few seconds), and the neighbour-number
-    study of Wendland C6 on a glass and a lattice of 32 per unit length."""
+    study of Wendland C6 on a glass and a lattice of 32 per unit length; computed once per
+    process (or taken from :func:`start_reference_consistency`)."""
+    held = _CONSISTENCY.get(dim)
+    if isinstance(held, _Beside):
+        held = held.result()
+    if held is None:
+        held = _consistency_study(dim)
+    _CONSISTENCY[dim] = held
+    return held
+
+
+def _consistency_study(dim):
     from verification.adapters.protocol import ReferenceCode
     from verification.checks.consistency import check_consistency, neighbour_study
 
