@@ -1144,19 +1144,22 @@ def _sel(pairs):
     return (_ALL, -1) if pairs.sel is None else (pairs.sel, pairs.sel.shape[0])
 
 
-def _whole(x_ij):
+def _whole(x_ij, output=False):
     """``x_ij`` as the loops take it, whatever view of the search's buffers it is: the
     whole ``(dim, capacity)`` buffer (a C array; its first columns are the pairs', the
     rest go unread), so that every call has one array type. Numba compiles a loop again
     for each layout and each writable flag it is given: a view of the first ``P`` of
     ``capacity`` columns is C-contiguous in 1-D and not in 2-D and 3-D, and those
-    duplicates were 8 of the 37 s of a first compilation."""
+    duplicates were 8 of the 37 s of a first compilation. An ``output`` (the loops write
+    into it) is never copied."""
     if x_ij.flags.c_contiguous and x_ij.flags.writeable:
         return x_ij
     step = x_ij.strides[0] // x_ij.itemsize
     if x_ij.strides[1] == x_ij.itemsize and step >= x_ij.shape[1] and x_ij.strides[0] % x_ij.itemsize == 0 \
             and x_ij.flags.writeable:
         return np.lib.stride_tricks.as_strided(x_ij, shape=(x_ij.shape[0], step), strides=x_ij.strides)
+    if output:  # a copy would take the loop's results away from the caller
+        raise ValueError("the pair separations' output must be a writable array with rows of unit stride")
     return np.array(x_ij, dtype=float, order="C")
 
 
@@ -1169,7 +1172,7 @@ def _lengths(periodic):
 def separations(x, i, j, periodic, out_x, out_r, sel=None):
     """Pair geometry in place; with ``sel`` (pair indices) only for those pairs."""
     args = (np.ascontiguousarray(x, float), i, j, *((_ALL, -1) if sel is None else (sel, sel.shape[0])),
-            _lengths(periodic), _whole(out_x), out_r)
+            _lengths(periodic), _whole(out_x, output=True), out_r)
     S = _slices(i.shape[0] if sel is None else sel.shape[0])
     _separations(*args) if S == 1 else _separations_threads(*args, S)
     return out_x, out_r

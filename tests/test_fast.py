@@ -202,6 +202,29 @@ def test_no_loop_is_compiled_by_two_warm_up_groups():
     assert _shared_loops(bad, calls)[0] == {"_density_range"}
 
 
+def test_separations_write_through_a_view_of_the_buffers():
+    """The loops take the whole (dim, capacity) buffer behind a view of its first columns
+    (fast._whole: one array type for every call): the separations written through it land
+    in the caller's view, equal to the NumPy ones; an output that could only be copied is
+    refused rather than written into a copy."""
+    from reference.neighbours import separations as numpy_separations
+
+    rng = np.random.default_rng(3)
+    x = rng.random((40, 3))
+    i, j = np.array([0, 1, 5, 7], np.int32), np.array([3, 9, 30, 39], np.int32)
+    buf = np.full(3 * 10, np.nan)
+    out_x, out_r = buf.reshape(3, 10)[:, :4], np.zeros(4)
+    assert not out_x.flags.c_contiguous
+    fast.separations(x, i, j, np.full(3, 1.0), out_x, out_r)
+    want_x, want_r = numpy_separations(x, i, j, np.full(3, 1.0))
+    assert np.allclose(out_x, want_x, rtol=0, atol=1e-15) and np.allclose(out_r, want_r, rtol=0, atol=1e-15)
+    assert np.isnan(buf.reshape(3, 10)[:, 4:]).all()  # the rest of the buffer untouched
+    frozen = np.zeros((3, 4))
+    frozen.flags.writeable = False
+    with pytest.raises(ValueError, match="writable"):
+        fast.separations(x, i, j, np.full(3, 1.0), frozen, out_r)
+
+
 WARM_THEN_RUN = r"""
 import sys
 import numpy as np
