@@ -132,6 +132,30 @@ def test_noh_inflow_speed_and_density_are_read_from_the_file():
     assert forced.summary["l1_u"] > 0.5 and any("disagrees with the file" in n for n in forced.summary["notes"])
 
 
+def test_particles_sharing_an_id_are_noted():
+    """A file holding some particles twice (or IDs never set) gets a note naming how many
+    share an ID; unique IDs, or none stored, get none."""
+    from analytic import noh
+
+    sol, t = noh.solve(gamma=5 / 3, nu=2, rho0=1.0, u0=1.0), 0.15
+    x = _lattice(40, 2, 2.0) - 1.0
+    r = np.hypot(*x.T)
+    x, r = x[r < 0.95], r[r < 0.95]
+    rho, ur, p = sol.profile(r, t)
+    v = ur[:, None] * x / r[:, None]
+    n = len(r)
+
+    def notes(ids):
+        snap = _snapshot(x, v, rho * (2.0 / 40) ** 2, rho, np.maximum(p, 1e-9), dim=2, box=None, t=t, ids=ids)
+        return [note for note in check_snapshot(snap, "noh").summary["notes"] if "share their ID" in note]
+
+    assert notes(np.arange(1, n + 1)) == [] and notes(None) == []
+    twice = np.arange(1, n + 1)
+    twice[-5:] = twice[:5]  # five IDs written twice
+    assert len(notes(twice)) == 1 and notes(twice)[0].startswith(f"10 of the {n} particles")
+    assert notes(np.zeros(n, int))[0].startswith(f"{n} of the {n} particles")
+
+
 def test_sound_wave_amplitude_wavelength_and_direction_are_read_from_the_file():
     from analytic import soundwave
 

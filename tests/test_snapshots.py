@@ -69,6 +69,25 @@ def write_pysph_npz(path, arrays, t, with_m=True):
     np.savez(path, version=2, particles=p, solver_data=s)
 
 
+def test_pysph_ids_are_its_global_ids_only_where_a_parallel_run_set_them(tmp_path):
+    """PySPH's ``pid`` is the processor's rank and ``gid`` stays UINT_MAX in a serial run:
+    neither is then a particle ID, so the snapshot has none (reading ``pid`` made every
+    particle of the real serial file share ID 0). Where ``gid`` is set it is the ID. The
+    real file of tests/data reads without IDs, and ``check`` notes no shared ones."""
+    x, u, rho, p, e, m = exact_sod_particles()
+    n = len(x)
+    base = dict(x=x, u=u, rho=rho, p=p, e=e, m=m, h=np.full(n, 0.01), pid=np.zeros(n, np.int32),
+                tag=np.zeros(n, np.int32))
+    write_pysph_npz(tmp_path / "serial.npz", {**base, "gid": np.full(n, 2**32 - 1, np.uint32)}, 0.2)
+    assert read_snapshot(tmp_path / "serial.npz").ids is None
+    gid = np.arange(n, dtype=np.uint32)[::-1].copy()
+    write_pysph_npz(tmp_path / "parallel.npz", {**base, "gid": gid}, 0.2)
+    assert np.array_equal(read_snapshot(tmp_path / "parallel.npz").ids, gid)
+    assert read_snapshot(PYSPH_FILE).ids is None
+    notes = check_snapshot(read_snapshot(PYSPH_FILE), "sod").summary["notes"]
+    assert not [note for note in notes if "share their ID" in note]
+
+
 def test_gadget_layout_perfect_solution_has_zero_error(tmp_path):
     x, u, rho, p, e, m = exact_sod_particles()
     f = tmp_path / "gadget.hdf5"

@@ -181,8 +181,21 @@ def _pysph_arrays(p, arrays, mass, h_factor, t, code):
     factor = 2.0 if h_factor is None else float(h_factor)
     cs = get("cs")
     return Snapshot(path=str(p), code=code, x=x[:, :dim], v=vel[:, :dim], m=m, rho=get("rho"), u=get("e"),
-                    P=get("p"), h=None if h is None else h * factor, ids=get("pid"),
+                    P=get("p"), h=None if h is None else h * factor, ids=_particle_ids(column("gid"), keep),
                     time=t, dim=dim, periodic=None, kernel=None, extra={} if cs is None else {"c": cs})
+
+
+_UNSET_GID = 2**32 - 1  # PySPH's default global id (UINT_MAX): set only by a parallel run
+
+
+def _particle_ids(gid, keep):
+    """The kept particles' IDs: PySPH's global ids ``gid`` where a parallel run set them,
+    else none (a serial run leaves every ``gid`` at UINT_MAX; ``pid`` is the processor's
+    rank and ``tag`` local/remote/ghost, neither an ID)."""
+    if gid is None:
+        return None
+    gid = np.asarray(gid)[keep]
+    return gid if np.any(gid != _UNSET_GID) else None
 
 
 def read_hdf5(p, mass=None, h_factor=None) -> Snapshot:

@@ -63,6 +63,23 @@ def recorded_setup(scene) -> dict:
                                             for k, v in scene.params().items()}}
 
 
+def _id_notes(snap: Snapshot) -> list:
+    """A note when particles share an ID: a file that holds some particles twice (two
+    ranks writing one particle, a restart appended to its output) or whose code never set
+    the IDs (all zero, as some set-up tools leave them). Each particle is still judged as
+    it is; nothing else here reads the IDs."""
+    ids = getattr(snap, "ids", None)
+    if ids is None or np.size(ids) != snap.n:
+        return []
+    _, counts = np.unique(np.asarray(ids), return_counts=True)
+    shared = int(counts[counts > 1].sum())
+    if not shared:
+        return []
+    return [f"{shared} of the {snap.n} particles share their ID with another ({int(np.count_nonzero(counts > 1))} "
+            "IDs used more than once): the file may hold some particles twice, or its code never set the IDs; "
+            "each particle is judged as it is"]
+
+
 def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=None, periodic=None, thermo_tol=None,
                    setup=None, **options) -> CheckResult:
     """Compare ``snap`` with the exact solution of ``problem`` (a name or a
@@ -93,7 +110,7 @@ def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=Non
     snap.with_gamma(g)
     if snap.P is None:
         raise ValueError(f"{snap.path}: holds neither pressures nor internal energies")
-    notes = []
+    notes = _id_notes(snap)
     found = prob.snapshot_parameters(snap, given, t, g, notes)
     from_setup = [k for k in recorded if k not in user and k in found]
     for k in from_setup:
