@@ -111,16 +111,21 @@ def _lattice(n, dim, L=1.0):
     return np.stack([g.ravel() for g in np.meshgrid(*axes, indexing="ij")], axis=-1)
 
 
-def test_noh_inflow_speed_and_density_are_read_from_the_file():
+def _noh_on_a_lattice(n, rho0=1.0, u0=1.0, t=0.15, ids=None):
+    """A 2-D Noh implosion's exact state at ``t`` on an n x n lattice of [-1, 1]^2, inside r < 0.95."""
     from analytic import noh
 
-    sol, t = noh.solve(gamma=5 / 3, nu=2, rho0=0.5, u0=2.0), 0.15
-    x = _lattice(80, 2, 2.0) - 1.0
+    sol = noh.solve(gamma=5 / 3, nu=2, rho0=rho0, u0=u0)
+    x = _lattice(n, 2, 2.0) - 1.0
     r = np.hypot(*x.T)
     x, r = x[r < 0.95], r[r < 0.95]
     rho, ur, p = sol.profile(r, t)
     v = ur[:, None] * x / r[:, None]
-    snap = _snapshot(x, v, rho * (2.0 / 80) ** 2, rho, np.maximum(p, 1e-9), dim=2, box=None, t=t)
+    return _snapshot(x, v, rho * (2.0 / n) ** 2, rho, np.maximum(p, 1e-9), dim=2, box=None, t=t, ids=ids)
+
+
+def test_noh_inflow_speed_and_density_are_read_from_the_file():
+    snap = _noh_on_a_lattice(80, rho0=0.5, u0=2.0)
     res = check_snapshot(snap, "noh")
     par = res.summary["parameters"]
     assert par["u0"]["source"] == "file" and par["u0"]["value"] == pytest.approx(2.0, rel=1e-12)
@@ -135,18 +140,10 @@ def test_noh_inflow_speed_and_density_are_read_from_the_file():
 def test_particles_sharing_an_id_are_noted():
     """A file holding some particles twice (or IDs never set) gets a note naming how many
     share an ID; unique IDs, or none stored, get none."""
-    from analytic import noh
-
-    sol, t = noh.solve(gamma=5 / 3, nu=2, rho0=1.0, u0=1.0), 0.15
-    x = _lattice(40, 2, 2.0) - 1.0
-    r = np.hypot(*x.T)
-    x, r = x[r < 0.95], r[r < 0.95]
-    rho, ur, p = sol.profile(r, t)
-    v = ur[:, None] * x / r[:, None]
-    n = len(r)
+    n = _noh_on_a_lattice(40).n
 
     def notes(ids):
-        snap = _snapshot(x, v, rho * (2.0 / 40) ** 2, rho, np.maximum(p, 1e-9), dim=2, box=None, t=t, ids=ids)
+        snap = _noh_on_a_lattice(40, ids=ids)
         return [note for note in check_snapshot(snap, "noh").summary["notes"] if "share their ID" in note]
 
     assert notes(np.arange(1, n + 1)) == [] and notes(None) == []
