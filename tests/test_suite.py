@@ -183,3 +183,17 @@ def test_diagonal_sound_wave_starts_on_the_exact_solution():
     assert np.max(np.abs(sim.state.rho / c.exact["rho"] - 1)) < 2e-5  # the SPH density of the displaced lattice
     with pytest.raises(ValueError, match="diagonal"):
         scenes.get_scene("soundwave", dim=1, direction="diagonal")
+
+
+@pytest.mark.parametrize("jobs", [1, 2])
+def test_the_consistency_study_runs_beside_the_runs_only_with_more_than_one_job(tmp_path, monkeypatch, jobs):
+    """With several jobs the report's consistency study starts in a process of its own
+    beside the runs; with --jobs 1 it does not (a second process would be a second job),
+    and the report computes it after the runs, as before."""
+    from verification.studies import report
+
+    started = []
+    monkeypatch.setattr(report, "start_reference_consistency", lambda *a: started.append(a))
+    assert main(["suite", "--problems", "uniform", "--jobs", str(jobs), "--out", str(tmp_path), "--no-progress"]) == 0
+    assert len(started) == (1 if jobs > 1 else 0)
+    assert "consistency" in (tmp_path / "index.md").read_text()

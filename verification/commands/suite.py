@@ -126,8 +126,8 @@ def run(args):
     if not specs:
         raise UsageError("no run of the problems asked for can be done through an adapter (walled tubes need the reference)")
     t0 = time.perf_counter()
-    if not args.adapter:  # the report's consistency study of the reference's kernels, beside the runs
-        start_reference_consistency()
+    if not args.adapter and jobs > 1:  # the report's consistency study of the reference's kernels, beside the
+        start_reference_consistency()  # runs (with one job, after them: a process of its own would be a second)
     try:
         results = run_suite(specs, out, jobs=jobs, executor=args.executor, scheduler=args.scheduler,
                             progress=not args.no_progress, adapter=args.adapter, timeout=timeout)
