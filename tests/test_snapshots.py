@@ -448,3 +448,21 @@ def test_gadget4_config_gamma_is_the_files_adiabatic_index(tmp_path, stored, exp
     with h5py.File(f, "a") as h:
         del h["Config"].attrs["GAMMA"]
     assert read_snapshot(f).gamma is None  # no GAMMA: the problem's default, said as such
+
+
+def test_positions_outside_a_periodic_box_are_wrapped_into_it_with_a_note():
+    """A code that writes positions unwrapped holds the same particles: SWIFT's real Sod
+    tube with a seventh of its particles moved one box length up and a few one down is
+    judged as the file itself (to round-off), with a note saying how many lay outside;
+    the file as written gets no such note."""
+    plain = check_snapshot(read_snapshot(SWIFT_FILE), "sod").summary
+    assert not [n for n in plain["notes"] if "outside the periodic box" in n]
+    snap = read_snapshot(SWIFT_FILE)
+    snap.x = snap.x.copy()
+    snap.x[::7, 0] += 2.0
+    snap.x[3::11, 0] -= 2.0
+    moved = int(np.count_nonzero((snap.x[:, 0] < 0) | (snap.x[:, 0] >= 2.0)))
+    unwrapped = check_snapshot(snap, "sod").summary
+    for key in ("l1_rho", "l1_u", "l1_p", "binned_l1_rho"):
+        assert unwrapped[key] == pytest.approx(plain[key], rel=1e-12), key
+    assert [n for n in unwrapped["notes"] if n.startswith(f"{moved} of the 450 particles lie outside")]

@@ -80,6 +80,25 @@ def _id_notes(snap: Snapshot) -> list:
             "each particle is judged as it is"]
 
 
+def _wrap_into_box(snap: Snapshot) -> list:
+    """Positions outside a periodic box wrapped into it, with a note saying how many: a code
+    that writes its positions unwrapped (or a particle a hair past the upper face) holds
+    the same particles, which the exact solution must see where they are in the box. The
+    snapshot's positions become a new array (the reader's are not written to)."""
+    if not snap.periodic or snap.box is None or np.size(snap.box) != snap.dim:
+        return []
+    box = np.asarray(snap.box, float)
+    lower = np.zeros(snap.dim) if snap.box_lower is None else np.asarray(snap.box_lower, float)
+    rel = snap.x - lower
+    outside = np.any((rel < 0) | (rel >= box), axis=1)
+    count = int(np.count_nonzero(outside))
+    if not count or not np.all(box > 0):
+        return []
+    snap.x = lower + np.mod(rel, box)
+    return [f"{count} of the {snap.n} particles lie outside the periodic box (positions written unwrapped?): "
+            "each is compared at its position wrapped into the box"]
+
+
 def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=None, periodic=None, thermo_tol=None,
                    setup=None, **options) -> CheckResult:
     """Compare ``snap`` with the exact solution of ``problem`` (a name or a
@@ -110,7 +129,7 @@ def check_snapshot(snap: Snapshot, problem, *, gamma=None, time=None, region=Non
     snap.with_gamma(g)
     if snap.P is None:
         raise ValueError(f"{snap.path}: holds neither pressures nor internal energies")
-    notes = _id_notes(snap)
+    notes = _id_notes(snap) + _wrap_into_box(snap)
     found = prob.snapshot_parameters(snap, given, t, g, notes)
     from_setup = [k for k in recorded if k not in user and k in found]
     for k in from_setup:
