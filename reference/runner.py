@@ -243,9 +243,7 @@ def compile_loops(threads=(1,)) -> float:
     if not todo or not fast.available():
         return 0.0
     t0 = time.perf_counter()
-    runs = [(scenes.get_scene("sedov", n=8, dim=2), dict(viscosity="cullen_dehnen", timesteps="individual")),
-            (scenes.get_scene("sod", n=40, layout="walls"), dict(viscosity="balsara", conduction=1.0)),
-            (scenes.get_scene("uniform", n=5, dim=3), dict(viscosity="none", formulation="energy"))]
+
     def warm(group):  # a group at every thread count (its loops' signatures differ with it)
         for T in todo:
             fast.warm_up((group,), T)
@@ -262,6 +260,9 @@ def compile_loops(threads=(1,)) -> float:
     for g in waiting:
         with _compile_lock(g):
             warm(g)
+    runs = [(scenes.get_scene("sedov", n=8, dim=2), dict(viscosity="cullen_dehnen", timesteps="individual")),
+            (scenes.get_scene("sod", n=40, layout="walls"), dict(viscosity="balsara", conduction=1.0)),
+            (scenes.get_scene("uniform", n=5, dim=3), dict(viscosity="none", formulation="energy"))]
     with _compile_lock("runs"):
         saved = fast.THREADED_MIN_PARTICLES
         fast.THREADED_MIN_PARTICLES = 0  # so that these small systems take the threaded loops

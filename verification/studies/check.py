@@ -68,10 +68,9 @@ def _id_notes(snap: Snapshot) -> list:
     ranks writing one particle, a restart appended to its output) or whose code never set
     the IDs (all zero, as some set-up tools leave them). Each particle is still judged as
     it is; nothing else here reads the IDs."""
-    ids = getattr(snap, "ids", None)
-    if ids is None or np.size(ids) != snap.n:
+    if snap.ids is None or np.size(snap.ids) != snap.n:
         return []
-    _, counts = np.unique(np.asarray(ids), return_counts=True)
+    _, counts = np.unique(np.asarray(snap.ids), return_counts=True)
     shared = int(counts[counts > 1].sum())
     if not shared:
         return []
@@ -85,14 +84,13 @@ def _wrap_into_box(snap: Snapshot) -> list:
     that writes its positions unwrapped (or a particle a hair past the upper face) holds
     the same particles, which the exact solution must see where they are in the box. The
     snapshot's positions become a new array (the reader's are not written to)."""
-    if not snap.periodic or snap.box is None or np.size(snap.box) != snap.dim:
+    if not snap.periodic or snap.box is None or np.size(snap.box) != snap.dim or not np.all(snap.box > 0):
         return []
     box = np.asarray(snap.box, float)
     lower = np.zeros(snap.dim) if snap.box_lower is None else np.asarray(snap.box_lower, float)
     rel = snap.x - lower
-    outside = np.any((rel < 0) | (rel >= box), axis=1)
-    count = int(np.count_nonzero(outside))
-    if not count or not np.all(box > 0):
+    count = int(np.count_nonzero(np.any((rel < 0) | (rel >= box), axis=1)))
+    if not count:
         return []
     snap.x = lower + np.mod(rel, box)
     return [f"{count} of the {snap.n} particles lie outside the periodic box (positions written unwrapped?): "

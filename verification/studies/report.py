@@ -621,9 +621,9 @@ class _Beside:
             self.pool.shutdown()
 
     def stop(self):
-        for proc in list((getattr(self.pool, "_processes", None) or {}).values()):
-            proc.terminate()
-        self.pool.shutdown(wait=False, cancel_futures=True)
+        from verification.studies.suite import stop_pool
+
+        stop_pool(self.pool)
 
 
 def start_reference_consistency(dim=2) -> None:

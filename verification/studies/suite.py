@@ -583,6 +583,13 @@ def _cached(cache_dir: Path, spec: RunSpec, adapter=None, notify=None):
     return None
 
 
+def stop_pool(pool) -> None:
+    """Stop a process pool now: its workers terminated, its queued work cancelled."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 def _die_with_parent():
     """Worker initialiser: exit when the suite's main process dies (Linux), and leave
     Ctrl-C to the parent, which stops the workers itself."""
@@ -742,9 +749,7 @@ def _pool_round(todo, finish, jobs, how) -> list:
             finish(futures[fut], res)
     except BaseException:
         # Ctrl-C, SIGTERM or a failure: what finished is cached; stop the workers now
-        for proc in list(getattr(pool, "_processes", {}).values()):
-            proc.terminate()
-        pool.shutdown(wait=False, cancel_futures=True)
+        stop_pool(pool)
         raise
     pool.shutdown(wait=True)
     return sorted(lost, key=todo.index)
