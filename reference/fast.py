@@ -510,29 +510,76 @@ if _nb is not None:
         K = n_sel if masked else i_arr.shape[0]
         threads = acc_t.shape[0]
         part = _density_part(m, h, sigma, nu)
+        rows = _rows_of(i_arr, j_arr, sel, K, sel, False, m.shape[0]) if masked else np.empty(0, np.int64)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
             while t < threads:
-                acc_t[t][:] = 0.0
+                _clear(acc_t[t], rows, masked)
                 _density_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, part, nu,
                                gather, shape, b, n, coef, acc_t[t])
                 t = _take(ticket)
-        acc = _add_rows(acc_t)
+        acc = _add_rows(acc_t, rows, masked)
         return acc[:, 0].copy(), acc[:, 1].copy()
 
     @_pjit
-    def _add_rows(parts):
-        """``parts[0] + parts[1] + ...`` in that order, per element (threaded over elements)."""
-        out = np.empty(parts.shape[1:])
-        flat_in = parts.reshape(parts.shape[0], -1)
-        flat_out = out.reshape(-1)
-        for e in _nb.prange(flat_out.shape[0]):
+    def _add_rows(parts, rows, masked):
+        """``parts[0] + parts[1] + ...`` in that order, per element (threaded over elements):
+        of every row, or (``masked``) of the rows ``rows`` only (:func:`_rows_of`), the others
+        zero."""
+        out = np.zeros(parts.shape[1:]) if masked else np.empty(parts.shape[1:])
+        _sum_rows(parts, rows, masked, out)
+        return out
+
+    @_pjit
+    def _sum_rows(parts, rows, masked, out):
+        """:func:`_add_rows` into ``out`` (of its rows, only those summed are written)."""
+        T, R = parts.shape[0], parts.shape[1]
+        width = parts.size // (T * R) if T * R > 0 else 1
+        flat_in = parts.reshape((T, R, width))
+        flat_out = out.reshape((R, width))
+        if masked:
+            for q in _nb.prange(rows.shape[0]):
+                _add_row(flat_in, flat_out, rows[q])
+        else:
+            for p in _nb.prange(R):
+                _add_row(flat_in, flat_out, p)
+
+    @_nb.njit(inline="always")
+    def _add_row(flat_in, flat_out, p):
+        for e in range(flat_out.shape[1]):
             s = 0.0
             for t in range(flat_in.shape[0]):
-                s += flat_in[t, e]
-            flat_out[e] = s
-        return out
+                s += flat_in[t, p, e]
+            flat_out[p, e] = s
+
+    @_jit
+    def _rows_of(i_arr, j_arr, sel, count, parent, through, n_rows):
+        """The rows a threaded sum over the pairs ``sel[:count]`` writes, ascending: both
+        ends of each pair (``through``: their parents). A selection (individual time steps)
+        touches a few of the rows, and its slices then clear and add only these: clearing
+        every slice's rows of all particles cost more than the sums (3-D Sedov at 48^3 on two
+        threads: 13 ms a force call, as on one)."""
+        mark = np.zeros(n_rows, np.bool_)
+        for kk in range(count):
+            k = sel[kk]
+            a, b = i_arr[k], j_arr[k]
+            if through:
+                mark[parent[a]] = True
+                mark[parent[b]] = True
+            else:
+                mark[a] = True
+                mark[b] = True
+        return np.flatnonzero(mark)
+
+    @_jit
+    def _clear(slab, rows, masked):
+        """A slice's rows set to zero: all of them, or (``masked``) the rows ``rows``."""
+        if not masked:
+            slab[:] = 0.0
+            return
+        for q in range(rows.shape[0]):
+            slab[rows[q]] = 0.0
 
     @_jit
     def _forces_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const, use_alpha,
@@ -606,72 +653,86 @@ if _nb is not None:
                     acc[j, dim + 2] = vs
 
     @_jit
-    def _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara):
-        """The particles' rows of :func:`_forces_range` (``alpha``, Balsara: 0 where unused)."""
-        part = np.empty((m.shape[0], 8))
+    def _forces_part(need, some, inv_h, dnorm, fP, m, c, rho, alpha, balsara, part):
+        """The particles' rows of :func:`_forces_range` into ``part`` (``alpha``, Balsara: 0
+        where unused): of every particle, or (``some``) of the particles ``need`` only, from
+        their values given in that order (the others' rows are not read)."""
         use_alpha, use_bals = alpha.shape[0] > 0, balsara.shape[0] > 0
-        for p in range(m.shape[0]):
-            part[p, 0] = inv_h[p]
-            part[p, 1] = dnorm[p]
-            part[p, 2] = fP[p]
-            part[p, 3] = m[p]
-            part[p, 4] = c[p]
-            part[p, 5] = rho[p]
-            part[p, 6] = alpha[p] if use_alpha else 0.0
-            part[p, 7] = balsara[p] if use_bals else 0.0
-        return part
+        for q in range(need.shape[0] if some else part.shape[0]):
+            p = need[q] if some else q
+            part[p, 0] = inv_h[q]
+            part[p, 1] = dnorm[q]
+            part[p, 2] = fP[q]
+            part[p, 3] = m[q]
+            part[p, 4] = c[q]
+            part[p, 5] = rho[q]
+            part[p, 6] = alpha[q] if use_alpha else 0.0
+            part[p, 7] = balsara[q] if use_bals else 0.0
 
     @_jit
-    def _forces_out(acc, dim):
-        """``a``, ``du``, ``du`` of viscosity and ``v_sig`` from the rows of :func:`_forces_range`."""
-        n_ext = acc.shape[0]
-        a = np.empty((n_ext, dim))
-        du, du_visc, v_sig = np.empty(n_ext), np.empty(n_ext), np.empty(n_ext)
-        for p in range(n_ext):
+    def _forces_out(acc, dim, rows):
+        """``a``, ``du``, ``du`` of viscosity and ``v_sig`` of the rows ``rows`` of
+        :func:`_forces_range`'s sums, in that order."""
+        count = rows.shape[0]
+        a = np.empty((count, dim))
+        du, du_visc, v_sig = np.empty(count), np.empty(count), np.empty(count)
+        for q in range(count):
+            p = rows[q]
             for d in range(dim):
-                a[p, d] = acc[p, d]
-            du[p] = acc[p, dim]
-            du_visc[p] = acc[p, dim + 1]
-            v_sig[p] = acc[p, dim + 2]
+                a[q, d] = acc[p, d]
+            du[q] = acc[p, dim]
+            du_visc[q] = acc[p, dim + 1]
+            v_sig[q] = acc[p, dim + 2]
         return a, du, du_visc, v_sig
 
     @_jit
-    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const,
-                balsara, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef):
-        n_ext, dim = v_ext.shape
-        acc = np.zeros((n_ext, dim + 3))
+    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, part, h, alpha_const, use_alpha, use_bals,
+                visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc, ends, some, out_rows):
+        """The force sums into ``acc`` (kept memory: of its rows, those of every particle, or
+        (``some``) the pairs' ``ends`` only, are cleared first), and :func:`_forces_out` of
+        its rows ``out_rows``."""
+        dim = v_ext.shape[1]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
+        _clear(acc, ends, some)
         _forces_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
-                      alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape,
-                      b, n, coef, acc)
-        return _forces_out(acc, dim)
+                      use_alpha, use_bals, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc)
+        return _forces_out(acc, dim, out_rows)
 
     @_pjit
-    def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha,
-                        alpha_const, balsara, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc_t):
+    def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, part, h, alpha_const, use_alpha,
+                        use_bals, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc, ends, some,
+                        out_rows, acc_t):
+        """:func:`_forces` in the slices of ``acc_t``, each clearing and the sums adding only
+        the rows that :func:`_forces` clears."""
         n_ext, dim = v_ext.shape
         threads = acc_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        part = _forces_part(inv_h, dnorm, fP, m, c, rho, alpha, balsara)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
             while t < threads:
-                acc_t[t][:] = 0.0
+                _clear(acc_t[t], ends, some)
                 _forces_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext,
-                              parent, part, alpha_const, alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta,
-                              eps, viscous, alpha_u, u, P, shape, b, n, coef, acc_t[t])
+                              parent, part, alpha_const, use_alpha, use_bals, h, visc_form, beta, eps, viscous, alpha_u,
+                              u, P, shape, b, n, coef, acc_t[t])
                 t = _take(ticket)
-        acc = _add_rows(acc_t)  # (the signal speeds' column: the largest, not the sum)
-        for p in _nb.prange(n_ext):
-            s = 0.0
-            for t in range(threads):
-                s = max(s, acc_t[t, p, dim + 2])
-            acc[p, dim + 2] = s
-        return _forces_out(acc, dim)
+        _sum_rows(acc_t, ends, some, acc)  # (the signal speeds' column: the largest, not the sum)
+        if some:
+            for q in _nb.prange(ends.shape[0]):
+                _largest(acc_t, acc, ends[q], dim + 2)
+        else:
+            for p in _nb.prange(n_ext):
+                _largest(acc_t, acc, p, dim + 2)
+        return _forces_out(acc, dim, out_rows)
+
+    @_nb.njit(inline="always")
+    def _largest(acc_t, acc, p, col):
+        s = 0.0
+        for t in range(acc_t.shape[0]):
+            s = max(s, acc_t[t, p, col])
+        acc[p, col] = s
 
     @_jit
     def _gradients_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, m, h, sigma, nu, shape, b, n,
@@ -716,15 +777,16 @@ if _nb is not None:
         threads = grad_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
+        rows = _rows_of(i_arr, j_arr, sel, K, parent, False, v_ext.shape[0]) if masked else np.empty(0, np.int64)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
             while t < threads:
-                grad_t[t][:] = 0.0
+                _clear(grad_t[t], rows, masked)
                 _gradients_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, x_ij,
                                  v_ext, parent, m, h, sigma, nu, shape, b, n, coef, grad_t[t])
                 t = _take(ticket)
-        return _add_rows(grad_t)
+        return _add_rows(grad_t, rows, masked)
 
     @_jit
     def _signed_range(k0, k1, i_arr, j_arr, r_arr, sel, masked, parent, sm, h, shape, b, n, coef, out):
@@ -759,15 +821,16 @@ if _nb is not None:
         threads = out_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
+        rows = _rows_of(i_arr, j_arr, sel, K, parent, False, n_ext) if masked else np.empty(0, np.int64)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
             while t < threads:
-                out_t[t][:] = 0.0
+                _clear(out_t[t], rows, masked)
                 _signed_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent, sm, h,
                               shape, b, n, coef, out_t[t])
                 t = _take(ticket)
-        return _add_rows(out_t)
+        return _add_rows(out_t, rows, masked)
 
 
 if _nb is not None:
@@ -1471,16 +1534,22 @@ if _nb is not None:
         both = out_all.shape[0] > 0
         parts = np.empty((threads, out.shape[0]), out.dtype)
         parts_all = np.empty((threads, out_all.shape[0]), out.dtype)
+        # a selection's slices hold only the rows it reaches
+        rows = (_rows_of(i_arr, j_arr, sel, K, parent, True, out.shape[0]) if masked else
+                np.arange(out.shape[0], dtype=np.int64))
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
             while t < threads:
-                parts[t] = out
-                parts_all[t] = out_all
+                for q in range(rows.shape[0]):
+                    parts[t, rows[q]] = out[rows[q]]
+                    if both:
+                        parts_all[t, rows[q]] = out_all[rows[q]]
                 _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent,
                                 values, src, parts[t], parts_all[t], h)
                 t = _take(ticket)
-        for p in _nb.prange(out.shape[0]):
+        for q in _nb.prange(rows.shape[0]):
+            p = rows[q]
             for t in range(threads):
                 out[p] = min(out[p], parts[t, p])
                 if both:
@@ -1532,26 +1601,47 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     return _density(*args) if S == 1 else _density_threads(*args, _slabs("density", S, m_ext.shape[0], 2))
 
 
+def pair_ends(pairs, parent, n_real):
+    """The extended rows that the pairs of the selection ``pairs.sel`` touch, and their real
+    particles (``parent`` of them; the first ``n_real`` rows are the real particles), each
+    ascending: the rows a selection's force sums clear and the particles whose values they
+    read."""
+    n_ext = parent.shape[0]
+    ends = _rows_of(pairs.i, pairs.j, pairs.sel, pairs.sel.shape[0], _ALL, False, n_ext)
+    return ends, (ends if n_ext == n_real else np.unique(parent[ends]))
+
+
 def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
-               viscosity, conduction=0.0, u=None, P=None):
-    """Pair sums of :func:`reference.forces.compute_derivatives` (per extended particle)."""
+               viscosity, conduction=0.0, u=None, P=None, need=None, ends=None, rows=None):
+    """Pair sums of :func:`reference.forces.compute_derivatives`, per extended particle, or of
+    the extended rows ``rows`` only. ``inv_h``, ``dnorm``, ``fP``, ``m``, ``c``, ``rho``,
+    ``alpha`` and ``balsara`` are those of every real particle, or of the particles ``need``
+    only, in that order, and ``ends`` the rows the pairs touch (:func:`pair_ends`, for a
+    selection: individual time steps then sum a few particles' pairs without reading or
+    clearing every particle's rows); ``h``, ``u`` and ``P`` are every real particle's."""
     b, n, coef, shape = _kernel_args(kernel)
     empty = np.empty(0)
     viscous = viscosity is not None
     form = 0 if (not viscous or viscosity.form == "monaghan97") else 1
+    n_real = h.shape[0]
+    n_ext, dim = v_ext.shape
+    part = _RECYCLED.empty("forces-part", 8 * n_real, float)[:8 * n_real].reshape(n_real, 8)
+    alpha = empty if alpha is None else np.ascontiguousarray(alpha, float)
+    balsara = empty if balsara is None else np.ascontiguousarray(balsara, float)
+    _forces_part(_ALL if need is None else need, need is not None, inv_h, dnorm, fP, m, c, rho, alpha, balsara, part)
+    width = dim + 3
+    acc = _RECYCLED.empty("forces-acc", width * n_ext, float)[:width * n_ext].reshape(n_ext, width)
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), _whole(pairs.x_ij), np.ascontiguousarray(v_ext, float), parent,
-            inv_h, dnorm, fP, m, c, rho, h,
-            empty if alpha is None else np.ascontiguousarray(alpha, float),
-            0.0 if alpha_const is None else float(alpha_const),
-            empty if balsara is None else np.ascontiguousarray(balsara, float), form,
-            viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
+            part, h, 0.0 if alpha_const is None else float(alpha_const), alpha.shape[0] > 0, balsara.shape[0] > 0,
+            form, viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
             float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
-            empty if not conduction else np.ascontiguousarray(P, float),
-            shape, b, n, coef)
+            empty if not conduction else np.ascontiguousarray(P, float), shape, b, n, coef, acc,
+            _ALL if ends is None else ends, ends is not None,
+            np.arange(n_ext, dtype=np.int64) if rows is None else np.ascontiguousarray(rows, np.int64))
     S = _slices(pairs.visited)
     if S == 1:
         return _forces(*args)
-    return _forces_threads(*args, _slabs("forces", S, v_ext.shape[0], v_ext.shape[1] + 3))
+    return _forces_threads(*args, _slabs("forces", S, n_ext, width))
 
 
 def gradient_sums(kernel, pairs, v_ext, parent, m, h):
@@ -1771,11 +1861,11 @@ def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
 # processes writing it at once (numba issues 4807 and 10128), so no loop may be in two
 # groups: tests/test_fast.py checks that on the call graph of this module.
 WARM_GROUPS = {
-    "kernel": ("_w_dw", "_add_rows"),
+    "kernel": ("_w_dw", "_add_rows", "_sum_rows", "_rows_of", "_clear"),
     "search": ("_cell_sort", "_cell_pairs", "_cell_pairs_threads", "_close_parts", "_cells_to_scan",
                "_touching_cells", "_touching_cells_threads", "_touching", "_touching_threads"),
     "density": ("_density", "_density_threads", "_h_iterate", "_signed", "_signed_threads"),
-    "forces": ("_forces", "_forces_threads", "_gradients", "_gradients_threads"),
+    "forces": ("_forces_part", "_forces", "_forces_threads", "_gradients", "_gradients_threads"),
     "steps": ("_separations", "_separations_threads", "_safe_radius", "_safe_radius_threads", "_pair_min",
               "_pair_min_threads", "_predict", "_predict_threads"),
 }  # (in order of their cost: a process takes the next group free)
@@ -1810,9 +1900,14 @@ def warm_up(groups=tuple(WARM_GROUPS), threads: int = 1) -> float:
         if "kernel" in groups:
             b, n, coef, _ = _kernel_args(get_kernel("wendland2", 1))  # a kernel read from its table
             _w_dw(0.5, b, n, coef)
-            if threads > 1:
-                _add_rows(np.zeros((2, 8, 2)))
-                _add_rows(np.zeros((2, 8)))
+            rows, idx = np.arange(8, dtype=np.int64), np.arange(8, dtype=np.int32)
+            _rows_of(idx, idx, rows, np.int64(8), rows, True, np.int64(8))  # the sums' rows, for every row
+            for masked in (False, True):  # or a selection's
+                _clear(np.zeros((2, 8, 2))[0], rows, masked)
+                _clear(np.zeros((2, 8))[0], rows, masked)
+                if threads > 1:
+                    _add_rows(np.zeros((2, 8, 2)), rows, masked)
+                    _add_rows(np.zeros((2, 8)), rows, masked)
         pairs = tree_pairs(x, radius, none)  # the k-d tree's list, as the NumPy search makes it
         if "search" in groups:
             cells = find_pairs(x, radius, none)  # the compiled search's, with its cell index

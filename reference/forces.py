@@ -58,8 +58,10 @@ FAULTS = (None, "mass_slip", "receding_viscosity", "entropy_from_total", "switch
 def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, c, gamma,
                         viscosity: Viscosity | None, alpha=None, balsara=None,
                         grad_h: bool = True, antisymmetric: bool = True, fault: str | None = None,
-                        backend: str = "numpy", conduction: float = 0.0, u=None, rho_g1=None) -> Derivatives:
-    """Accelerations and heating of the real particles.
+                        backend: str = "numpy", conduction: float = 0.0, u=None, rho_g1=None,
+                        rows=None) -> Derivatives:
+    """Accelerations and heating of the real particles, or of the particles ``rows`` only
+    (indices; in that order).
 
     ``viscosity=None`` skips the viscous terms entirely (isentropic scenes).
     ``grad_h=False`` sets ``f_i = 1`` and ``antisymmetric=False`` lets each particle of a
@@ -73,10 +75,17 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     step and the viscosity, from the sound speed of gamma = 5/3 whatever the gas's). ``backend="numba"`` evaluates the same pair sums compiled
     (:mod:`.fast`); the negative controls always run here. ``conduction`` is Price's
     ``alpha_u`` (0: no conduction term), ``u`` the specific thermal energies it needs.
-    ``rho_g1``: ``rho^(gamma-1)`` when the caller has it (:func:`.eos.powers`).
+    ``rho_g1``: ``rho^(gamma-1)`` when the caller has it (:func:`.eos.powers`). With ``rows``
+    and a selection of the list (individual time steps: the pairs touching them), the
+    compiled sums read, clear and return only the rows the selection reaches.
     """
     if fault not in FAULTS:
         raise ValueError(f"unknown fault {fault!r}")
+    switched = viscosity is not None and viscosity.switch != "none"  # alpha per particle
+    alpha_const = None if switched or viscosity is None else float(alpha[0]) if len(alpha) else 0.0
+    if backend == "numba" and fault is None and antisymmetric:
+        return _compiled(kernel, cache, m, rho, h, f, P, c, gamma, viscosity, alpha if switched else None, alpha_const,
+                         balsara if viscosity is not None else None, grad_h, conduction, u, rho_g1, rows)
     ext, pairs = cache.ext, cache.pairs
     n, p = ext.n_real, ext.parent
     n_ext, dim = ext.x.shape
@@ -87,27 +96,18 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     # a (k, N) layout keeps each gathered row contiguous
     # the sound speed of a wrong adiabatic index (5/3 whatever the gas's) in the signal speed
     c_sig = c * np.sqrt((5.0 / 3.0) / gamma) if fault == "signal_gamma" else c
-    rows = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c_sig}
+    props = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c_sig}
     if viscosity is not None or conduction:
-        rows.update(rho=rho, h=h)
+        props.update(rho=rho, h=h)
     if conduction:
-        rows.update(u=u, P=P)
-    if viscosity is not None:
-        if viscosity.switch != "none":
-            rows["alpha"] = alpha
-        if balsara is not None:
-            rows["balsara"] = balsara
-    alpha_const = None if "alpha" in rows or viscosity is None else float(alpha[0]) if len(alpha) else 0.0
-    if backend == "numba" and fault is None and antisymmetric:
-        from . import fast
-
-        a, du, duv, v_sig_ext = fast.force_sums(kernel, pairs, ext.v, p, inv_h, rows["dnorm"], fP, m, c, rho, h,
-                                                rows.get("alpha"), alpha_const, balsara, viscosity,
-                                                conduction=conduction, u=u, P=P)
-        return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1)
+        props.update(u=u, P=P)
+    if switched:
+        props["alpha"] = alpha
+    if viscosity is not None and balsara is not None:
+        props["balsara"] = balsara
     pairs = pairs.compact()
-    K = {name: k for k, name in enumerate(rows)}
-    props = ext.of_parents(np.vstack(list(rows.values())))
+    K = {name: k for k, name in enumerate(props)}
+    props = ext.of_parents(np.vstack(list(props.values())))
     a = np.zeros((n_ext, dim))
     du = np.zeros(n_ext)
     duv = np.zeros(n_ext)
@@ -169,11 +169,38 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
         vs = np.where((q_i < 1.0) | (q_j < 1.0), vs, 0.0)  # skin pairs do not interact
         np.maximum.at(v_sig_ext, i, vs)
         np.maximum.at(v_sig_ext, j, vs)
-    return _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1)
+    d = _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1)
+    return d if rows is None else Derivatives(**{k: v[rows] for k, v in d.__dict__.items()})
+
+
+def _compiled(kernel, cache, m, rho, h, f, P, c, gamma, viscosity, alpha, alpha_const, balsara, grad_h, conduction,
+              u, rho_g1, rows):
+    """:func:`compute_derivatives` by the compiled sums (:func:`.fast.force_sums`), in the
+    same arithmetic. With ``rows`` and a selection of the list, the particles' values are
+    taken only where its pairs reach (an individual step's few active particles and their
+    neighbours), and the derivatives only of ``rows``."""
+    from . import fast
+
+    ext, pairs = cache.ext, cache.pairs
+    ends = need = None
+    if rows is not None and pairs.sel is not None:
+        ends, need = fast.pair_ends(pairs, ext.parent, ext.n_real)
+    at = slice(None) if need is None else need
+    inv_h = 1.0 / h[at]
+    fP = (f[at] if grad_h else np.ones(inv_h.shape[0])) * P[at] / rho[at] ** 2
+    a, du, duv, v_sig = fast.force_sums(kernel, pairs, ext.v, ext.parent, inv_h,
+                                        kernel.sigma * inv_h ** (kernel.dim + 1), fP, m[at], c[at], rho[at], h,
+                                        None if alpha is None else alpha[at], alpha_const,
+                                        None if balsara is None else balsara[at], viscosity,
+                                        conduction=conduction, u=u, P=P, need=need, ends=ends, rows=rows)
+    if rows is None:
+        return _finish(a, du, duv, v_sig, ext.n_real, c, rho, gamma, None, rho_g1)
+    return _finish(a, du, duv, v_sig, len(rows), c[rows], rho[rows], gamma, None,
+                   None if rho_g1 is None else rho_g1[rows])
 
 
 def _finish(a, du, duv, v_sig_ext, n, c, rho, gamma, fault, rho_g1=None):
-    """The real particles' derivatives from the pair sums."""
+    """The real particles' derivatives from the pair sums (the first ``n`` rows)."""
     v_sig = np.maximum(c, v_sig_ext[:n])
     du_visc = duv[:n]
     du_dt = du[:n] + du_visc

@@ -342,11 +342,14 @@ class Simulation:
                                   antisymmetric=self.config.antisymmetric,
                                   fault=self.config.fault if self.config.fault in FAULTS else None,
                                   backend=self.backend, conduction=self.config.conduction, u=s.u,
-                                  rho_g1=None if rho_powers is None else rho_powers[0])
+                                  rho_g1=None if rho_powers is None else rho_powers[0], rows=rows)
         if active is None:
             return new
-        return Derivatives(**{k: self._merge(getattr(self.derivs, k), getattr(new, k), rows)
-                              for k in Derivatives.__dataclass_fields__})
+        merged = {}
+        for k in Derivatives.__dataclass_fields__:  # (new holds the rows' values only)
+            merged[k] = getattr(self.derivs, k).copy()
+            merged[k][rows] = getattr(new, k)
+        return Derivatives(**merged)
 
     def _use_threads(self):
         """This run's thread count for the compiled loops (another simulation in the same
