@@ -130,7 +130,10 @@ class NeighbourCache:
             pairs = find_pairs(ext.x, reach[ext.parent], domain.periodic_lengths)
         real = pairs.i < ext.n_real  # i < j, so i >= n_real means ghost-ghost
         if not np.all(real):
-            pairs = Pairs(pairs.i[real], pairs.j[real], pairs.x_ij[:, real], pairs.r_ij[real])
+            # (row by row: a mask along the last axis gives columns of stride dim, which the
+            # compiled separations cannot write through, and a 2-/3-D run with walls stopped
+            # at its second step)
+            pairs = Pairs(pairs.i[real], pairs.j[real], np.ascontiguousarray(pairs.x_ij[:, real]), pairs.r_ij[real])
         offset = ext.x - x[ext.parent] * ext.flip
         fences = None
         if domain.dim == 1:

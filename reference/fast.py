@@ -510,7 +510,7 @@ if _nb is not None:
         K = n_sel if masked else i_arr.shape[0]
         threads = acc_t.shape[0]
         part = _density_part(m, h, sigma, nu)
-        rows = _rows_of(i_arr, j_arr, sel, K, sel, False, m.shape[0]) if masked else np.empty(0, np.int64)
+        rows = _rows_of(i_arr, j_arr, sel, K, m.shape[0]) if masked else np.empty(0, np.int64)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -554,22 +554,17 @@ if _nb is not None:
             flat_out[p, e] = s
 
     @_jit
-    def _rows_of(i_arr, j_arr, sel, count, parent, through, n_rows):
-        """The rows a threaded sum over the pairs ``sel[:count]`` writes, ascending: both
-        ends of each pair (``through``: their parents). A selection (individual time steps)
-        touches a few of the rows, and its slices then clear and add only these: clearing
-        every slice's rows of all particles cost more than the sums (3-D Sedov at 48^3 on two
-        threads: 13 ms a force call, as on one)."""
+    def _rows_of(i_arr, j_arr, sel, count, n_rows):
+        """The rows a threaded sum over the pairs ``sel[:count]`` writes (both ends of each),
+        ascending. A selection (individual time steps) touches a few of the rows, and its
+        slices then clear and add only these: clearing every slice's rows of all particles
+        cost more than the sums (3-D Sedov at 48^3 on two threads: 13 ms a force call, as
+        on one)."""
         mark = np.zeros(n_rows, np.bool_)
         for kk in range(count):
             k = sel[kk]
-            a, b = i_arr[k], j_arr[k]
-            if through:
-                mark[parent[a]] = True
-                mark[parent[b]] = True
-            else:
-                mark[a] = True
-                mark[b] = True
+            mark[i_arr[k]] = True
+            mark[j_arr[k]] = True
         return np.flatnonzero(mark)
 
     @_jit
@@ -777,7 +772,7 @@ if _nb is not None:
         threads = grad_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        rows = _rows_of(i_arr, j_arr, sel, K, parent, False, v_ext.shape[0]) if masked else np.empty(0, np.int64)
+        rows = _rows_of(i_arr, j_arr, sel, K, v_ext.shape[0]) if masked else np.empty(0, np.int64)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -821,7 +816,7 @@ if _nb is not None:
         threads = out_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        rows = _rows_of(i_arr, j_arr, sel, K, parent, False, n_ext) if masked else np.empty(0, np.int64)
+        rows = _rows_of(i_arr, j_arr, sel, K, n_ext) if masked else np.empty(0, np.int64)
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -1534,22 +1529,16 @@ if _nb is not None:
         both = out_all.shape[0] > 0
         parts = np.empty((threads, out.shape[0]), out.dtype)
         parts_all = np.empty((threads, out_all.shape[0]), out.dtype)
-        # a selection's slices hold only the rows it reaches
-        rows = (_rows_of(i_arr, j_arr, sel, K, parent, True, out.shape[0]) if masked else
-                np.arange(out.shape[0], dtype=np.int64))
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
             while t < threads:
-                for q in range(rows.shape[0]):
-                    parts[t, rows[q]] = out[rows[q]]
-                    if both:
-                        parts_all[t, rows[q]] = out_all[rows[q]]
+                parts[t] = out  # (whole rows: a copy is cheaper than finding the few a selection reaches)
+                parts_all[t] = out_all
                 _pair_min_range(K * t // threads, K * (t + 1) // threads, i_arr, j_arr, r_arr, sel, masked, parent,
                                 values, src, parts[t], parts_all[t], h)
                 t = _take(ticket)
-        for q in _nb.prange(rows.shape[0]):
-            p = rows[q]
+        for p in _nb.prange(out.shape[0]):
             for t in range(threads):
                 out[p] = min(out[p], parts[t, p])
                 if both:
@@ -1607,7 +1596,7 @@ def pair_ends(pairs, parent, n_real):
     ascending: the rows a selection's force sums clear and the particles whose values they
     read."""
     n_ext = parent.shape[0]
-    ends = _rows_of(pairs.i, pairs.j, pairs.sel, pairs.sel.shape[0], _ALL, False, n_ext)
+    ends = _rows_of(pairs.i, pairs.j, pairs.sel, pairs.sel.shape[0], n_ext)
     return ends, (ends if n_ext == n_real else np.unique(parent[ends]))
 
 
@@ -1901,7 +1890,7 @@ def warm_up(groups=tuple(WARM_GROUPS), threads: int = 1) -> float:
             b, n, coef, _ = _kernel_args(get_kernel("wendland2", 1))  # a kernel read from its table
             _w_dw(0.5, b, n, coef)
             rows, idx = np.arange(8, dtype=np.int64), np.arange(8, dtype=np.int32)
-            _rows_of(idx, idx, rows, np.int64(8), rows, True, np.int64(8))  # the sums' rows, for every row
+            _rows_of(idx, idx, rows, np.int64(8), np.int64(8))  # the sums' rows, for every row
             for masked in (False, True):  # or a selection's
                 _clear(np.zeros((2, 8, 2))[0], rows, masked)
                 _clear(np.zeros((2, 8))[0], rows, masked)

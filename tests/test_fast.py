@@ -89,6 +89,19 @@ def test_numba_matches_numpy_over_a_run():
         assert np.max(np.abs(a - b)) < 1e-10 * np.max(np.abs(a)), name
 
 
+@pytest.mark.parametrize("dim, n, width", [(2, 100, 0.2), (3, 60, 0.3)])
+def test_a_run_between_walls_in_2d_and_3d_matches_numpy(dim, n, width):
+    """Walls mirror ghosts, and the list then drops the ghost-ghost pairs; the compiled
+    separations must still write into what is left: a 2-D or 3-D tube between walls
+    stopped at its second step with the compiled backend before (its separations held
+    columns of stride dim). A few steps, within round-off growth of NumPy's."""
+    ref, fst = _pair("sod", dict(n=n, dim=dim, layout="walls", width=width), None, "monaghan97", t_end=0.01)
+    assert ref.state.t == fst.state.t
+    for name in ("x", "v", "A", "rho"):
+        a, b = getattr(ref.state, name), getattr(fst.state, name)
+        assert np.max(np.abs(a - b)) < 1e-12 * np.max(np.abs(a)), name
+
+
 @pytest.mark.parametrize("switch, form", [("balsara", "monaghan97"), ("cullen_dehnen", "alphabeta"),
                                           ("morris_monaghan", "monaghan97")])
 def test_numba_matches_numpy_on_a_moving_state(switch, form):
@@ -420,6 +433,80 @@ def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
 
     monkeypatch.setattr(fast, "_cells_to_scan", own_cells_only)
     assert not _touching_matches_a_full_scan(1)[0]
+
+
+SELECTION_CASES = [CASES[1], CASES[2], CASES[3], CASES[4], CASES[5], CASES[6]]  # walls (ghosts), periodic, open
+
+
+def _selection_matches_the_whole_list(case, threads, conduction=0.0):
+    """The derivatives of an active ball from the selection of its pairs (as an individual
+    step sums them: only the rows the selection reaches read, cleared and returned) against
+    those of the whole list at the same rows, every row of the kept buffers set to NaN in
+    between (a row read but not written shows); the largest relative difference."""
+    from dataclasses import replace
+
+    from reference.forces import compute_derivatives
+
+    name, opts, switch, form = case
+    scene = scenes.get_scene(name, **opts)
+    sim = runner.make_simulation(scene, runner.make_config(scene, backend="numba", viscosity=switch, form=form))
+    sim.evaluate()
+    s, cache = sim.state, sim.neighbour_cache()
+    centre = s.x.mean(axis=0)
+    r = np.linalg.norm(s.x - centre, axis=1)
+    active = r <= np.quantile(r, 0.2)
+    rows = np.flatnonzero(active)
+    balsara = (sim.viscosity.balsara(sim.div_v, sim.curl_v, s.c, s.h)
+               if sim.viscosity is not None and sim.viscosity.switch == "balsara" else None)
+    args = (sim.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, sim.gamma, sim.viscosity)
+    kw = dict(alpha=s.alpha, balsara=balsara, backend="numba", conduction=conduction, u=s.u)
+    fast.set_threads(threads)
+    try:
+        whole = compute_derivatives(*args, **kw)
+        for (kind, _), held in fast._RECYCLED._held.items():  # the kept rows: NaN, unless written
+            if kind.startswith(("forces-", "slabs-forces")):
+                for buf in held:
+                    buf[:] = np.nan
+        part = compute_derivatives(sim.kernel, replace(cache, pairs=cache.touching(active)), *args[2:], rows=rows, **kw)
+    finally:
+        fast.set_threads(1)
+    worst = 0.0
+    for k in ("a", "du_dt", "dA_dt", "du_dt_visc", "v_sig"):
+        want, got = getattr(whole, k)[rows], getattr(part, k)
+        assert got.shape == want.shape, k
+        scale = max(np.max(np.abs(getattr(whole, k))), 1e-300)
+        diff = float(np.max(np.abs(got - want))) / scale
+        if np.isnan(diff):  # a row read that nobody wrote
+            return np.inf
+        worst = max(worst, diff)
+    return worst
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+@pytest.mark.parametrize("case", SELECTION_CASES, ids=[f"{c[0]}-{c[1].get('dim', 1)}d-{c[2]}" for c in SELECTION_CASES])
+def test_force_sums_of_a_selection_are_the_whole_list_s_at_its_rows(case, threads, monkeypatch):
+    """An individual step's force sums read, clear and return only the rows its pairs reach
+    (fast.pair_ends); the active particles' derivatives are the whole list's: bit for bit
+    serially (each row sums the same pairs in the same order), to round-off threaded (the
+    slices group them otherwise). Conduction too, in one case."""
+    monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    worst = _selection_matches_the_whole_list(case, threads, conduction=1.0 if case is CASES[3] else 0.0)
+    assert worst == 0.0 if threads == 1 else worst < 1e-13
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_row_the_selection_does_not_clear_is_caught(threads, monkeypatch):
+    """Negative control: ends that leave out every other row the pairs reach (those rows
+    are neither cleared nor, threaded, added up)."""
+    monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    real = fast.pair_ends
+
+    def half_of_them(pairs, parent, n_real):
+        ends, need = real(pairs, parent, n_real)
+        return ends[::2], need
+
+    monkeypatch.setattr(fast, "pair_ends", half_of_them)
+    assert _selection_matches_the_whole_list(CASES[3], threads) > 1e-6  # (NaN read, or sums on top of NaN)
 
 
 @pytest.mark.parametrize("threads", [1, 3])
