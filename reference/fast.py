@@ -648,21 +648,43 @@ if _nb is not None:
                     acc[j, dim + 2] = vs
 
     @_jit
-    def _forces_part(need, some, inv_h, dnorm, fP, m, c, rho, alpha, balsara, part):
-        """The particles' rows of :func:`_forces_range` into ``part`` (``alpha``, Balsara: 0
-        where unused): of every particle, or (``some``) of the particles ``need`` only, from
-        their values given in that order (the others' rows are not read)."""
+    def _forces_part(need, some, h, f, P, rho, c, m, alpha, balsara, sigma, nu, grad_h, part):
+        """The particles' rows of :func:`_forces_range` into ``part``: ``1/h``, ``sigma/h^(nu+1)``,
+        ``f P/rho^2`` (``f`` = 1 without the grad-h term), ``m``, ``c``, ``rho``, ``alpha`` and
+        Balsara's factor (0 where unused), of every particle or (``some``) of the particles
+        ``need`` only (the others' rows are not read). The arithmetic of NumPy's
+        ``sigma * (1/h)**(nu+1)`` and ``f * P / rho**2``, bit for bit: NumPy squares at the
+        exponent 2, and takes libm's ``pow`` at 3 and 4, as numba's float power does."""
         use_alpha, use_bals = alpha.shape[0] > 0, balsara.shape[0] > 0
         for q in range(need.shape[0] if some else part.shape[0]):
             p = need[q] if some else q
-            part[p, 0] = inv_h[q]
-            part[p, 1] = dnorm[q]
-            part[p, 2] = fP[q]
-            part[p, 3] = m[q]
-            part[p, 4] = c[q]
-            part[p, 5] = rho[q]
-            part[p, 6] = alpha[q] if use_alpha else 0.0
-            part[p, 7] = balsara[q] if use_bals else 0.0
+            inv = 1.0 / h[p]
+            part[p, 0] = inv
+            part[p, 1] = sigma * (inv * inv if nu == 1 else inv ** float(nu + 1))
+            part[p, 2] = (f[p] if grad_h else 1.0) * P[p] / rho[p] ** 2
+            part[p, 3] = m[p]
+            part[p, 4] = c[p]
+            part[p, 5] = rho[p]
+            part[p, 6] = alpha[p] if use_alpha else 0.0
+            part[p, 7] = balsara[p] if use_bals else 0.0
+
+    @_jit
+    def _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want):
+        """``(ends, need, some)``: for a selection of the list whose rows alone are wanted
+        (``want``: an individual step's active particles), the extended rows its pairs
+        reach and their real particles, each ascending, and ``some`` True; else every row
+        (``some`` False)."""
+        none = np.empty(0, np.int64)
+        if not want or n_sel < 0:
+            return none, none, False
+        n_ext = parent.shape[0]
+        ends = _rows_of(i_arr, j_arr, sel, n_sel, n_ext)
+        if n_ext == n_real:
+            return ends, ends, True
+        mark = np.zeros(n_real, np.bool_)
+        for q in range(ends.shape[0]):
+            mark[parent[ends[q]]] = True
+        return ends, np.flatnonzero(mark), True
 
     @_jit
     def _forces_out(acc, dim, rows):
@@ -681,29 +703,37 @@ if _nb is not None:
         return a, du, du_visc, v_sig
 
     @_jit
-    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, part, h, alpha_const, use_alpha, use_bals,
-                visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc, ends, some, out_rows):
-        """The force sums into ``acc`` (kept memory: of its rows, those of every particle, or
-        (``some``) the pairs' ``ends`` only, are cleared first), and :func:`_forces_out` of
-        its rows ``out_rows``."""
+    def _forces(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, n_real, h, f, P, rho, c, m, alpha, balsara,
+                sigma, nu, grad_h, alpha_const, visc_form, beta, eps, viscous, alpha_u, u, shape, b, n, coef, part, acc,
+                out_rows, want):
+        """The force sums into ``acc`` (kept memory), and :func:`_forces_out` of its rows
+        ``out_rows``. ``want`` (a selection whose ``out_rows`` alone are wanted): only the
+        rows its pairs reach are cleared, and only their particles' values read
+        (:func:`_reached`), so that an individual step costs its pairs, not every particle."""
         dim = v_ext.shape[1]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
+        ends, need, some = _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want)
+        _forces_part(need, some, h, f, P, rho, c, m, alpha, balsara, sigma, nu, grad_h, part)
         _clear(acc, ends, some)
         _forces_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
-                      use_alpha, use_bals, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc)
+                      alpha.shape[0] > 0, balsara.shape[0] > 0, h, visc_form, beta, eps, viscous, alpha_u, u, P, shape,
+                      b, n, coef, acc)
         return _forces_out(acc, dim, out_rows)
 
     @_pjit
-    def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, part, h, alpha_const, use_alpha,
-                        use_bals, visc_form, beta, eps, viscous, alpha_u, u, P, shape, b, n, coef, acc, ends, some,
-                        out_rows, acc_t):
+    def _forces_threads(i_arr, j_arr, r_arr, sel, n_sel, x_ij, v_ext, parent, n_real, h, f, P, rho, c, m, alpha,
+                        balsara, sigma, nu, grad_h, alpha_const, visc_form, beta, eps, viscous, alpha_u, u, shape, b, n,
+                        coef, part, acc, out_rows, want, acc_t):
         """:func:`_forces` in the slices of ``acc_t``, each clearing and the sums adding only
         the rows that :func:`_forces` clears."""
         n_ext, dim = v_ext.shape
         threads = acc_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
+        ends, need, some = _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want)
+        _forces_part(need, some, h, f, P, rho, c, m, alpha, balsara, sigma, nu, grad_h, part)
+        use_alpha, use_bals = alpha.shape[0] > 0, balsara.shape[0] > 0
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -1590,43 +1620,30 @@ def density_sums(kernel, pairs, m_ext, h_ext, gather=True):
     return _density(*args) if S == 1 else _density_threads(*args, _slabs("density", S, m_ext.shape[0], 2))
 
 
-def pair_ends(pairs, parent, n_real):
-    """The extended rows that the pairs of the selection ``pairs.sel`` touch, and their real
-    particles (``parent`` of them; the first ``n_real`` rows are the real particles), each
-    ascending: the rows a selection's force sums clear and the particles whose values they
-    read."""
-    n_ext = parent.shape[0]
-    ends = _rows_of(pairs.i, pairs.j, pairs.sel, pairs.sel.shape[0], n_ext)
-    return ends, (ends if n_ext == n_real else np.unique(parent[ends]))
-
-
-def force_sums(kernel, pairs, v_ext, parent, inv_h, dnorm, fP, m, c, rho, h, alpha, alpha_const, balsara,
-               viscosity, conduction=0.0, u=None, P=None, need=None, ends=None, rows=None):
+def force_sums(kernel, pairs, v_ext, parent, h, f, P, rho, c, m, alpha, alpha_const, balsara, viscosity,
+               grad_h=True, conduction=0.0, u=None, rows=None):
     """Pair sums of :func:`reference.forces.compute_derivatives`, per extended particle, or of
-    the extended rows ``rows`` only. ``inv_h``, ``dnorm``, ``fP``, ``m``, ``c``, ``rho``,
-    ``alpha`` and ``balsara`` are those of every real particle, or of the particles ``need``
-    only, in that order, and ``ends`` the rows the pairs touch (:func:`pair_ends`, for a
-    selection: individual time steps then sum a few particles' pairs without reading or
-    clearing every particle's rows); ``h``, ``u`` and ``P`` are every real particle's."""
+    the real particles ``rows`` only (indices). ``h`` ... ``m``, ``alpha`` and ``balsara``:
+    every real particle's. For a selection of the list (``pairs.sel``) with ``rows``, only
+    the rows its pairs reach are read and cleared (individual time steps)."""
     b, n, coef, shape = _kernel_args(kernel)
     empty = np.empty(0)
     viscous = viscosity is not None
     form = 0 if (not viscous or viscosity.form == "monaghan97") else 1
     n_real = h.shape[0]
     n_ext, dim = v_ext.shape
-    part = _RECYCLED.empty("forces-part", 8 * n_real, float)[:8 * n_real].reshape(n_real, 8)
-    alpha = empty if alpha is None else np.ascontiguousarray(alpha, float)
-    balsara = empty if balsara is None else np.ascontiguousarray(balsara, float)
-    _forces_part(_ALL if need is None else need, need is not None, inv_h, dnorm, fP, m, c, rho, alpha, balsara, part)
     width = dim + 3
+    part = _RECYCLED.empty("forces-part", 8 * n_real, float)[:8 * n_real].reshape(n_real, 8)
     acc = _RECYCLED.empty("forces-acc", width * n_ext, float)[:width * n_ext].reshape(n_ext, width)
+    f64 = [np.ascontiguousarray(a, float) for a in (h, f, P, rho, c, m)]
     args = (pairs.i, pairs.j, pairs.r_ij, *_sel(pairs), _whole(pairs.x_ij), np.ascontiguousarray(v_ext, float), parent,
-            part, h, 0.0 if alpha_const is None else float(alpha_const), alpha.shape[0] > 0, balsara.shape[0] > 0,
-            form, viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous,
-            float(conduction), empty if not conduction else np.ascontiguousarray(u, float),
-            empty if not conduction else np.ascontiguousarray(P, float), shape, b, n, coef, acc,
-            _ALL if ends is None else ends, ends is not None,
-            np.arange(n_ext, dtype=np.int64) if rows is None else np.ascontiguousarray(rows, np.int64))
+            n_real, *f64, empty if alpha is None else np.ascontiguousarray(alpha, float),
+            empty if balsara is None else np.ascontiguousarray(balsara, float), float(kernel.sigma), int(kernel.dim),
+            bool(grad_h), 0.0 if alpha_const is None else float(alpha_const), form,
+            viscosity.beta if viscous else 0.0, viscosity.epsilon if viscous else 0.0, viscous, float(conduction),
+            empty if not conduction else np.ascontiguousarray(u, float), shape, b, n, coef, part, acc,
+            np.arange(n_ext, dtype=np.int64) if rows is None else np.ascontiguousarray(rows, np.int64),
+            rows is not None)
     S = _slices(pairs.visited)
     if S == 1:
         return _forces(*args)
@@ -1854,7 +1871,7 @@ WARM_GROUPS = {
     "search": ("_cell_sort", "_cell_pairs", "_cell_pairs_threads", "_close_parts", "_cells_to_scan",
                "_touching_cells", "_touching_cells_threads", "_touching", "_touching_threads"),
     "density": ("_density", "_density_threads", "_h_iterate", "_signed", "_signed_threads"),
-    "forces": ("_forces_part", "_forces", "_forces_threads", "_gradients", "_gradients_threads"),
+    "forces": ("_forces", "_forces_threads", "_gradients", "_gradients_threads"),
     "steps": ("_separations", "_separations_threads", "_safe_radius", "_safe_radius_threads", "_pair_min",
               "_pair_min_threads", "_predict", "_predict_threads"),
 }  # (in order of their cost: a process takes the next group free)
@@ -1920,10 +1937,10 @@ def warm_up(groups=tuple(WARM_GROUPS), threads: int = 1) -> float:
             signed_sums(k, pairs, parent, 8, ones, ones * 0.3)
         if "forces" in groups:
             for visc in (None, Viscosity()):
-                force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0,
-                           None, visc)
-            force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, ones, None, 1.0, None,
-                       None, conduction=1.0, u=ones, P=ones)
+                force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, None, 1.0, None,
+                           visc)
+            force_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones, ones, ones, ones, ones, None, 1.0, None, None,
+                       conduction=1.0, u=ones, rows=np.arange(4))
             gradient_sums(k, pairs, np.zeros((8, 1)), parent, ones, ones * 0.3)
     finally:
         globals()["THREADED_MIN_PARTICLES"] = saved

@@ -176,23 +176,14 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
 def _compiled(kernel, cache, m, rho, h, f, P, c, gamma, viscosity, alpha, alpha_const, balsara, grad_h, conduction,
               u, rho_g1, rows):
     """:func:`compute_derivatives` by the compiled sums (:func:`.fast.force_sums`), in the
-    same arithmetic. With ``rows`` and a selection of the list, the particles' values are
-    taken only where its pairs reach (an individual step's few active particles and their
-    neighbours), and the derivatives only of ``rows``."""
+    same arithmetic. With ``rows`` and a selection of the list (an individual step's few
+    active particles), the sums read only the particles its pairs reach, and the
+    derivatives are those of ``rows``."""
     from . import fast
 
-    ext, pairs = cache.ext, cache.pairs
-    ends = need = None
-    if rows is not None and pairs.sel is not None:
-        ends, need = fast.pair_ends(pairs, ext.parent, ext.n_real)
-    at = slice(None) if need is None else need
-    inv_h = 1.0 / h[at]
-    fP = (f[at] if grad_h else np.ones(inv_h.shape[0])) * P[at] / rho[at] ** 2
-    a, du, duv, v_sig = fast.force_sums(kernel, pairs, ext.v, ext.parent, inv_h,
-                                        kernel.sigma * inv_h ** (kernel.dim + 1), fP, m[at], c[at], rho[at], h,
-                                        None if alpha is None else alpha[at], alpha_const,
-                                        None if balsara is None else balsara[at], viscosity,
-                                        conduction=conduction, u=u, P=P, need=need, ends=ends, rows=rows)
+    ext = cache.ext
+    a, du, duv, v_sig = fast.force_sums(kernel, cache.pairs, ext.v, ext.parent, h, f, P, rho, c, m, alpha, alpha_const,
+                                        balsara, viscosity, grad_h=grad_h, conduction=conduction, u=u, rows=rows)
     if rows is None:
         return _finish(a, du, duv, v_sig, ext.n_real, c, rho, gamma, None, rho_g1)
     return _finish(a, du, duv, v_sig, len(rows), c[rows], rho[rows], gamma, None,

@@ -486,7 +486,7 @@ def _selection_matches_the_whole_list(case, threads, conduction=0.0):
 @pytest.mark.parametrize("case", SELECTION_CASES, ids=[f"{c[0]}-{c[1].get('dim', 1)}d-{c[2]}" for c in SELECTION_CASES])
 def test_force_sums_of_a_selection_are_the_whole_list_s_at_its_rows(case, threads, monkeypatch):
     """An individual step's force sums read, clear and return only the rows its pairs reach
-    (fast.pair_ends); the active particles' derivatives are the whole list's: bit for bit
+    (fast._reached); the active particles' derivatives are the whole list's: bit for bit
     serially (each row sums the same pairs in the same order), to round-off threaded (the
     slices group them otherwise). Conduction too, in one case."""
     monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
@@ -494,19 +494,29 @@ def test_force_sums_of_a_selection_are_the_whole_list_s_at_its_rows(case, thread
     assert worst == 0.0 if threads == 1 else worst < 1e-13
 
 
+def _with_half_the_rows(name):
+    """The force driver ``name`` compiled again (uncached) with :func:`fast._reached`
+    replaced by one that leaves out every other row the pairs reach."""
+    import types
+
+    @fast._nb.njit
+    def half(i_arr, j_arr, sel, n_sel, parent, n_real, want):
+        ends, need, some = fast._reached(i_arr, j_arr, sel, n_sel, parent, n_real, want)
+        return ends[::2].copy(), need, some
+
+    real = getattr(fast, name).py_func
+    body = types.FunctionType(real.__code__, dict(real.__globals__, _reached=half), name + "_half")
+    return fast._nb.njit(parallel=name.endswith("threads"))(body)
+
+
 @pytest.mark.parametrize("threads", [1, 2])
 def test_a_row_the_selection_does_not_clear_is_caught(threads, monkeypatch):
-    """Negative control: ends that leave out every other row the pairs reach (those rows
-    are neither cleared nor, threaded, added up)."""
+    """Negative control: a driver that clears (and, threaded, adds up) only every other row
+    the pairs reach reads the NaN left in the others."""
     monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
-    real = fast.pair_ends
-
-    def half_of_them(pairs, parent, n_real):
-        ends, need = real(pairs, parent, n_real)
-        return ends[::2], need
-
-    monkeypatch.setattr(fast, "pair_ends", half_of_them)
-    assert _selection_matches_the_whole_list(CASES[3], threads) > 1e-6  # (NaN read, or sums on top of NaN)
+    name = "_forces" if threads == 1 else "_forces_threads"
+    monkeypatch.setattr(fast, name, _with_half_the_rows(name))
+    assert _selection_matches_the_whole_list(CASES[3], threads) > 1e-6
 
 
 @pytest.mark.parametrize("threads", [1, 3])
