@@ -669,22 +669,30 @@ if _nb is not None:
             part[p, 7] = balsara[p] if use_bals else 0.0
 
     @_jit
-    def _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want):
-        """``(ends, need, some)``: for a selection of the list whose rows alone are wanted
-        (``want``: an individual step's active particles), the extended rows its pairs
-        reach and their real particles, each ascending, and ``some`` True; else every row
-        (``some`` False)."""
+    def _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows):
+        """``(rows, need, some)``: for a selection of the list whose rows ``out_rows`` alone
+        are wanted (``want``: an individual step's active particles), the extended rows its
+        pairs reach and ``out_rows`` (a particle may have no pair: its sums are zero), and
+        their real particles, each ascending, and ``some`` True; else every row (``some``
+        False)."""
         none = np.empty(0, np.int64)
         if not want or n_sel < 0:
             return none, none, False
         n_ext = parent.shape[0]
-        ends = _rows_of(i_arr, j_arr, sel, n_sel, n_ext)
+        mark = np.zeros(n_ext, np.bool_)
+        for kk in range(n_sel):
+            k = sel[kk]
+            mark[i_arr[k]] = True
+            mark[j_arr[k]] = True
+        for q in range(out_rows.shape[0]):
+            mark[out_rows[q]] = True
+        rows = np.flatnonzero(mark)
         if n_ext == n_real:
-            return ends, ends, True
-        mark = np.zeros(n_real, np.bool_)
-        for q in range(ends.shape[0]):
-            mark[parent[ends[q]]] = True
-        return ends, np.flatnonzero(mark), True
+            return rows, rows, True
+        real = np.zeros(n_real, np.bool_)
+        for q in range(rows.shape[0]):
+            real[parent[rows[q]]] = True
+        return rows, np.flatnonzero(real), True
 
     @_jit
     def _forces_out(acc, dim, rows):
@@ -713,7 +721,7 @@ if _nb is not None:
         dim = v_ext.shape[1]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        ends, need, some = _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want)
+        ends, need, some = _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows)
         _forces_part(need, some, h, f, P, rho, c, m, alpha, balsara, sigma, nu, grad_h, part)
         _clear(acc, ends, some)
         _forces_range(np.int64(0), K, i_arr, j_arr, r_arr, sel, masked, x_ij, v_ext, parent, part, alpha_const,
@@ -731,7 +739,7 @@ if _nb is not None:
         threads = acc_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        ends, need, some = _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want)
+        ends, need, some = _reached(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows)
         _forces_part(need, some, h, f, P, rho, c, m, alpha, balsara, sigma, nu, grad_h, part)
         use_alpha, use_bals = alpha.shape[0] > 0, balsara.shape[0] > 0
         ticket = np.zeros(1, np.int64)

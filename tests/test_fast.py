@@ -438,7 +438,7 @@ def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
 SELECTION_CASES = [CASES[1], CASES[2], CASES[3], CASES[4], CASES[5], CASES[6]]  # walls (ghosts), periodic, open
 
 
-def _selection_matches_the_whole_list(case, threads, conduction=0.0):
+def _selection_matches_the_whole_list(case, threads, conduction=0.0, lone=False):
     """The derivatives of an active ball from the selection of its pairs (as an individual
     step sums them: only the rows the selection reaches read, cleared and returned) against
     those of the whole list at the same rows, every row of the kept buffers set to NaN in
@@ -456,6 +456,11 @@ def _selection_matches_the_whole_list(case, threads, conduction=0.0):
     r = np.linalg.norm(s.x - centre, axis=1)
     active = r <= np.quantile(r, 0.2)
     rows = np.flatnonzero(active)
+    sel = cache.touching(active)
+    if lone:  # also a particle the selection's pairs do not reach (as one without neighbours)
+        reached = np.zeros(s.n, bool)
+        reached[cache.ext.parent[sel.i[sel.sel]]] = reached[cache.ext.parent[sel.j[sel.sel]]] = True
+        rows = np.append(rows, np.flatnonzero(~reached)[-1])
     balsara = (sim.viscosity.balsara(sim.div_v, sim.curl_v, s.c, s.h)
                if sim.viscosity is not None and sim.viscosity.switch == "balsara" else None)
     args = (sim.kernel, cache, s.m, s.rho, s.h, s.f, s.P, s.c, sim.gamma, sim.viscosity)
@@ -467,9 +472,13 @@ def _selection_matches_the_whole_list(case, threads, conduction=0.0):
             if kind.startswith(("forces-", "slabs-forces")):
                 for buf in held:
                     buf[:] = np.nan
-        part = compute_derivatives(sim.kernel, replace(cache, pairs=cache.touching(active)), *args[2:], rows=rows, **kw)
+        part = compute_derivatives(sim.kernel, replace(cache, pairs=sel), *args[2:], rows=rows, **kw)
     finally:
         fast.set_threads(1)
+    if lone:  # its sums are those of no pair: zero, and its signal speed its sound speed
+        q = rows[-1]
+        whole = type(whole)(**{k: v.copy() for k, v in whole.__dict__.items()})
+        whole.a[q], whole.du_dt[q], whole.dA_dt[q], whole.du_dt_visc[q], whole.v_sig[q] = 0.0, 0.0, 0.0, 0.0, s.c[q]
     worst = 0.0
     for k in ("a", "du_dt", "dA_dt", "du_dt_visc", "v_sig"):
         want, got = getattr(whole, k)[rows], getattr(part, k)
@@ -494,19 +503,38 @@ def test_force_sums_of_a_selection_are_the_whole_list_s_at_its_rows(case, thread
     assert worst == 0.0 if threads == 1 else worst < 1e-13
 
 
-def _with_half_the_rows(name):
+def _recompiled(name, reached):
     """The force driver ``name`` compiled again (uncached) with :func:`fast._reached`
-    replaced by one that leaves out every other row the pairs reach."""
+    replaced by ``reached`` (a broken variant, for a negative control)."""
     import types
 
-    @fast._nb.njit
-    def half(i_arr, j_arr, sel, n_sel, parent, n_real, want):
-        ends, need, some = fast._reached(i_arr, j_arr, sel, n_sel, parent, n_real, want)
-        return ends[::2].copy(), need, some
-
     real = getattr(fast, name).py_func
-    body = types.FunctionType(real.__code__, dict(real.__globals__, _reached=half), name + "_half")
+    body = types.FunctionType(real.__code__, dict(real.__globals__, _reached=fast._nb.njit(reached)), name + "_broken")
     return fast._nb.njit(parallel=name.endswith("threads"))(body)
+
+
+def half_the_rows(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows):
+    """:func:`fast._reached` leaving out every other row."""
+    ends, need, some = fast._reached(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows)
+    return ends[::2].copy(), need, some
+
+
+def pairs_only(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows):
+    """:func:`fast._reached` without the wanted rows that no pair reaches."""
+    return fast._reached(i_arr, j_arr, sel, n_sel, parent, n_real, want, out_rows[:0])
+
+
+@pytest.mark.parametrize("threads", [1, 2])
+def test_a_wanted_particle_that_no_pair_reaches_gets_the_sums_of_none(threads, monkeypatch):
+    """A particle asked for whose row no pair of the selection reaches (one without
+    neighbours) is cleared too: zero sums, not what the kept rows held (NaN here).
+    Negative control: the rows the pairs reach alone."""
+    monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
+    worst = _selection_matches_the_whole_list(CASES[3], threads, lone=True)
+    assert worst == 0.0 if threads == 1 else worst < 1e-13
+    name = "_forces" if threads == 1 else "_forces_threads"
+    monkeypatch.setattr(fast, name, _recompiled(name, pairs_only))
+    assert _selection_matches_the_whole_list(CASES[3], threads, lone=True) > 1e-6
 
 
 @pytest.mark.parametrize("threads", [1, 2])
@@ -515,7 +543,7 @@ def test_a_row_the_selection_does_not_clear_is_caught(threads, monkeypatch):
     the pairs reach reads the NaN left in the others."""
     monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
     name = "_forces" if threads == 1 else "_forces_threads"
-    monkeypatch.setattr(fast, name, _with_half_the_rows(name))
+    monkeypatch.setattr(fast, name, _recompiled(name, half_the_rows))
     assert _selection_matches_the_whole_list(CASES[3], threads) > 1e-6
 
 
