@@ -1428,11 +1428,18 @@ if _nb is not None:
                 v[p, k] = v_half[p, k] + since_mid * a[p, k]
             Q[p] = Q_half[p] + since_mid * dQ[p]
             since = now - (t_a + t0[p] * unit)
+            # a particle at rest among particles at rest (a blast's ambient gas) has rates of
+            # exactly zero, and exp(0) = 1: its values are kept as they are, the same bits
+            # without the exp (about 3 of every 4 particles of a 3-D Sedov run at 48^3)
             growth = sign * _clip(since * lnrho_rate[p], 0.5)
-            rho_out[p] = rho[p] if act[p] else rho0[p] * np.exp(growth)
+            rho_out[p] = rho[p] if act[p] else (rho0[p] * np.exp(growth) if growth != 0.0 else rho0[p])
             if predict_h:
-                h_out[p] = h0[p] * np.exp(-growth / dim)
-            f_out[p] = f[p] if act[p] else f0[p] * np.exp(_clip(since * lnf_rate[p], 0.5))
+                h_out[p] = h0[p] * np.exp(-growth / dim) if growth != 0.0 else h0[p]
+            if act[p]:
+                f_out[p] = f[p]
+            else:
+                lnf = _clip(since * lnf_rate[p], 0.5)
+                f_out[p] = f0[p] * np.exp(lnf) if lnf != 0.0 else f0[p]
 
     @_jit
     def _predict(now, t_a, unit, t0, t1, act, v_half, a, Q_half, dQ, rho, rho0, lnrho_rate, h0, f, f0, lnf_rate,
