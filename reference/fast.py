@@ -510,7 +510,8 @@ if _nb is not None:
         K = n_sel if masked else i_arr.shape[0]
         threads = acc_t.shape[0]
         part = _density_part(m, h, sigma, nu)
-        rows = _rows_of(i_arr, j_arr, sel, K, m.shape[0]) if masked else np.empty(0, np.int64)
+        none = np.empty(0, np.int64)
+        rows = _rows_of(i_arr, j_arr, sel, K, m.shape[0], none) if masked else none
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -554,9 +555,9 @@ if _nb is not None:
             flat_out[p, e] = s
 
     @_jit
-    def _rows_of(i_arr, j_arr, sel, count, n_rows):
+    def _rows_of(i_arr, j_arr, sel, count, n_rows, extra):
         """The rows a threaded sum over the pairs ``sel[:count]`` writes (both ends of each),
-        ascending. A selection (individual time steps) touches a few of the rows, and its
+        and the rows ``extra``, ascending. A selection (individual time steps) touches a few of the rows, and its
         slices then clear and add only these: clearing every slice's rows of all particles
         cost more than the sums (3-D Sedov at 48^3 on two threads: 13 ms a force call, as
         on one)."""
@@ -565,6 +566,8 @@ if _nb is not None:
             k = sel[kk]
             mark[i_arr[k]] = True
             mark[j_arr[k]] = True
+        for q in range(extra.shape[0]):
+            mark[extra[q]] = True
         return np.flatnonzero(mark)
 
     @_jit
@@ -679,14 +682,7 @@ if _nb is not None:
         if not want or n_sel < 0:
             return none, none, False
         n_ext = parent.shape[0]
-        mark = np.zeros(n_ext, np.bool_)
-        for kk in range(n_sel):
-            k = sel[kk]
-            mark[i_arr[k]] = True
-            mark[j_arr[k]] = True
-        for q in range(out_rows.shape[0]):
-            mark[out_rows[q]] = True
-        rows = np.flatnonzero(mark)
+        rows = _rows_of(i_arr, j_arr, sel, n_sel, n_ext, out_rows)
         if n_ext == n_real:
             return rows, rows, True
         real = np.zeros(n_real, np.bool_)
@@ -810,7 +806,8 @@ if _nb is not None:
         threads = grad_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        rows = _rows_of(i_arr, j_arr, sel, K, v_ext.shape[0]) if masked else np.empty(0, np.int64)
+        none = np.empty(0, np.int64)
+        rows = _rows_of(i_arr, j_arr, sel, K, v_ext.shape[0], none) if masked else none
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -854,7 +851,8 @@ if _nb is not None:
         threads = out_t.shape[0]
         masked = n_sel >= 0
         K = n_sel if masked else i_arr.shape[0]
-        rows = _rows_of(i_arr, j_arr, sel, K, n_ext) if masked else np.empty(0, np.int64)
+        none = np.empty(0, np.int64)
+        rows = _rows_of(i_arr, j_arr, sel, K, n_ext, none) if masked else none
         ticket = np.zeros(1, np.int64)
         for _ in _nb.prange(threads):  # a thread's first turn takes slices till none is left
             t = _take(ticket)
@@ -1922,7 +1920,7 @@ def warm_up(groups=tuple(WARM_GROUPS), threads: int = 1) -> float:
             b, n, coef, _ = _kernel_args(get_kernel("wendland2", 1))  # a kernel read from its table
             _w_dw(0.5, b, n, coef)
             rows, idx = np.arange(8, dtype=np.int64), np.arange(8, dtype=np.int32)
-            _rows_of(idx, idx, rows, np.int64(8), np.int64(8))  # the sums' rows, for every row
+            _rows_of(idx, idx, rows, np.int64(8), np.int64(8), rows)  # the sums' rows, for every row
             for masked in (False, True):  # or a selection's
                 _clear(np.zeros((2, 8, 2))[0], rows, masked)
                 _clear(np.zeros((2, 8))[0], rows, masked)

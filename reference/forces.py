@@ -96,18 +96,18 @@ def compute_derivatives(kernel: Kernel, cache: NeighbourCache, m, rho, h, f, P, 
     # a (k, N) layout keeps each gathered row contiguous
     # the sound speed of a wrong adiabatic index (5/3 whatever the gas's) in the signal speed
     c_sig = c * np.sqrt((5.0 / 3.0) / gamma) if fault == "signal_gamma" else c
-    props = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c_sig}
+    columns = {"inv_h": inv_h, "dnorm": kernel.sigma * inv_h ** (nu + 1), "fP": fP, "m": m, "c": c_sig}
     if viscosity is not None or conduction:
-        props.update(rho=rho, h=h)
+        columns.update(rho=rho, h=h)
     if conduction:
-        props.update(u=u, P=P)
+        columns.update(u=u, P=P)
     if switched:
-        props["alpha"] = alpha
+        columns["alpha"] = alpha
     if viscosity is not None and balsara is not None:
-        props["balsara"] = balsara
+        columns["balsara"] = balsara
     pairs = pairs.compact()
-    K = {name: k for k, name in enumerate(props)}
-    props = ext.of_parents(np.vstack(list(props.values())))
+    K = {name: k for k, name in enumerate(columns)}
+    props = ext.of_parents(np.vstack(list(columns.values())))
     a = np.zeros((n_ext, dim))
     du = np.zeros(n_ext)
     duv = np.zeros(n_ext)

@@ -435,7 +435,7 @@ def test_a_scan_of_the_active_cells_alone_is_caught(monkeypatch):
     assert not _touching_matches_a_full_scan(1)[0]
 
 
-SELECTION_CASES = [CASES[1], CASES[2], CASES[3], CASES[4], CASES[5], CASES[6]]  # walls (ghosts), periodic, open
+SELECTION_CASES = CASES[1:7]  # walls (ghosts), periodic, open
 
 
 def _selection_matches_the_whole_list(case, threads, conduction=0.0, lone=False):
