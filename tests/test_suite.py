@@ -1,8 +1,11 @@
 """The suite: order fitting, caching and resume after interruption, the Dask path, the report."""
 import json
+import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from verification.studies import suite
 from verification.cli import main
@@ -197,3 +200,27 @@ def test_the_consistency_study_runs_beside_the_runs_only_with_more_than_one_job(
     assert main(["suite", "--problems", "uniform", "--jobs", str(jobs), "--out", str(tmp_path), "--no-progress"]) == 0
     assert len(started) == (1 if jobs > 1 else 0)
     assert "consistency" in (tmp_path / "index.md").read_text()
+
+
+@given(st.lists(st.floats(allow_nan=True, allow_infinity=True) | st.integers(-5, 5), max_size=40),
+       st.booleans())
+@settings(max_examples=200, deadline=None)
+def test_results_json_keeps_every_number_and_writes_non_finite_ones_as_null(values, as_array):
+    """The results' writer (jsonio.dumps) takes lists of floats and float arrays whole when
+    they are finite: every value still comes back exactly, an int stays an int, and NaN or
+    infinity anywhere becomes null."""
+    from verification.output.jsonio import dumps
+
+    floats = [float(v) for v in values]
+    doc = {"mixed": values, "floats": floats, "pair": (np.float32(0.1), np.int64(3)),
+           "array": np.array(floats) if as_array else floats, "square": np.array(floats[:4] * 2).reshape(2, -1)
+           if len(floats) >= 4 else [], "ints": np.arange(3, dtype=np.int32), "flags": np.array([True, False])}
+    back = json.loads(dumps(doc, indent=None))
+    finite = lambda v: v if math.isfinite(v) else None  # noqa: E731
+    assert back["mixed"] == [finite(v) if isinstance(v, float) else v for v in values]
+    assert all(type(a) is type(b) for a, b in zip(back["mixed"], values) if a is not None)
+    assert back["floats"] == back["array"] == [finite(v) for v in floats]
+    assert back["pair"] == [float(np.float32(0.1)), 3]
+    if len(floats) >= 4:
+        assert back["square"] == [[finite(v) for v in row] for row in np.array(floats[:4] * 2).reshape(2, -1).tolist()]
+    assert back["ints"] == [0, 1, 2] and back["flags"] == [True, False]

@@ -10,6 +10,7 @@ from __future__ import annotations
 import datetime
 import os
 import platform
+from functools import partial
 from pathlib import Path
 
 import numpy as np
@@ -535,28 +536,37 @@ def _run_table(prob, labels):
 _SECTIONS: dict = {}  # what the forked section writers read (_problem_sections)
 
 
-def _problem_sections(order, by, plots, jobs) -> list:
+def _problem_sections(order, by, plots, jobs, figures=()) -> list:
     """Each problem's section in ``order`` (:func:`_problem_lines`, which draws its plots),
     drawn in ``jobs`` forked processes where there are several (the suite's own count):
-    the figures are most of a report's time (48 in the quick tier, ~0.5 s each). The same
-    lines and files as one process writes."""
+    the figures are most of a report's time (48 in the quick tier, ~0.3 s each). The same
+    lines and files as one process writes. ``figures``: the report's other figures, each a
+    call that draws one, drawn in the same processes, first (they are the largest: 1.5-2 s
+    each; drawn before the sections, one process drew them while the other waited)."""
     import multiprocessing
 
-    jobs = min(int(jobs or 1), len(order))
-    if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return [_problem_lines(name, by[name], plots) for name in order]
-    from concurrent.futures import ProcessPoolExecutor
-
-    _SECTIONS.update(by=by, plots=plots)
+    tasks = [("figure", k) for k in range(len(figures))] + [("section", name) for name in order]
+    jobs = min(int(jobs or 1), len(tasks))
+    _SECTIONS.update(by=by, plots=plots, figures=list(figures))
     try:
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
-            return list(pool.map(_section_of, order))
+        if jobs <= 1 or "fork" not in multiprocessing.get_all_start_methods():
+            done = [_section_task(task) for task in tasks]
+        else:
+            from concurrent.futures import ProcessPoolExecutor
+
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+                done = list(pool.map(_section_task, tasks))
     finally:
         _SECTIONS.clear()
+    return [lines for (kind, _), lines in zip(tasks, done) if kind == "section"]
 
 
-def _section_of(name):
-    return _problem_lines(name, _SECTIONS["by"][name], _SECTIONS["plots"])
+def _section_task(task):
+    kind, what = task
+    if kind == "figure":
+        _SECTIONS["figures"][what]()
+        return None
+    return _problem_lines(what, _SECTIONS["by"][what], _SECTIONS["plots"])
 
 
 def _problem_lines(name, labels, plots):
@@ -685,10 +695,10 @@ def consistency_verdicts(judged) -> list:
                        {q: {"order": o} for q, o in r.orders.items()}) for r in judged]
 
 
-def consistency_lines(judged, more, plots, name="consistency.png") -> list:
+def consistency_lines(judged, more, plots, name="consistency.png", draw=True) -> list:
     """Markdown of the consistency studies: the errors along each ladder, the verdicts, the
-    neighbour-number study, and their figure (written into ``plots``)."""
-    from verification.problems.figures import plot_consistency
+    neighbour-number study, and their figure (written into ``plots``; by the caller, with
+    :func:`consistency_figure`, when not ``draw``)."""
 
     lines = ["## Consistency of the SPH estimates (manufactured fields)", "",
              "Smooth density and pressure fields with known gradients, realised by the particles' masses and "
@@ -714,9 +724,17 @@ def consistency_lines(judged, more, plots, name="consistency.png") -> list:
             lines += [f"| {layout} | {p.neighbours:.0f} | {p.bias:.2e} | {p.rho_error:.2e} | {p.acc_error:.2e} |"
                       for p in points]
         lines.append("")
-    plot_consistency({f"{r.name} {r.dim}-D": r.points for r in judged}, plots / name)
+    if draw:
+        consistency_figure(judged, plots, name)()
     lines += [f"![consistency](plots/{name})", ""]
     return lines
+
+
+def consistency_figure(judged, plots, name="consistency.png"):
+    """The call that draws the consistency studies' figure into ``plots``."""
+    from verification.problems.figures import plot_consistency
+
+    return partial(plot_consistency, {f"{r.name} {r.dim}-D": r.points for r in judged}, plots / name)
 
 
 def _stated_causes_now(results):
@@ -762,13 +780,15 @@ def write_report(results, out_dir, *, tier, wall_s, jobs, executor, adapter=None
     lines += _cross_code_lines(verdicts, by, plots)
     lines += _asymptotic_lines(by) + _best_lines(by)
     profiled = {p: v for p, v in by.items() if _problem(p) is None or _problem(p).has_profile}
-    plot_conservation(profiled, plots / "conservation.png")
+    figures = [partial(plot_conservation, profiled, plots / "conservation.png")]
+    if consistency is not None:
+        figures.append(consistency_figure(consistency[0], plots))
     lines += ["", "## Conservation over time", "", "![energy conservation](plots/conservation.png)", ""]
     order = [p for p in problems.names() if p in by] + sorted(set(by) - set(problems.REGISTRY))
-    for section in _problem_sections(order, by, plots, jobs):
+    for section in _problem_sections(order, by, plots, jobs, figures):
         lines += section
     if consistency is not None:
-        lines += consistency_lines(*consistency, plots)
+        lines += consistency_lines(*consistency, plots, draw=False)
     lines += ["## Reproduce", "", f"`{command} --out {out_dir}` "
               "(finished runs are cached in `cache/` and reused; delete it to recompute)."]
     atomic_write_text(out_dir / "index.md", "\n".join(lines) + "\n")
