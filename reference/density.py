@@ -372,6 +372,8 @@ def compute_density(kernel: Kernel, domain: Domain, x, v, m, h_guess, *, eta=Non
     """
     nu = kernel.dim
     eta = kernel.eta if eta is None else float(eta)
+    if not fixed_h and mode == "gather":
+        kernel.check_eta(eta)
     n = x.shape[0]
     h = np.array(h_guess, dtype=float)
     target = m * eta**nu

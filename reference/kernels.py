@@ -180,6 +180,22 @@ class Kernel:
         eta = self.eta if eta is None else eta
         return {1: 2.0, 2: math.pi, 3: 4.0 * math.pi / 3.0}[self.dim] * eta**self.dim
 
+    @property
+    def least_eta(self) -> float:
+        """The ``eta`` below which ``rho h^nu = m eta^nu`` has no solution: a particle's own
+        kernel alone gives ``rho h^nu >= m sigma w(0)`` at every ``h``, so with a smaller
+        ``eta`` the iteration only shrinks ``h`` towards zero (a 3-D cubic spline: 1.37,
+        about 11 neighbours, against the default 2.43 and its 60)."""
+        return float((self.sigma * self.w0) ** (1.0 / self.dim))
+
+    def check_eta(self, eta: float) -> None:
+        """ValueError, saying why, for an ``eta`` at or below :attr:`least_eta`."""
+        if not eta > self.least_eta:
+            raise ValueError(f"eta = {eta:g} leaves the {self.name} kernel in {self.dim}-D no smoothing length: "
+                             f"a particle's own kernel alone makes rho h^{self.dim} exceed m eta^{self.dim} "
+                             f"below eta = {self.least_eta:.4g}; eta is the support radius over the particle "
+                             f"spacing (default {self.eta:.4g}, about {self.neighbours():.0f} neighbours)")
+
 
 def _int_power(s, k):
     """``s**k`` for a small integer ``k >= 0`` by repeated multiplication."""

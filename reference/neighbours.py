@@ -220,7 +220,8 @@ def _sorted_pairs_1d(x, radius, periodic) -> Pairs:
     lo = np.concatenate([np.minimum(*up), np.minimum(*down)]).astype(np.int64)
     hi = np.concatenate([np.maximum(*up), np.maximum(*down)]).astype(np.int64)
     key = np.sort(lo * n + hi)
-    key = key[np.concatenate([[True], key[1:] != key[:-1]])]  # a pair within both radii is found both ways
+    if key.size:  # (none: no particle within another's radius)
+        key = key[np.concatenate([[True], key[1:] != key[:-1]])]  # a pair within both radii is found both ways
     return _within(x, (key // n).astype(itype), (key % n).astype(itype), radius, periodic)
 
 

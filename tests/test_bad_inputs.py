@@ -15,6 +15,9 @@ SOD = "tests/data/swift/sodshock_1d_450.hdf5"
     (["exact", "riemann", "--left", "1,0,1", "--right", "0.125,0,0.1", "--t", "0.2", "--x", ""], "--x"),
     (["check", SOD, "--problem", "sod", "--plot", "{tmp}/out.xyz"], "ending in .png"),
     (["check", SOD, "--problem", "sedov", "--centre", "1,1"], "--centre"),  # 2 values, a 1-D file
+    # an eta with no smoothing length (a 3-D cubic spline needs eta > 1.37): it used to run,
+    # shrink every h to ~1e-61 and stop at its first step with the step collapsed
+    (["run", "sedov", "--dim", "3", "--n", "8", "--eta", "1.3", "--out", "{tmp}/run"], "no smoothing length"),
 ])
 def test_one_line_and_exit_2(argv, text, capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))

@@ -64,3 +64,29 @@ def test_swift_kernel_gamma_matches_dehnen_aly_table_1():
     for name, values in table.items():
         for dim, value in zip((1, 2, 3), values):
             assert abs(get_kernel(name, dim).swift_gamma - value) < 3e-6, (name, dim)
+
+
+@pytest.mark.parametrize("dim", [1, 2, 3])
+@pytest.mark.parametrize("name", ["cubic", "quintic", "wendland2", "wendland4", "wendland6"])
+def test_least_eta_is_where_a_particle_s_own_kernel_fills_rho_h_nu(name, dim):
+    """``least_eta``: with no neighbour inside the support, the density sum is the particle's
+    own kernel, ``rho h^nu = m sigma w(0)`` (summed here over a lattice at an ``h`` below
+    its spacing); the density equation needs ``eta^nu`` above that. The h iteration is
+    refused below it and solves it just above."""
+    from reference.density import compute_density
+    from reference.domain import Domain
+
+    k = get_kernel(name, dim)
+    n = 6
+    g = (np.arange(n) + 0.5) / n
+    x = np.stack(np.meshgrid(*[g] * dim, indexing="ij"), -1).reshape(-1, dim)
+    m = np.full(x.shape[0], 1.0 / x.shape[0])
+    domain = Domain((0.0,) * dim, (1.0,) * dim, ("periodic",) * dim)
+    tiny = np.full(x.shape[0], 0.5 / n)  # support below the spacing: only the self term
+    alone = compute_density(k, domain, x, np.zeros_like(x), m, tiny, fixed_h=True)
+    np.testing.assert_allclose(alone.rho * tiny**dim / m, k.least_eta**dim, rtol=1e-13)
+    with pytest.raises(ValueError, match="no smoothing length"):
+        compute_density(k, domain, x, np.zeros_like(x), m, tiny, eta=k.least_eta * (1 - 1e-9))
+    ok = compute_density(k, domain, x, np.zeros_like(x), m, tiny, eta=1.05 * k.least_eta)
+    assert ok.unconverged.size == 0 and np.all(ok.h > 0.5 / n)
+    np.testing.assert_allclose(ok.rho * ok.h**dim, m * (1.05 * k.least_eta) ** dim, rtol=1e-9)
