@@ -225,3 +225,28 @@ def test_compiled_prediction_is_the_numpy_one(variant, threads, monkeypatch):
     assert np.isnan(compiled[2][7]) == (not act[7])
     assert np.array_equal(compiled[2][act], sim.state.rho[act]) and np.array_equal(compiled[4][act], sim.state.f[act])
     assert np.array_equal(compiled[3], sim.state.h) == (variant == "fixed_h")
+
+
+@pytest.mark.parametrize("formulation", ["entropy", "energy"])
+def test_a_particle_s_step_is_the_least_of_its_courant_acceleration_and_cooling_limits(formulation):
+    """``dt_i = min(cfl h_i / v_sig_i, 0.5 sqrt(h_i / |a_i|))``, and ``0.5 u_i / |du_i/dt|``
+    where the energy form cools a particle: each limit binds for the particle given the
+    derivative that makes it the least, and the global step is the least of all."""
+    sc = scenes.get_scene("sod", n=40)
+    sim = runner.make_simulation(sc, runner.make_config(sc, backend="numpy", formulation=formulation))
+    s, d = sim.state, sim.derivs
+    courant = sim.config.cfl * s.h / d.v_sig
+    np.testing.assert_allclose(sim.particle_timesteps(), np.minimum(courant, 0.5 * np.sqrt(
+        s.h / np.maximum(np.linalg.norm(d.a, axis=1), 1e-300))), rtol=1e-14)
+    pushed, cooled = 7, 11  # an acceleration, and a cooling, that set these two particles' steps
+    d.a[pushed] = 0.0
+    d.a[pushed, 0] = 100.0 * s.h[pushed] / courant[pushed] ** 2  # limit: courant / 20
+    d.du_dt[cooled] = -s.u[cooled] / (0.1 * courant[cooled])  # limit: courant / 20
+    dt = sim.particle_timesteps()
+    np.testing.assert_allclose(dt[pushed], 0.05 * courant[pushed], rtol=1e-12)
+    np.testing.assert_allclose(dt[cooled], 0.05 * courant[cooled] if formulation == "energy" else
+                               min(courant[cooled], 0.5 * np.sqrt(s.h[cooled] / np.linalg.norm(d.a[cooled]))),
+                               rtol=1e-12)
+    others = np.setdiff1d(np.arange(s.n), [pushed, cooled])
+    assert np.all(dt[others] <= courant[others] * (1 + 1e-15))
+    assert sim.timestep() == dt.min()
