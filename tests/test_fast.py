@@ -127,6 +127,27 @@ def test_numba_matches_numpy_on_a_moving_state(switch, form):
     assert_same(ref, fst)
 
 
+@pytest.mark.parametrize("switch, dim", [("balsara", 2), ("cullen_dehnen", 2), ("cullen_dehnen", 3)])
+def test_numba_matches_numpy_with_unequal_masses(switch, dim):
+    """Every pair sum weights each side by the other particle's mass: on a lattice of equal
+    masses, a loop that took a particle's own mass on one side of a pair (the compiled
+    velocity gradient once did, as a seeded bug, and all 1017 tests passed) gives the same
+    numbers. Here the masses differ by up to a factor 3, on a moving, heated state, and
+    density, forces, gradients and Cullen & Dehnen's signed ratio must still agree."""
+    scene = scenes.get_scene("sedov", n=12 if dim == 2 else 8, dim=dim)
+    sims = {b: runner.make_simulation(scene, runner.make_config(scene, viscosity=switch, backend=b))
+            for b in ("numpy", "numba")}
+    ref, fst = sims["numpy"], sims["numba"]
+    ref.run(0.01)
+    state = ref.restart_arrays()
+    state["state/m"] = state["state/m"] * np.random.default_rng(7).uniform(0.5, 1.5, ref.state.n)
+    for sim in (ref, fst):
+        sim.restore(state)
+        sim.derivs = sim.evaluate()
+    assert np.ptp(ref.state.m) > 0.5 * np.mean(ref.state.m) and np.max(np.abs(ref.state.v)) > 0
+    assert_same(ref, fst)
+
+
 def test_the_comparison_fails_on_a_perturbed_compiled_kernel(monkeypatch):
     """The loops' table of a kernel's pieces (for a kernel not written out) equals NumPy's;
     negative control: a 1e-9 error in one of its coefficients is caught."""
