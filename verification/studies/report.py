@@ -17,8 +17,8 @@ import numpy as np
 
 from verification import problems
 from verification.checks.verdict import fit_order, local_orders, row_fails
-from verification.problems.figures import (orders_of, plot_conservation, plot_l1_convergence, plot_profiles,
-                                         plot_work_precision)
+from verification.problems.figures import (orders_of, plot_conservation, plot_consistency, plot_l1_convergence,
+                                         plot_profiles, plot_work_precision)
 from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.studies.verdicts import group, judge_all
 
@@ -732,8 +732,6 @@ def consistency_lines(judged, more, plots, name="consistency.png", draw=True) ->
 
 def consistency_figure(judged, plots, name="consistency.png"):
     """The call that draws the consistency studies' figure into ``plots``."""
-    from verification.problems.figures import plot_consistency
-
     return partial(plot_consistency, {f"{r.name} {r.dim}-D": r.points for r in judged}, plots / name)
 
 
