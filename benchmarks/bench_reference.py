@@ -21,10 +21,10 @@ import numpy as np  # noqa: E402
 
 from reference import runner, scenes
 from reference.density import NeighbourCache, compute_density
-from reference.domain import Domain
+from reference.pairs.domain import Domain
 from reference.forces import compute_derivatives
-from reference.kernels import get_kernel
-from reference.viscosity import Viscosity
+from reference.physics.kernels import get_kernel
+from reference.physics.viscosity import Viscosity
 from verification.studies.check import judge_result
 
 

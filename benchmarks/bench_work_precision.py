@@ -123,8 +123,8 @@ def measure_pair_cost(backend, dim):
     from reference import scenes
     from reference.density import compute_density
     from reference.forces import compute_derivatives
-    from reference.kernels import get_kernel
-    from reference.viscosity import Viscosity
+    from reference.physics.kernels import get_kernel
+    from reference.physics.viscosity import Viscosity
 
     scene = scenes.get_scene("uniform", n={1: 30000, 2: 170, 3: 31}[dim], dim=dim)
     ic = scene.initial_conditions()

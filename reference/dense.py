@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels import Kernel
+from .physics.kernels import Kernel
 
 __all__ = ["dense_separations", "dense_density", "dense_solve_h", "dense_derivatives"]
 

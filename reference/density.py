@@ -1,7 +1,7 @@
 """Density by gather (or scatter), the smoothing length from ``rho h^nu = m eta^nu``,
 and the grad-h term ``f_i`` (physics.md sec. 2-3; Springel & Hernquist 2002; Price 2012).
 
-For each particle, with ``h_i`` the support radius (:mod:`.kernels`),
+For each particle, with ``h_i`` the support radius (:mod:`.physics.kernels`),
 
     rho_i = sum_j m_j W(r_ij, h_i)                        (gather, self term included)
     h_i   = eta (m_i / rho_i)^(1/nu)                      (solved with rho_i)
@@ -24,10 +24,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from .domain import Domain, Extended
-from .kernels import Kernel
-from .neighbours import Pairs, find_pairs
-from .pairsum import CHUNK, Index, chunks, scatter_add, scatter_add_vec
+from .pairs.domain import Domain, Extended
+from .physics.kernels import Kernel
+from .pairs.neighbours import Pairs, find_pairs
+from .pairs.pairsum import CHUNK, Index, chunks, scatter_add, scatter_add_vec
 
 __all__ = ["NeighbourCache", "DensityResult", "DensityError", "compute_density", "density_sums", "interpolate"]
 

@@ -4,7 +4,7 @@ loops over the pair list, and the h iteration (every pass and Newton step) as on
 The NumPy code is the reference and the documentation of every sum; this module repeats
 them pair by pair (each unordered pair visited once, both ends updated: a serial
 symmetric loop, so no scatter races and no per-chunk temporaries) and is verified
-against it to round-off (``tests/test_fast.py``: density, ``h``, ``f``, accelerations,
+against it to round-off (``tests/solver/test_fast.py``: density, ``h``, ``f``, accelerations,
 ``du/dt`` in 1-3-D, periodic/open/walls, viscous/inviscid, every switch). The negative
 controls (``fault``, ``antisymmetric=False``) exist only in the NumPy code, which runs
 them whatever the backend.
@@ -315,7 +315,7 @@ def _slices(pairs_count: int) -> int:
 
 
 # The kernels written out in the loops (:func:`_shape`), by their pieces exactly as
-# reference.kernels tabulates them: M4, M6, and Wendland's C2, C4, C6 in their 1-D and
+# reference.physics.kernels tabulates them: M4, M6, and Wendland's C2, C4, C6 in their 1-D and
 # 2-/3-D forms. A kernel not here runs from its table (:func:`_w_dw`).
 _SHAPES = {
     ((1.0, 3, (1.0,)), (0.5, 3, (-4.0,))): 1,
@@ -1142,9 +1142,9 @@ def _pair_buffers(size, itype, dim):
 
 
 def find_pairs(x, radius, periodic):
-    """The pairs of :func:`reference.neighbours.find_pairs` (the same set, ``i < j``, grouped
+    """The pairs of :func:`reference.pairs.neighbours.find_pairs` (the same set, ``i < j``, grouped
     by cell instead of sorted by ``i``) from a cell list instead of a k-d tree."""
-    from .neighbours import Pairs, _index_dtype
+    from .pairs.neighbours import Pairs, _index_dtype
 
     x = np.ascontiguousarray(x, float)
     n, dim = x.shape
@@ -1878,7 +1878,7 @@ def signed_sums(kernel, pairs, parent, n_ext, sign_m, h):
 # whose compiled callees no other group's reach but those of "kernel", which every process
 # warms first, one after the other. Numba does not guard a loop's cache against two
 # processes writing it at once (numba issues 4807 and 10128), so no loop may be in two
-# groups: tests/test_fast.py checks that on the call graph of this module.
+# groups: tests/solver/test_fast.py checks that on the call graph of this module.
 WARM_GROUPS = {
     "kernel": ("_w_dw", "_add_rows", "_sum_rows", "_rows_of", "_clear"),
     "search": ("_cell_sort", "_cell_pairs", "_cell_pairs_threads", "_close_parts", "_cells_to_scan",
@@ -1899,9 +1899,9 @@ def warm_up(groups=tuple(WARM_GROUPS), threads: int = 1) -> float:
         return 0.0
     from types import SimpleNamespace
 
-    from .kernels import get_kernel
-    from .neighbours import find_pairs as tree_pairs
-    from .viscosity import Viscosity
+    from .physics.kernels import get_kernel
+    from .pairs.neighbours import find_pairs as tree_pairs
+    from .physics.viscosity import Viscosity
 
     t0 = time.perf_counter()
     saved, saved_threads = THREADED_MIN_PARTICLES, _THREADS["n"]

@@ -33,9 +33,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from .density import NeighbourCache
-from .kernels import Kernel
-from .pairsum import Index, chunks, scatter_add, scatter_add_vec
-from .viscosity import Viscosity
+from .physics.kernels import Kernel
+from .pairs.pairsum import Index, chunks, scatter_add, scatter_add_vec
+from .physics.viscosity import Viscosity
 
 __all__ = ["Derivatives", "compute_derivatives"]
 

@@ -19,7 +19,7 @@ import numpy as np
 
 from .scenes import end_time
 from .simulation import Config, Simulation, SimulationError
-from .viscosity import Viscosity
+from .physics.viscosity import Viscosity
 
 __all__ = ["make_config", "make_simulation", "run_scene", "default_timesteps", "compile_loops"]
 
@@ -49,7 +49,7 @@ def make_config(scene, *, kernel="cubic", viscosity: str | None = None, form="mo
     stage, or None for the scene's default (a constant-alpha viscosity where the scene
     has shocks, no viscosity stage where it has none). ``timesteps``: ``global``,
     ``individual`` or ``auto`` (:func:`default_timesteps`). ``cd_speed``: the speed in the
-    Cullen-Dehnen switch's ``alpha_loc`` (:class:`~reference.viscosity.Viscosity`)."""
+    Cullen-Dehnen switch's ``alpha_loc`` (:class:`~reference.physics.viscosity.Viscosity`)."""
     if timesteps == "auto":
         timesteps = default_timesteps(scene)
     if viscosity is None:
@@ -79,7 +79,7 @@ def estimated_updates(scene, config: Config, ic=None) -> float:
     lengths): global steps update every particle at the smallest step, individual steps
     each particle at its own. Shocks shorten the steps later: a lower estimate. ``ic``:
     the scene's initial conditions, when the caller has them already."""
-    from .kernels import get_kernel
+    from .physics.kernels import get_kernel
 
     ic = scene.initial_conditions() if ic is None else ic
     dim = ic.x.shape[1]

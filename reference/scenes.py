@@ -23,7 +23,7 @@ import numpy as np
 
 # each scene imports its exact solution when it is asked for (a run starts 4 ms sooner)
 
-from .domain import Domain
+from .pairs.domain import Domain
 
 __all__ = ["SCENES", "register", "get_scene", "Scene", "InitialConditions"]
 
@@ -646,7 +646,7 @@ class FromFile(Scene):
     def initial_conditions(self):
         import h5py
 
-        from .kernels import get_kernel
+        from .physics.kernels import get_kernel
 
         try:
             with h5py.File(self.path, "r") as f:

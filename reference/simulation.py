@@ -15,13 +15,13 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from . import eos
+from .physics import eos
 from .density import DensityError, NeighbourCache, compute_density, signed_density_ratio, velocity_gradients
-from .domain import Domain
+from .pairs.domain import Domain
 from .forces import FAULTS, Derivatives, compute_derivatives
-from .kernels import get_kernel
+from .physics.kernels import get_kernel
 from .timebins import TIMELINE_FAULTS, Timeline, TimestepCollapse
-from .viscosity import Viscosity
+from .physics.viscosity import Viscosity
 
 __all__ = ["Config", "State", "Simulation", "SimulationError", "RunResult"]
 

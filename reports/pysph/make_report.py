@@ -24,7 +24,7 @@ NOTES = {
         "conductivity (alpha2 = 0.1, Price 2008) moves heat down thermal-energy gradients whatever the pairs' "
         "approach, so some particles' entropy falls and a pure expansion or rotation is heated and cooled. With "
         "alpha2 = 0 (`verification.adapters.pysph:PySPHGasDNoConduction`) both pass to round-off "
-        "(properties_no_conduction.json; tests/test_pysph_adapter.py asserts both halves of this finding)",
+        "(properties_no_conduction.json; tests/codes/test_pysph_adapter.py asserts both halves of this finding)",
     "entropy (inviscid)": "PySPH evolves e; the adapter derives dA/dt from PySPH's ae with and without its "
         "dissipative terms, so the inviscid half of the entropy property holds by construction and says "
         "nothing about PySPH",

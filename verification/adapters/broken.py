@@ -36,7 +36,7 @@
 
 The reference's own integrators have seeded bugs too, as configurations (they live in
 its time line, not behind the adapter protocol), each caught by a suite check of the rows
-run with individual time steps (``tests/test_individual_verdicts.py``):
+run with individual time steps (``tests/problems/test_individual_verdicts.py``):
 :data:`TIMELINE_FAULTS` -- ``limiter_asleep`` (the limiter never wakes a sleeping
 neighbour: the limiter check, a neighbour 16x and more the step of one starting) and
 ``prediction_sign`` (the inactive neighbours' density predicted with the wrong sign: the

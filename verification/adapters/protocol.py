@@ -2,7 +2,7 @@
 
 An adapter is an object with
 
-* ``name`` (str), ``kernel`` (one of :data:`reference.kernels.KERNELS`, for the
+* ``name`` (str), ``kernel`` (one of :data:`reference.physics.kernels.KERNELS`, for the
   variational check, or None), ``h_to_support`` (the code's support radius over its
   ``h``; 1 if it returns support radii) and ``eta`` (its ``h = eta (m/rho)^(1/nu)`` in
   the code's own ``h``, or None);
@@ -171,7 +171,7 @@ class ReferenceCode:
 
     def __init__(self, kernel="cubic", eta=None, viscosity="monaghan97", switch="none", h_tolerance=1e-12,
                  grad_h=True, antisymmetric=True, fault=None, backend="numpy"):
-        from reference.kernels import get_kernel
+        from reference.physics.kernels import get_kernel
 
         self.kernel = kernel  # what the adapter declares (a broken variant may declare none)
         self._kernel = kernel
@@ -187,14 +187,14 @@ class ReferenceCode:
         get_kernel(kernel, 1)  # validates the name
 
     def effective_eta(self, dim):
-        from reference.kernels import get_kernel
+        from reference.physics.kernels import get_kernel
 
         return get_kernel(self._kernel, dim).eta if self.eta is None else self.eta
 
     def _simulation(self, x, v, m, A, h, box, gamma, viscous, formulation, **config):
-        from reference.domain import Domain
+        from reference.pairs.domain import Domain
         from reference.simulation import Config, Simulation
-        from reference.viscosity import Viscosity
+        from reference.physics.viscosity import Viscosity
 
         x = np.asarray(x, float)
         dim = x.shape[1]

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 import sympy as sp
 
-from reference.kernels import KERNELS, SURFACE, get_kernel
+from reference.physics.kernels import KERNELS, SURFACE, get_kernel
 
 __all__ = ["SymbolicResult", "kernel_expression", "check_kernel", "check_grad_h", "check_eos",
            "check_equation_of_motion"]

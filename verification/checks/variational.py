@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import mpmath as mp
 import numpy as np
 
-from reference.kernels import get_kernel
+from reference.physics.kernels import get_kernel
 
 __all__ = ["VariationalResult", "energy_mp", "check_variational", "random_system"]
 

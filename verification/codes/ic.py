@@ -46,7 +46,7 @@ def layout(scene, ic):
 
 
 def _h_code(fmt, scene, ic):
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
 
     support = np.asarray(ic.h, float)
     if fmt == "swift":

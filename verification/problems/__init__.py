@@ -8,12 +8,12 @@ the environment variable ``SPHVERIFY_PROBLEMS`` (comma-separated module names on
 path), so that a user's problem needs no edit of sphverify. The suite, the verdicts, the
 report, ``check``, ``converge``, ``ic``, ``run``, the stress studies and the docs' table
 read it from :data:`REGISTRY` and are not modified (docs/explanation/problems.md, "Add a
-problem"; ``tests/test_throwaway_problem.py`` registers a throwaway one).
+problem"; ``tests/problems/test_throwaway_problem.py`` registers a throwaway one).
 
 What lives here: the problems (``sod``, ``sedov``, ...), their base (``base``: the
 :class:`Problem` contract and the checks made at registration), what several share
-(``shared``: configurations and bands; ``measures``: monitors; ``figures``: the plots of
-its rows that the report draws). What may import it: ``codes``, ``studies`` and
+(``shared``: configurations and bands; ``figures``: the plots of its rows that the report
+draws; the monitors several take of a run are ``checks.measures``). What may import it: ``codes``, ``studies`` and
 ``commands``; it imports ``checks``, ``readers``, ``adapters``, ``output`` (for its
 plots), the reference solver and the exact solutions, never an engine.
 """
@@ -29,7 +29,7 @@ from verification.problems.base import REGISTRY, Problem, RunSpec, register, spe
 # then the user's (SPHVERIFY_PROBLEMS)
 from verification.problems import sod, sedov, noh, gresho, soundwave, uniform, square, kh  # noqa: E402,F401
 
-_NOT_PROBLEMS = {"base", "shared", "measures", "figures"}
+_NOT_PROBLEMS = {"base", "shared", "figures"}
 
 
 def _import_the_others():

@@ -26,7 +26,7 @@ import numpy as np
 from verification.checks.check import box_centre, radial, radial_comparison
 from verification.checks.verdict import Band
 from verification.problems.base import Monitor, Option, Problem, finest_with, given_vector, parameter, register
-from verification.problems.measures import at_times, e0_of_simulation
+from verification.checks.measures import at_times, e0_of_simulation
 from verification.problems.shared import CONFIGS, GLASS
 
 GRESHO = Band(0.1, 1.5, ("u",),

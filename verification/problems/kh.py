@@ -30,7 +30,7 @@ import numpy as np
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Band
 from verification.problems.base import Monitor, Option, Problem, parameter, register
-from verification.problems.measures import Sampler
+from verification.checks.measures import Sampler
 from verification.problems.shared import CONFIGS
 
 KH_GROWTH = Band(0.2, 3.0, ("growth",),

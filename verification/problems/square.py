@@ -21,7 +21,7 @@ import numpy as np
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
 from verification.problems.base import Monitor, Option, Problem, finest_with, parameter, register
-from verification.problems.measures import at_times
+from verification.checks.measures import at_times
 from verification.problems.shared import CONFIGS
 
 SAMPLES = 5               # blip and deformation at t = 0 and this many equal intervals

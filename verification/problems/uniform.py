@@ -13,7 +13,7 @@ import numpy as np
 from verification.checks.check import SnapshotComparison
 from verification.checks.verdict import Check
 from verification.problems.base import Option, Problem, REST_TOL, parameter, register
-from verification.problems.measures import e0_of_simulation, e0_through_adapter
+from verification.checks.measures import e0_of_simulation, e0_through_adapter
 
 PERTURBATIONS = (0.0, 0.05, 0.1, 0.2)
 

@@ -17,7 +17,7 @@ any failure to parse a user's file is a bad file. Adding a code's format is one 
 here, imported below (yt's frontends and swiftsimio's readers are built so).
 
 What may import this package: every layer above it (``checks``, ``problems``,
-``studies``, ``commands``, ``codes``); it imports only :mod:`reference.kernels` (SWIFT's
+``studies``, ``commands``, ``codes``); it imports only :mod:`reference.physics.kernels` (SWIFT's
 kernel constants).
 """
 from __future__ import annotations

@@ -238,7 +238,7 @@ def snapshot_of_state(state, domain, *, gamma, code="sphverify", setup=None, pat
     """A run's particle state (the reference's :class:`~reference.simulation.State` or an
     adapter's) as the :class:`Snapshot` that reading its snapshot file gives (the box and
     boundaries of ``domain``; ``setup``, the scene it records): the suite judges a run
-    through it as ``check`` judges the file (``tests/test_problems.py`` holds the two
+    through it as ``check`` judges the file (``tests/problems/test_problems.py`` holds the two
     equal)."""
     x = np.asarray(state.x, float)
     n, dim = x.shape

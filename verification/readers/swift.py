@@ -43,7 +43,7 @@ def read(p, mass=None, h_factor=None):
         dim = gas_dimension(p, gas)
         if hs is None and initial_conditions_layout(f, hd):
             # their h is SWIFT's, the cubic spline's support over its Kernel gamma (Dehnen & Aly 2012)
-            from reference.kernels import get_kernel
+            from reference.physics.kernels import get_kernel
 
             code, factor = "SWIFT (initial conditions)", float(get_kernel("cubic", dim).swift_gamma)
         if h_factor is not None:

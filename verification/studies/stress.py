@@ -61,7 +61,7 @@ def pairing(out_dir, full=False):
     when the minimum separation falls below 0.5 of the mean spacing (it starts at ~0.9).
     Dehnen & Aly (2012) predict pairing for the B-splines at large N and none for Wendland."""
     from reference import runner
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
 
     n = 24
     mults = (1.0, 1.25, 1.5, 1.75, 2.0) if full else (1.0, 1.5, 2.0)
@@ -283,7 +283,7 @@ def noise(out_dir, full=False):
     velocity noise (rms v / c) over time. Damped when the final noise is below its peak/2."""
     from reference import runner
 
-    from verification.problems.measures import e0_of_simulation
+    from verification.checks.measures import e0_of_simulation
 
     amps = (0.01, 0.05, 0.1, 0.3) if not full else (0.01, 0.03, 0.05, 0.1, 0.2, 0.3)
     rows, curves = [], {}
@@ -371,8 +371,8 @@ def hsolve(out_dir, full=False):
     particles not converged at the default limit (100 passes) and at a deliberately
     tight limit (3 passes), which must report non-converged particles."""
     from reference.density import compute_density
-    from reference.domain import Domain
-    from reference.kernels import get_kernel
+    from reference.pairs.domain import Domain
+    from reference.physics.kernels import get_kernel
 
     rng = np.random.default_rng(0)
     k = get_kernel("cubic", 2)

@@ -26,7 +26,7 @@ import numpy as np
 from verification import problems
 from verification.output.jsonio import atomic_write_text, dumps, ensure_folder
 from verification.problems.base import RunSpec, spec
-from verification.problems.measures import LimiterWatch
+from verification.checks.measures import LimiterWatch
 from verification.problems.shared import ADAPTER_LABELS
 from verification.readers import snapshot_of_state
 from verification.studies.check import recorded_setup
@@ -90,7 +90,7 @@ def _run_reference(problem, scene, cfg):
 
 
 def _run_adapter(problem, scene, cfg, adapter):
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
     from reference.scenes import end_time
 
     from verification.adapters.driver import domain_box, run_adapter
@@ -273,7 +273,7 @@ def _momentum_ladder(problem, scene, cfg, code, tier, drift, bound, domain) -> d
 
 
 def _run_external(problem, scene, cfg, code, tier):
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
 
     from verification.checks.precision import round_off_bound, run_precision, steps_estimate
     from verification.codes.external import run_code, takes_cfl

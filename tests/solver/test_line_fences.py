@@ -8,7 +8,7 @@ import pytest
 
 from reference import density, runner, scenes
 from reference.density import Fences, NeighbourCache
-from reference.domain import Domain
+from reference.pairs.domain import Domain
 
 
 def _needed(dom, x, h):

@@ -4,7 +4,7 @@ which every other property passes when the code declares no kernel, fails."""
 import numpy as np
 import pytest
 
-from reference.kernels import KERNELS
+from reference.physics.kernels import KERNELS
 from verification.adapters import broken
 from verification.adapters.protocol import ReferenceCode
 from verification.checks.consistency import BIAS_MAX, ORDER_MIN, check_consistency, manufactured, measure

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from reference.density import NeighbourCache
-from reference.domain import Domain
+from reference.pairs.domain import Domain
 from reference.forces import compute_derivatives
-from reference.kernels import get_kernel
-from reference.viscosity import Viscosity
+from reference.physics.kernels import get_kernel
+from reference.physics.viscosity import Viscosity
 
 # two particles 0.3 apart in 1-D, approaching at 2: x_ij = -0.3, v_ij = +2, w_ij = v_ij . e_ij = -2
 X = np.array([[0.0], [0.3]])

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from reference import density, runner, scenes
-from reference.domain import Domain
-from reference.kernels import get_kernel
+from reference.pairs.domain import Domain
+from reference.physics.kernels import get_kernel
 from reference.simulation import SimulationError
 from verification.cli import main
 

@@ -6,7 +6,7 @@ import pytest
 from numpy.testing import assert_allclose
 from scipy import integrate
 
-from reference.kernels import KERNELS, SURFACE, get_kernel
+from reference.physics.kernels import KERNELS, SURFACE, get_kernel
 
 # sigma for W = sigma/h^nu w(r/h), h the support radius (Dehnen & Aly 2012, Table 1)
 SIGMA = {
@@ -56,7 +56,7 @@ def test_unknown_kernel():
 def test_swift_kernel_gamma_matches_dehnen_aly_table_1():
     """Support radius over SWIFT's h (twice the per-axis standard deviation): the values
     SWIFT writes as 'Kernel gamma' (Dehnen & Aly 2012, Table 1; SWIFT's kernel_hydro.h)."""
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
 
     table = {"cubic": (1.732051, 1.778002, 1.825742), "quintic": (2.121321, 2.158131, 2.195775),
              "wendland2": (1.620185, 1.897367, 1.936492), "wendland4": (1.936492, 2.171239, 2.207940),
@@ -74,7 +74,7 @@ def test_least_eta_is_where_a_particle_s_own_kernel_fills_rho_h_nu(name, dim):
     its spacing); the density equation needs ``eta^nu`` above that. The h iteration is
     refused below it and solves it just above."""
     from reference.density import compute_density
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
 
     k = get_kernel(name, dim)
     n = 6

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from reference import scenes
-from reference.kernels import get_kernel
+from reference.physics.kernels import get_kernel
 from verification import problems
 from verification.cli import main
 from verification.codes.external import code_tag, load_code
@@ -18,7 +18,7 @@ from verification.codes.ic import write_ic
 from verification.readers import read_snapshot
 from verification.studies.suite import ExternalCode, execute
 
-REFERENCE_CODE = Path(__file__).resolve().parent.parent / "verification" / "codes" / "sphverify.toml"
+REFERENCE_CODE = Path(__file__).resolve().parents[2] / "verification" / "codes" / "sphverify.toml"
 
 
 @pytest.mark.parametrize("fmt", ["swift", "gadget"])
@@ -149,7 +149,7 @@ PYTHONPATH = "%s"
 
 def _own(tmp_path, text=None):
     f = tmp_path / "own.toml"
-    f.write_text(text or OWN_SETUP % Path(__file__).resolve().parents[1])
+    f.write_text(text or OWN_SETUP % Path(__file__).resolve().parents[2])
     c = load_code(f)
     return c, ExternalCode(c, str(tmp_path / "work"), code_tag(c))
 

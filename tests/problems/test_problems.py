@@ -270,7 +270,7 @@ def test_committed_reports_are_judged_identically_by_the_registry(tier):
     from verification.studies.report import _summary
     from verification.studies.verdicts import group
 
-    doc = json.loads((Path(__file__).resolve().parent.parent / "reports" / tier / "results.json").read_text())
+    doc = json.loads((Path(__file__).resolve().parents[2] / "reports" / tier / "results.json").read_text())
     verdicts = judge_all(doc["runs"])
     # the consistency rows are computed with the report, not from runs; the fitted orders
     # come from LAPACK's least squares, whose last bits differ between NumPy builds

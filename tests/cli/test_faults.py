@@ -19,7 +19,7 @@ import pytest
 
 from verification.studies import suite
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _cli(args, cwd, limits=(), timeout=300):

@@ -9,7 +9,7 @@ from verification.checks.timesteps import limiter_ratio
 from reference import runner, scenes
 from reference.simulation import Config, Simulation
 from reference.timebins import LIMIT_BINS, TICKS, Timeline, aligned_bin
-from reference.viscosity import Viscosity
+from reference.physics.viscosity import Viscosity
 
 BACKENDS = ["numpy", "numba"]
 

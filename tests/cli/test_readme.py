@@ -4,7 +4,7 @@ laid out like a fresh clone (tests/data and reports beside it), with the exit st
 README gives it (0, or the `# exit N` it states). The set-up commands (installs) and the
 adapter template (which the user must fill in first) are left to CI and to the
 properties tests; the PySPH commands run in PySPH's own environment
-(tests/test_pysph_adapter.py, CI's .ci/pysph)."""
+(tests/codes/test_pysph_adapter.py, CI's .ci/pysph)."""
 import re
 import shlex
 import shutil
@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-SKIP = ("mycode_adapter", "pip install", "adapters.pysph")  # PySPH's commands: tests/test_pysph_adapter.py
+ROOT = Path(__file__).resolve().parents[2]
+SKIP = ("mycode_adapter", "pip install", "adapters.pysph")  # PySPH's commands: tests/codes/test_pysph_adapter.py
 
 
 PAGES = [ROOT / "README.md"] + sorted((ROOT / "docs").rglob("*.md"))

@@ -13,7 +13,7 @@ from verification.studies.check import check_snapshot
 from verification.cli import main
 from verification.readers import SnapshotError, read_snapshot
 
-DATA = Path(__file__).resolve().parent / "data"  # small copies of real files (../shared/data)
+DATA = Path(__file__).resolve().parents[1] / "data"  # small copies of real files (../shared/data)
 SWIFT_FILE = DATA / "swift" / "sodshock_1d_450.hdf5"
 PYSPH_FILE = DATA / "pysph" / "sod_shocktube_adke_720.npz"
 
@@ -390,7 +390,7 @@ def _swift_copy(tmp_path, scale=None, gamma_written=None):
 
     import h5py
 
-    src = Path(__file__).resolve().parent / "data" / "swift" / "sodshock_1d_450.hdf5"
+    src = Path(__file__).resolve().parents[1] / "data" / "swift" / "sodshock_1d_450.hdf5"
     tmp_path.mkdir(parents=True, exist_ok=True)
     dst = tmp_path / src.name
     shutil.copy(src, dst)
@@ -425,7 +425,7 @@ def test_swift_pressures_are_judged_by_default_and_a_wrong_eos_fails(tmp_path, c
 def test_pysph_pressures_are_reported_not_judged_by_default(capsys):
     from verification.cli import main
 
-    path = Path(__file__).resolve().parent / "data" / "pysph" / "sod_shocktube_adke_720.npz"
+    path = Path(__file__).resolve().parents[1] / "data" / "pysph" / "sod_shocktube_adke_720.npz"
     assert main(["check", str(path), "--problem", "sod_vs_pysph", "--json"]) == 0
     item = json.loads(capsys.readouterr().out)["consistency"]["P=(gamma-1)rho u"]
     assert item["passed"] is None and item["max_relative_deviation"] > 1e-3  # p of the previous evaluation

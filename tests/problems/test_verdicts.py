@@ -20,7 +20,7 @@ from verification.studies.verdicts import compare_baseline
 def judge_row(problem, label, runs):
     return problems.get(problem).judge(label, runs)
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 SWIFT = [DATA / "swift" / f"sodshock_1d_{n}.hdf5" for n in (450, 900, 1800)]
 PYSPH = DATA / "pysph" / "sod_shocktube_adke_720.npz"
 
@@ -196,7 +196,7 @@ def test_baseline_drift_growth():
 
 
 def test_committed_quick_report_is_a_passing_baseline():
-    doc = json.loads((Path(__file__).resolve().parents[1] / "reports" / "quick" / "results.json").read_text())
+    doc = json.loads((Path(__file__).resolve().parents[2] / "reports" / "quick" / "results.json").read_text())
     assert doc["passed"]
     runs = [r for r in doc["runs"] if r["problem"] == "sod" and r["label"] == "default"]
     assert all(c["status"] == "pass" for c in compare_baseline(runs, doc, 0.02))

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from reference import scenes
-from reference.domain import Domain
+from reference.pairs.domain import Domain
 from verification.checks.check import SnapshotComparison
 from verification.problems.base import Option, Problem, parameter, register
 

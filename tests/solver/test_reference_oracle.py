@@ -6,9 +6,9 @@ import pytest
 from numpy.testing import assert_allclose
 
 from reference.dense import dense_density, dense_derivatives, dense_solve_h
-from reference.domain import Domain
+from reference.pairs.domain import Domain
 from reference.simulation import Config, Simulation
-from reference.viscosity import Viscosity
+from reference.physics.viscosity import Viscosity
 
 
 def system(dim, n_side, periodic, seed, jitter=0.3):
@@ -82,8 +82,8 @@ def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
     every pair with r < max(h_i, h_j) that a fresh search finds: checked with particles
     moved by very different amounts (the per-particle criterion h_i + d_i + max d <= reach_i)."""
     from reference.density import NeighbourCache
-    from reference.domain import Domain
-    from reference.neighbours import find_pairs
+    from reference.pairs.domain import Domain
+    from reference.pairs.neighbours import find_pairs
 
     rng = np.random.default_rng(seed)
     dim = 1 + seed % 3
@@ -129,7 +129,7 @@ def test_pair_search_finds_exactly_the_pairs_of_all_separations(dim, periodic, s
     return exactly the brute-force set, with correct geometry: random points (some
     coincident, some on the box's faces), radii varying 8-fold."""
     from reference import fast
-    from reference.neighbours import find_pairs
+    from reference.pairs.neighbours import find_pairs
 
     rng = np.random.default_rng(seed)
     n = {1: 120, 2: 150, 3: 150}[dim]
@@ -164,7 +164,7 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
     list is rebuilt after the others have converged (who keep their sums)."""
     from reference import fast
     from reference.density import NeighbourCache, compute_density
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
 
     if backend == "numba" and not fast.available():
         pytest.skip("numba not installed")
@@ -229,7 +229,7 @@ def test_h_iteration_over_the_pairs_still_iterating_matches_the_oracle(backend, 
 def test_pair_ends_see_each_pair_from_both_ends_and_keep_only_small_lists():
     """Pairs.ends: every pair twice, as (i, j) and (j, i), chunk by chunk; kept for a list
     of one chunk (the h iteration's repeated passes), never for a longer one (memory)."""
-    from reference.neighbours import Pairs
+    from reference.pairs.neighbours import Pairs
 
     rng = np.random.default_rng(5)
     for n_pairs, size, kept in ((500, 1024, True), (2500, 1024, False)):

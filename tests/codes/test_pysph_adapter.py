@@ -86,7 +86,7 @@ def test_the_readme_pysph_commands_run_verbatim():
     import sys
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1]
+    root = Path(__file__).resolve().parents[2]
     text = "\n".join(p.read_text() for p in [root / "README.md", *sorted((root / "docs").rglob("*.md"))])
     lines = [ln.strip() for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S) for ln in block.splitlines()
              if ln.strip().startswith("sphverify ") and "adapters.pysph" in ln]

@@ -9,8 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from reference.kernels import KERNELS
-from reference.viscosity import Viscosity
+from reference.physics.kernels import KERNELS
+from reference.physics.viscosity import Viscosity
 from verification.checks import symbolic
 from verification.adapters.protocol import ReferenceCode, load_adapter
 from verification.adapters.broken import asymmetric_force, no_grad_h
@@ -37,7 +37,7 @@ def test_symbolic_equation_of_motion_catches_missing_grad_h():
 
 
 def test_symbolic_kernel_check_catches_a_bad_kernel(monkeypatch):
-    from reference import kernels
+    from reference.physics import kernels
     bad = kernels.Kernel("cubic", 1, ((1.0, 3, [1.0]), (0.5, 3, [-3.9])), 2, 2.4)  # broken break-point coefficient
     monkeypatch.setattr(symbolic, "get_kernel", lambda name, dim: bad)
     assert not symbolic.check_kernel("cubic", 1).passed

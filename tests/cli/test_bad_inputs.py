@@ -20,7 +20,7 @@ SOD = "tests/data/swift/sodshock_1d_450.hdf5"
     (["run", "sedov", "--dim", "3", "--n", "8", "--eta", "1.3", "--out", "{tmp}/run"], "no smoothing length"),
 ])
 def test_one_line_and_exit_2(argv, text, capsys, tmp_path, monkeypatch):
-    monkeypatch.chdir(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+    monkeypatch.chdir(os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)))))
     assert main([a.replace("{tmp}", str(tmp_path)) for a in argv]) == 2
     assert not (tmp_path / "out.xyz").exists()
     err = capsys.readouterr().err

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from reference import runner, scenes
-from reference.viscosity import Viscosity
+from reference.physics.viscosity import Viscosity
 
 
 def _alpha(cd_speed):
@@ -45,7 +45,7 @@ def test_sound_speed_form_converges_on_noh2d():
 
 def _compressing_lattice(switch, H, n=16):
     """An open 2-D lattice in homologous compression ``v = -H (x - c)``, evaluated once."""
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
     from reference.simulation import Config, Simulation
 
     g = (np.arange(n) + 0.5) / n

@@ -6,7 +6,7 @@ from numpy.testing import assert_allclose
 
 from reference import runner, scenes
 from reference.simulation import Config, SimulationError
-from reference.viscosity import Viscosity
+from reference.physics.viscosity import Viscosity
 from verification.studies.check import judge_result
 
 
@@ -45,7 +45,7 @@ def test_totals_are_those_of_the_definitions(dim):
     """conserved(): momentum, angular momentum about the box centre (np.cross), kinetic and
     thermal energy as written in physics.md, with and without a scratch array (one of the
     wrong shape is not used), the scratch's old contents never read."""
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
     from reference.simulation import State, conserved
     rng = np.random.default_rng(dim)
     n = 5000
@@ -192,8 +192,8 @@ def test_glass_does_not_depend_on_the_cores(monkeypatch):
 
 def test_interpolate_and_scatter_density():
     from reference.density import compute_density, interpolate
-    from reference.domain import Domain
-    from reference.kernels import get_kernel
+    from reference.pairs.domain import Domain
+    from reference.physics.kernels import get_kernel
     n = 20
     g = (np.arange(n) + 0.5) / n
     x = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)
@@ -216,7 +216,7 @@ def test_interpolate_and_scatter_density():
 
 
 def test_unconverged_h_reported_by_id():
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
     from reference.simulation import Config, Simulation
     rng = np.random.default_rng(1)
     x = rng.uniform(0, 1, (300, 2))
@@ -277,8 +277,8 @@ def test_last_snapshot_lands_on_t_end(tmp_path, k):
 
 def test_velocity_gradient_tensor_of_a_linear_field():
     from reference.density import compute_density, velocity_gradients
-    from reference.domain import Domain
-    from reference.kernels import get_kernel
+    from reference.pairs.domain import Domain
+    from reference.physics.kernels import get_kernel
     n = 30
     g = (np.arange(n) + 0.5) / n
     x = np.stack(np.meshgrid(g, g, indexing="ij"), -1).reshape(-1, 2)

@@ -9,7 +9,7 @@ from reference import fast, runner, scenes
 from reference.simulation import Config
 
 pytestmark = pytest.mark.skipif(not fast.available(), reason="numba is not importable here")
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 CASES = [  # (scene, scene options, viscosity switch or None, viscosity form)
     ("sod", dict(n=120), None, "monaghan97"),
@@ -241,7 +241,7 @@ def test_separations_write_through_a_view_of_the_buffers():
     (fast._whole: one array type for every call): the separations written through it land
     in the caller's view, equal to the NumPy ones; an output that could only be copied is
     refused rather than written into a copy."""
-    from reference.neighbours import separations as numpy_separations
+    from reference.pairs.neighbours import separations as numpy_separations
 
     rng = np.random.default_rng(3)
     x = rng.random((40, 3))
@@ -314,7 +314,7 @@ def test_cell_list_finds_the_same_pairs_as_the_tree(dim, n, periodic, spread):
     """The compiled cell-list search against cKDTree: the same unordered pairs with
     r < max(radius_i, radius_j) (i < j, in cell order), with the same separations; boxes of
     fewer than three cells per side (each cell visited once) included."""
-    from reference.neighbours import find_pairs
+    from reference.pairs.neighbours import find_pairs
 
     rng = np.random.default_rng(dim * 1000 + n)
     x = rng.random((n, dim))
@@ -575,7 +575,7 @@ def test_compiled_safe_radius_is_the_numpy_one_bit_for_bit(dim, boundary, thread
     displacements are then compared) equals the NumPy one exactly, particles that crossed
     the periodic edge since the build included (minimum image)."""
     from reference.density import NeighbourCache
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
 
     monkeypatch.setattr(fast, "THREADED_MIN_PARTICLES", 0)
     request.addfinalizer(lambda: fast.set_threads(1))  # serial again for later tests, pass or fail
@@ -608,7 +608,7 @@ def test_a_run_lets_go_of_the_search_buffers_it_kept():
 
 def _density_both(dom, x, m, h0, **kw):
     from reference.density import compute_density
-    from reference.kernels import get_kernel
+    from reference.physics.kernels import get_kernel
 
     k = get_kernel(kw.pop("kernel", "cubic"), x.shape[1])
     return [compute_density(k, dom, x, np.zeros_like(x), m, h0.copy(), backend=b, **kw) for b in ("numpy", "numba")]
@@ -619,7 +619,7 @@ def test_the_compiled_h_iteration_is_the_numpy_one(dim, kernel):
     """The compiled h iteration (one call for every pass) against NumPy's loop, from a first
     guess a third of the answer: the roots lie past the first search radius, so both search
     again; the passes, h, rho and f agree, and so do the pairs each visited."""
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
 
     rng = np.random.default_rng(dim)
     n = {1: 200, 2: 400, 3: 500}[dim]
@@ -640,7 +640,7 @@ def test_the_compiled_h_iteration_of_a_subset_and_its_failures_are_numpy_s():
     particles unconverged (the same ids), and a particle that loses its neighbours (the same
     DensityError)."""
     from reference.density import DensityError
-    from reference.domain import Domain
+    from reference.pairs.domain import Domain
 
     rng = np.random.default_rng(7)
     x = rng.uniform(0, 1, (300, 2))
@@ -662,7 +662,7 @@ def test_the_compiled_h_iteration_of_a_subset_and_its_failures_are_numpy_s():
     errors = []
     for backend in ("numpy", "numba"):
         from reference.density import compute_density
-        from reference.kernels import get_kernel
+        from reference.physics.kernels import get_kernel
 
         with pytest.raises(DensityError) as exc:
             compute_density(get_kernel("cubic", 1), lone, xl, np.zeros_like(xl), np.full(51, 0.02),
@@ -696,7 +696,7 @@ def test_every_kernel_written_out_in_the_loops_is_the_kernel_s_table():
     and dimension has its own form, and a form taken for another kernel's is caught."""
     import numba
 
-    from reference.kernels import KERNELS, get_kernel
+    from reference.physics.kernels import KERNELS, get_kernel
 
     @numba.njit
     def shapes(q, kind):

@@ -3,7 +3,7 @@ the ghosts a wall lends its neighbours (the runs' wall tests see few crossings).
 import numpy as np
 import pytest
 
-from reference.domain import Domain
+from reference.pairs.domain import Domain
 
 
 def test_a_particle_that_crossed_a_wall_is_reflected_with_its_velocity():

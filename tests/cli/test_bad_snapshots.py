@@ -10,7 +10,7 @@ from test_snapshots import exact_sod_particles, write_gadget, write_pysph_npz
 from verification.cli import main
 from verification.readers import pysph as pysph_reader
 
-SOD_450 = Path(__file__).resolve().parent / "data" / "swift" / "sodshock_1d_450.hdf5"
+SOD_450 = Path(__file__).resolve().parents[1] / "data" / "swift" / "sodshock_1d_450.hdf5"
 
 
 def _swift(tmp_path, name):
@@ -164,7 +164,7 @@ def test_a_series_of_two_runs_or_one_file_twice_is_refused(tmp_path, capsys):
     path) is one output: a drift over either means nothing."""
     import shutil
 
-    data = Path(__file__).parent / "data" / "swift"
+    data = Path(__file__).parents[1] / "data" / "swift"
     a, b = data / "sodshock_1d_450.hdf5", data / "sodshock_1d_900.hdf5"
     assert main(["conserve", str(a), str(b)]) == 2
     err = capsys.readouterr().err
@@ -291,4 +291,4 @@ def test_a_gadget_binary_snapshot_is_named_not_misread(tmp_path, capsys, layout)
     assert main(["check", str(f), "--problem", "sod"]) == 2
     err = capsys.readouterr().err
     assert "GADGET binary snapshot" in err and "SnapFormat 3" in err and "Phantom" not in err, err
-    assert main(["check", str(Path(__file__).parent / "data" / "phantom" / "shock_00001"), "--problem", "sod"]) == 0
+    assert main(["check", str(Path(__file__).parents[1] / "data" / "phantom" / "shock_00001"), "--problem", "sod"]) == 0

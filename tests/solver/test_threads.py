@@ -231,7 +231,7 @@ def test_threaded_selection_of_touching_pairs_is_the_serial_one(threads):
     """The active pairs' indices, scanned in slices and moved together, are those of one
     serial scan: ascending, none lost or doubled, of the whole list or of a selection; no
     hits, every pair a hit, fewer pairs than threads."""
-    from reference.neighbours import Pairs
+    from reference.pairs.neighbours import Pairs
 
     rng = np.random.default_rng(threads)
     n, P = 500, 20000
@@ -298,7 +298,7 @@ def test_limiter_and_waking_minima_in_one_pass(threads):
     over a whole list and over a selection."""
     from dataclasses import replace
 
-    from reference.neighbours import Pairs
+    from reference.pairs.neighbours import Pairs
 
     rng = np.random.default_rng(threads)
     n, P = 400, 12000

@@ -4,7 +4,8 @@ the entropy form's dynamics alone (they read A and P) and so passed the property
 import numpy as np
 import pytest
 
-from reference import eos, scenes, runner
+from reference import runner, scenes
+from reference.physics import eos
 from reference.simulation import Config
 
 RHO = np.array([0.125, 1.0, 3.7])

@@ -9,7 +9,7 @@ import pytest
 
 from verification.cli import main
 
-DATA = Path(__file__).resolve().parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 SWIFT = str(DATA / "swift" / "sodshock_1d_450.hdf5")
 SWIFT2 = str(DATA / "swift" / "sodshock_1d_900.hdf5")
 
