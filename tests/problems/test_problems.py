@@ -10,7 +10,7 @@ from verification import problems
 from verification.cli import main
 from verification.problems.base import Option, Problem, register, unregister
 from verification.problems.sod import SodFamily
-from verification.readers import Snapshot
+from verification.readers import Snapshot, read_snapshot
 from verification.studies.check import check_series, check_snapshot
 from verification.studies.verdicts import judge_all
 
@@ -342,6 +342,39 @@ def test_a_still_box_is_no_sound_wave_and_a_wave_is_one():
     c = np.sqrt(5 / 3 * 0.6)
     wave = _uniform(64, 1, v=lambda x: 1e-4 * c * np.sin(2 * np.pi * x[:, :1]))
     assert check_snapshot(wave, "soundwave").summary["l1_u"] >= 0
+
+
+def test_a_shock_tube_or_a_steepened_wave_is_no_linear_sound_wave():
+    """The linear solution holds for small amplitudes, before the wave steepens: SWIFT's Sod
+    tube (its velocity 0.5 of the sound speed) was judged as a wave and given errors; a wave
+    of 0.05 past its shock-formation time ``lambda / (pi (gamma + 1) A c0)`` too."""
+    with pytest.raises(ValueError, match=r"not a soundwave set-up.*0.54 of the sound speed"):
+        check_snapshot(read_snapshot("tests/data/swift/sodshock_1d_450.hdf5"), "soundwave")
+    c = np.sqrt(5 / 3 * 0.6)
+    t_shock = 1.0 / (np.pi * (5 / 3 + 1) * 0.05 * c)
+    for t, refused in ((0.9 * t_shock, False), (1.1 * t_shock, True)):
+        wave = _uniform(256, 1, v=lambda x: 0.05 * c * np.sin(2 * np.pi * x[:, :1]), t=t)
+        if refused:
+            with pytest.raises(ValueError, match="not a soundwave set-up.*steepens into a shock"):
+                check_snapshot(wave, "soundwave")
+        else:
+            assert check_snapshot(wave, "soundwave").summary["l1_u"] >= 0
+
+
+def test_a_shock_tube_or_a_clump_is_no_uniform_state():
+    """A uniform state holds its mass evenly; SWIFT's and PySPH's Sod tubes (8:1 in density)
+    were judged as one. A lattice perturbed by 0.2 spacings (the suite's largest) is one."""
+    for path in ("tests/data/swift/sodshock_1d_450.hdf5", "tests/data/pysph/sod_shocktube_adke_720.npz"):
+        with pytest.raises(ValueError, match="not a uniform set-up.*mass along x is uneven"):
+            check_snapshot(read_snapshot(path), "uniform")
+    rng = np.random.default_rng(3)
+    snap = _uniform(32, 2)
+    snap.x[:] = np.mod(snap.x + rng.uniform(-0.2, 0.2, snap.x.shape) / 32, 1.0)
+    assert check_snapshot(snap, "uniform").summary["l1_rho"] >= 0
+    clump = _uniform(32, 2)
+    clump.x[:, 1] = np.where(clump.x[:, 1] > 0.5, 0.5 + 0.5 * (clump.x[:, 1] - 0.5), clump.x[:, 1])  # y > 3/4 emptied
+    with pytest.raises(ValueError, match="not a uniform set-up.*mass along y is uneven"):
+        check_snapshot(clump, "uniform")
 
 
 def test_a_tube_without_a_jump_is_no_shock_tube():

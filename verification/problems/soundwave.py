@@ -63,6 +63,11 @@ from verification.problems.shared import CONFIGS, SMOOTH_1D, SMOOTH_MULTID
 
 WAVE_AMPLITUDE = {1: 1e-6, 2: 1e-4, 3: 1e-4}
 
+# the largest relative amplitude judged against the linear solution: it drops terms of the
+# amplitude's order relative to the wave, and a wave this large steepens into a shock
+# within about a period (its shock forms at t_s = wavelength / (pi (gamma + 1) A c0))
+LINEAR_AMPLITUDE = 0.1
+
 
 # the amplitude a code computing in single precision is run at, per dimension (its error
 # must stand clear of float32 round-off; see the module docstring)
@@ -254,6 +259,15 @@ class SoundWaveFamily(Problem):
         if not amp_v > 100.0 * snap.precision * c0:
             return (f"the velocity has no wave along {params['direction']} (fitted amplitude {amp_v:.2e}, against a "
                     f"sound speed of {c0:.3g}): a travelling sound wave moves the gas")
+        amp = amp_v / c0
+        if amp > LINEAR_AMPLITUDE:
+            return (f"the velocity's wave is {amp:.2g} of the sound speed: the linear solution drops terms of that "
+                    f"order relative to the wave, so it describes waves of relative amplitude up to "
+                    f"{LINEAR_AMPLITUDE:g} only (a shock tube or a nonlinear wave?)")
+        t_shock = float(params["wavelength"]) / (math.pi * (gamma + 1.0) * amp * c0)
+        if t > t_shock:
+            return (f"a wave of relative amplitude {amp:.2g} steepens into a shock at t = {t_shock:.3g}, before this "
+                    f"snapshot's t = {t:.4g}: the linear solution has no shocks")
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):

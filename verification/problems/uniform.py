@@ -17,6 +17,11 @@ from verification.checks.measures import e0_of_simulation, e0_through_adapter
 
 PERTURBATIONS = (0.0, 0.05, 0.1, 0.2)
 
+# a uniform state holds its mass evenly: slabs of at least 8 particle layers along each
+# axis differ by a few per cent at the suite's 0.2-spacing perturbation, by the density
+# contrast in a shock tube or a blast's shell
+UNEVEN_MASS = 1.5
+
 
 @register
 class Uniform(Problem):
@@ -93,6 +98,27 @@ class Uniform(Problem):
         return {"rho0": parameter("rho0", given.get("rho0"), rho0, 1.0, prec * (rho0 or 1.0), notes, "the density"),
                 "p0": parameter("p0", given.get("p0"), p0, 1.0, prec * p0 + float(np.ptp(snap.P)), notes,
                                 "the pressure")}
+
+    def setup_mismatch(self, snap, t, gamma, params):
+        layers = snap.n ** (1.0 / snap.dim)  # particle layers along an axis
+        slabs = int(min(8, layers // 8))
+        if slabs < 2:
+            return None
+        for d in range(snap.dim):
+            if snap.box is not None:
+                lo = float(snap.box_lower[d]) if snap.box_lower is not None else 0.0
+                edges = lo + np.linspace(0.0, float(snap.box[d]), slabs + 1)
+                x = np.mod(snap.x[:, d] - lo, float(snap.box[d])) + lo if snap.periodic else snap.x[:, d]
+            else:
+                x = snap.x[:, d]
+                edges = np.linspace(float(x.min()), float(x.max()), slabs + 1)
+            mass, _ = np.histogram(x, bins=edges, weights=snap.m)
+            if mass.min() <= 0 or mass.max() > UNEVEN_MASS * mass.min():
+                axis = "xyz"[d]
+                return (f"its mass along {axis} is uneven: {slabs} slabs hold from {mass.min():.3g} to "
+                        f"{mass.max():.3g}, and a uniform state at most {UNEVEN_MASS:g} times the least "
+                        "(a shock tube, a blast, a clump?)")
+        return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):
         s = snap.x[:, 0]
