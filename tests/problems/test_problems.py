@@ -377,6 +377,51 @@ def test_a_shock_tube_or_a_clump_is_no_uniform_state():
         check_snapshot(clump, "uniform")
 
 
+def _sedov_on_a_lattice(n, t=0.05):
+    """A 2-D Sedov blast's exact state at ``t`` on an n x n lattice of the unit box (p0 1e-6),
+    its ambient gas stirred at 1e-8."""
+    from analytic import sedov
+
+    sol = sedov.solve(gamma=5 / 3, nu=2, energy=1.0, rho0=1.0)
+    x = _lattice(n, 2)
+    d = x - 0.5
+    r = np.hypot(*d.T)
+    rho, u, p = sol.profile(r, t)
+    v = u[:, None] * d / np.maximum(r, 1e-12)[:, None]
+    v += 1e-8 * np.random.default_rng(1).standard_normal(v.shape)  # a code's ambient gas is never exactly still
+    return _snapshot(x, v, np.full(len(r), 1.0 / n**2), rho, np.maximum(p, 1e-6), dim=2, box=[1.0, 1.0], t=t)
+
+
+def test_a_blast_an_inflow_a_vortex_and_a_tube_are_told_apart():
+    """Each problem refuses the others' flows by what its theory assumes: a shock tube's flow
+    is planar, a blast expands into gas at rest, Noh's cold gas flows in, Gresho's turns.
+    Before, a blast was judged as a 2-D Sod tube and as a Noh inflow, an inflow as a blast,
+    and a box at rest as a Gresho vortex (its round-off turning "anticlockwise")."""
+    blast, inflow = _sedov_on_a_lattice(64), _noh_on_a_lattice(40)
+    assert check_snapshot(blast, "sedov2d").summary["l1_rho"] >= 0
+    assert check_snapshot(inflow, "noh2d").summary["l1_rho"] >= 0
+    with pytest.raises(ValueError, match="not a sod set-up.*across the tube as much as along it"):
+        check_snapshot(blast, "sod")
+    with pytest.raises(ValueError, match="not a noh set-up.*cold gas hardly moves"):
+        check_snapshot(blast, "noh2d")
+    with pytest.raises(ValueError, match="not a sedov set-up.*ambient gas moves"):
+        check_snapshot(inflow, "sedov2d")
+    rest = _uniform(32, 2, p=5.0)
+    d = rest.x - 0.5
+    rest.v[:] = 1e-15 * np.stack([-d[:, 1], d[:, 0]], axis=1)  # at rest to round-off, "turning" anticlockwise
+    with pytest.raises(ValueError, match="not a gresho set-up.*against the vortex's"):
+        check_snapshot(rest, "gresho")
+    # a planar 2-D tube (the exact Sod state along x, noise across it) is a tube
+    from analytic import riemann
+
+    x = _lattice(64, 2) * [2.0, 0.25]
+    rho, u, p, _ = riemann.solve((1.0, 0.0, 1.0), (0.125, 0.0, 0.1), gamma=1.4).sample(x[:, 0], 0.1, x0=1.0)
+    v = np.stack([u, 1e-4 * np.random.default_rng(0).standard_normal(len(u))], axis=1)
+    tube = _snapshot(x, v, rho * 0.5 / 64**2, rho, p, dim=2, box=[2.0, 0.25], t=0.1, gamma=1.4)
+    tube.periodic = False
+    assert check_snapshot(tube, "sod").summary["l1_rho"] >= 0
+
+
 def test_a_tube_without_a_jump_is_no_shock_tube():
     x = (np.arange(400) + 0.5) / 200.0
     snap = _snapshot(x, np.zeros(400), np.full(400, 1 / 200), np.ones(400), np.ones(400), dim=1, box=[2.0], t=0.2,

@@ -29,6 +29,10 @@ from verification.problems.base import Monitor, Option, Problem, finest_with, gi
 from verification.checks.measures import at_times, e0_of_simulation
 from verification.problems.shared import CONFIGS, GLASS
 
+# a vortex whose gas turns at under this fraction of the exact vortex's speed (a box at
+# rest, a flow that is not a vortex) is not judged as one; a dissipative code's decayed
+# vortex keeps most of its speed over the suite's times
+HARDLY_TURNING = 0.1
 GRESHO = Band(0.1, 1.5, ("u",),
               "must fall: slow in SPH (Springel 2010; Dehnen & Aly 2012; Zhu et al. 2015); the exact density is "
               "uniform, so only v_phi is judged")
@@ -144,11 +148,14 @@ class Gresho(Problem):
         core = r < 0.4
         if np.count_nonzero(core) < 5:
             return "no particles within r < 0.4 of the centre: the vortex is not there"
-        if not float(np.mean(vphi[core])) > 0 or float(np.sqrt(np.mean(ur[core] ** 2))) > float(
+        from analytic import gresho
+
+        turning = float(np.mean(gresho.solve().profile(r[core])[1]))  # the exact vortex's mean v_phi there
+        if not float(np.mean(vphi[core])) > HARDLY_TURNING * turning or float(np.sqrt(np.mean(ur[core] ** 2))) > float(
                 np.sqrt(np.mean(vphi[core] ** 2))):
             return (f"the gas within r < 0.4 does not turn anticlockwise about the centre (mean v_phi "
-                    f"{float(np.mean(vphi[core])):.3g}, rms v_r {float(np.sqrt(np.mean(ur[core] ** 2))):.3g}): the Gresho "
-                    "vortex is a steady anticlockwise rotation")
+                    f"{float(np.mean(vphi[core])):.3g} against the vortex's {turning:.3g}, rms v_r "
+                    f"{float(np.sqrt(np.mean(ur[core] ** 2))):.3g}): the Gresho vortex is a steady anticlockwise rotation")
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):

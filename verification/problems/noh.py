@@ -24,6 +24,9 @@ from verification.problems.base import Option, Problem, given_vector, parameter,
 from verification.problems.shared import CONFIGS, SHOCK
 
 COLD = 1e-2  # pressure below this fraction of the largest: the unshocked inflow
+# the cold gas of a Noh run flows in at the inflow speed, the fastest in the file; cold gas
+# moving at under this fraction of the fastest is gas at rest (a blast's ambient), not an inflow
+STILL_INFLOW = 0.1
 
 
 class NohFamily(Problem):
@@ -73,6 +76,10 @@ class NohFamily(Problem):
                     "whole domain, or is this another problem?)")
         if not float(np.median(-ur[cold])) > 0:
             return "the cold gas flows outward, not in: the Noh problem is a converging inflow"
+        inflow, fastest = float(np.median(-ur[cold])), float(np.sqrt(np.max(np.einsum("nd,nd->n", snap.v, snap.v))))
+        if inflow < STILL_INFLOW * fastest:
+            return (f"the cold gas hardly moves (median inflow {inflow:.3g}, against {fastest:.3g} for the fastest gas): "
+                    "the Noh problem's cold gas flows in at the inflow speed (a blast into gas at rest?)")
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):

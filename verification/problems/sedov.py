@@ -43,6 +43,9 @@ from verification.problems.shared import CONFIGS, SHOCK
 # jump conditions hold to O(p0 / p_shock)), more than the quick tier's errors
 COUNTER_PRESSURE = 0.01
 REFUSED_COUNTER_PRESSURE = 0.1
+# the blast expands into gas at rest: ambient gas moving at over this fraction of the exact
+# post-shock speed (an inflow, a shock tube's flow) is another problem
+REFUSED_AMBIENT_SPEED = 0.1
 LEAPFROG = Band(1.7, 2.5, ("energy",), "kick-drift-kick leapfrog: energy error O(dt^2)")
 
 
@@ -117,13 +120,16 @@ class SedovFamily(Problem):
                          "defaults to 1")
         return out
 
-    def _post_shock_pressure(self, snap, t, gamma, params):
-        """The exact shock's post-shock pressure ``2 rho0 Rdot^2 / (gamma + 1)``,
-        ``Rdot = 2 R / ((nu + 2) t)``."""
+    def _shock_radius(self, snap, t, gamma, params):
         from analytic import sedov
 
         sol = sedov.solve(gamma=gamma, nu=snap.dim, energy=float(params["energy"]), rho0=float(params["rho0"]))
-        R = float(sol.shock_radius(t))
+        return float(sol.shock_radius(t))
+
+    def _post_shock_pressure(self, snap, t, gamma, params):
+        """The exact shock's post-shock pressure ``2 rho0 Rdot^2 / (gamma + 1)``,
+        ``Rdot = 2 R / ((nu + 2) t)`` (its post-shock speed is ``2 Rdot / (gamma + 1)``)."""
+        R = self._shock_radius(snap, t, gamma, params)
         return 2.0 * float(params["rho0"]) * (2.0 * R / ((snap.dim + 2) * t)) ** 2 / (gamma + 1.0)
 
     def setup_mismatch(self, snap, t, gamma, params):
@@ -135,6 +141,13 @@ class SedovFamily(Problem):
             return (f"the ambient pressure ({p0:.4g}) is {p0 / p_shock:.0%} of the exact shock's post-shock pressure "
                     f"({p_shock:.4g}); the Sedov-Taylor solution assumes none (above {REFUSED_COUNTER_PRESSURE:.0%} "
                     "it does not describe the flow: a shock tube or a weak blast?)")
+        outer, _ = _ambient(snap)
+        v_shock = 4.0 * self._shock_radius(snap, t, gamma, params) / ((snap.dim + 2) * t * (gamma + 1.0))
+        v_outer = float(np.sqrt(np.mean(np.einsum("nd,nd->n", snap.v[outer], snap.v[outer]))))
+        if v_shock > 0 and v_outer > REFUSED_AMBIENT_SPEED * v_shock:
+            return (f"the ambient gas moves (rms speed {v_outer:.3g}, {v_outer / v_shock:.0%} of the exact post-shock "
+                    f"speed {v_shock:.3g}): the Sedov-Taylor blast expands into gas at rest (an inflow, a shock "
+                    "tube's flow?)")
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):

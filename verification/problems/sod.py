@@ -31,6 +31,9 @@ from verification.problems.shared import CONFIGS, SHOCK
 
 LEFT, RIGHT = (1.0, 0.0, 1.0), (0.125, 0.0, 0.1)
 UNIFORM = 1e-3  # the largest relative spread of a state's particles for it to count as undisturbed
+# a multi-D tube moves its gas along x: rms speeds across x over this fraction of those along
+# it (a blast, a vortex) are not a shock tube's planar flow; a planar run's are noise
+ACROSS_THE_TUBE = 0.5
 
 
 def contact_blip(x, P, p_exact, x_contact, p_star) -> float:
@@ -154,6 +157,12 @@ class SodFamily(Problem):
         return out
 
     def setup_mismatch(self, snap, t, gamma, params):
+        if snap.dim > 1:  # a tube's flow is planar: along x, nothing across it
+            along = float(np.sqrt(np.mean(snap.v[:, 0] ** 2)))
+            across = float(np.sqrt(np.mean(np.sum(snap.v[:, 1:] ** 2, axis=1))))
+            if across > ACROSS_THE_TUBE * along and across > 0:
+                return (f"the gas moves across the tube as much as along it (rms speed {across:.3g} across x, "
+                        f"{along:.3g} along it): a shock tube's flow is planar, along x (a blast, a vortex?)")
         left, right = np.asarray(params["left"], float), np.asarray(params["right"], float)
         scale = np.maximum(np.abs(left), np.abs(right)) + 1e-300
         if np.all(np.abs(left - right) <= 8.0 * snap.precision * scale + 1e-12 * np.max(scale)):
