@@ -121,28 +121,25 @@ class SedovFamily(Problem):
         return out
 
     def _shock_radius(self, snap, t, gamma, params):
+        """The exact shock's radius ``R``; it moves at ``Rdot = 2 R / ((nu + 2) t)``, the gas
+        behind it at ``2 Rdot / (gamma + 1)`` under a pressure ``2 rho0 Rdot^2 / (gamma + 1)``."""
         from analytic import sedov
 
         sol = sedov.solve(gamma=gamma, nu=snap.dim, energy=float(params["energy"]), rho0=float(params["rho0"]))
         return float(sol.shock_radius(t))
 
-    def _post_shock_pressure(self, snap, t, gamma, params):
-        """The exact shock's post-shock pressure ``2 rho0 Rdot^2 / (gamma + 1)``,
-        ``Rdot = 2 R / ((nu + 2) t)`` (its post-shock speed is ``2 Rdot / (gamma + 1)``)."""
-        R = self._shock_radius(snap, t, gamma, params)
-        return 2.0 * float(params["rho0"]) * (2.0 * R / ((snap.dim + 2) * t)) ** 2 / (gamma + 1.0)
-
     def setup_mismatch(self, snap, t, gamma, params):
         # the file's own ambient pressure as well as the parameter: a spread ambient gas
         # (a shock tube's low-pressure tenth spans its rarefaction) rounds p0 to the set-up's 0
         p0 = max(float(params["p0"]), _ambient(snap)[1] if snap.P is not None else 0.0)
-        p_shock = self._post_shock_pressure(snap, t, gamma, params)
+        R = self._shock_radius(snap, t, gamma, params)
+        v_shock = 4.0 * R / ((snap.dim + 2) * t * (gamma + 1.0))  # the post-shock speed, 2 Rdot / (gamma + 1)
+        p_shock = 0.5 * (gamma + 1.0) * float(params["rho0"]) * v_shock**2  # 2 rho0 Rdot^2 / (gamma + 1)
         if p_shock > 0 and p0 > REFUSED_COUNTER_PRESSURE * p_shock:
             return (f"the ambient pressure ({p0:.4g}) is {p0 / p_shock:.0%} of the exact shock's post-shock pressure "
                     f"({p_shock:.4g}); the Sedov-Taylor solution assumes none (above {REFUSED_COUNTER_PRESSURE:.0%} "
                     "it does not describe the flow: a shock tube or a weak blast?)")
         outer, _ = _ambient(snap)
-        v_shock = 4.0 * self._shock_radius(snap, t, gamma, params) / ((snap.dim + 2) * t * (gamma + 1.0))
         v_outer = float(np.sqrt(np.mean(np.einsum("nd,nd->n", snap.v[outer], snap.v[outer]))))
         if v_shock > 0 and v_outer > REFUSED_AMBIENT_SPEED * v_shock:
             return (f"the ambient gas moves (rms speed {v_outer:.3g}, {v_outer / v_shock:.0%} of the exact post-shock "
