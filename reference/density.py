@@ -108,12 +108,15 @@ class NeighbourCache:
               ) -> "NeighbourCache":
         """The list at ``x``, with search radius ``h (1 + skin)``, widened for the moving
         particles by the way they will go in ``lookahead`` (the last list's lifetime):
-        ``+ min(|v| lookahead, skin h)``. A list is rebuilt when its fastest particles have
+        ``+ min(2 |v| lookahead, skin h)``. A list is rebuilt when its fastest particles have
         used up their skin (:meth:`covers`); the widening lets them last as long as the
-        others for a few more pairs (Sedov 3-D: 40% fewer rebuilds)."""
+        others for a few more pairs (Sedov 3-D: 40% fewer rebuilds). Twice the way: the
+        bound charges the fastest particle's displacement twice, as its own and as the
+        largest (``reach_i - d_i - max d``; Sedov 3-D at 32^3: 30 rebuilds against 34 with
+        once the way, at the same largest reach)."""
         reach = h * (1.0 + skin)
         if lookahead > 0:
-            reach = reach + np.minimum(np.sqrt(np.einsum("nd,nd->n", v, v)) * lookahead, skin * h)
+            reach = reach + np.minimum(2.0 * np.sqrt(np.einsum("nd,nd->n", v, v)) * lookahead, skin * h)
         L = domain.periodic_lengths
         if np.any(L > 0):  # the minimum image needs the support below half the box
             cap = 0.4999 * L[L > 0].min()

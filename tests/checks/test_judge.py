@@ -254,3 +254,41 @@ def test_initial_conditions_written_for_a_code_read_back_as_the_set_up(fmt, tmp_
     rho = np.where(ic.x[:, 0] < sc.x0, sc.left[0], sc.right[0])
     assert snap.u == pytest.approx(ic.A * rho ** (sc.gamma - 1.0) / (sc.gamma - 1.0), rel=1e-14)
     assert snap.h == pytest.approx(ic.h, rel=1e-12)  # our support radius, whichever convention the file uses
+
+
+def test_conservation_drifts_are_the_largest_over_the_series_written_out():
+    """``conserve``'s drifts against sums written out: mass, momentum, angular momentum and
+    energy of each snapshot by hand, the drift the largest departure from the first over the
+    whole series, not the last one's alone (a series whose energy jumps and comes back is
+    not conserving it), each normalised as its definition says."""
+    from verification.checks.conservation import conservation_report
+
+    rng = np.random.default_rng(7)
+    n, L = 64, 2.0
+    x = rng.uniform(0, L, (n, 2))
+    m = rng.uniform(0.5, 1.5, n) / n
+    snaps, by_hand = [], []
+    for k, (kick, heat) in enumerate(((0.0, 0.0), (0.3, 0.2), (0.0, 0.0))):  # the middle one departs
+        v = np.sin(x + k) + kick
+        u = 1.0 + heat + 0.1 * np.cos(x[:, 0])
+        rho = np.ones(n)
+        snaps.append(Snapshot(path=f"s{k}", code="test", x=x.copy(), v=v, m=m, rho=rho, P=(2 / 3) * rho * u, u=u,
+                              time=0.1 * k, gamma=5 / 3, dim=2, box=np.array([L, L]), box_lower=np.zeros(2),
+                              periodic=True))
+        d = x - 0.5 * L
+        by_hand.append({"M": math.fsum(m), "P": [math.fsum(m * v[:, 0]), math.fsum(m * v[:, 1])],
+                        "Lz": math.fsum(m * (d[:, 0] * v[:, 1] - d[:, 1] * v[:, 0])),
+                        "E": math.fsum(0.5 * m * (v**2).sum(1)) + math.fsum(m * u),
+                        "pscale": math.fsum(m * np.hypot(v[:, 0], v[:, 1])),
+                        "lscale": math.fsum(m * np.hypot(d[:, 0], d[:, 1]) * np.hypot(v[:, 0], v[:, 1]))})
+    rep = conservation_report(snaps, tol_energy=1e-3)
+    first = by_hand[0]
+    energy = max(abs(b["E"] - first["E"]) for b in by_hand) / abs(first["E"])
+    momentum = max(math.hypot(b["P"][0] - first["P"][0], b["P"][1] - first["P"][1]) for b in by_hand) / max(
+        b["pscale"] for b in by_hand)
+    angular = max(abs(b["Lz"] - first["Lz"]) for b in by_hand) / max(b["lscale"] for b in by_hand)
+    assert rep["drift"]["energy"] == pytest.approx(energy, rel=1e-12) and energy > 0.1
+    assert rep["drift"]["momentum"] == pytest.approx(momentum, rel=1e-12) and momentum > 0.1
+    assert rep["drift"]["angular_momentum"] == pytest.approx(angular, rel=1e-9)
+    assert rep["drift"]["mass"] == 0.0
+    assert rep["passed"]["energy"] is False and rep["passed"]["momentum"] is False

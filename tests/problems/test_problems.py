@@ -411,6 +411,13 @@ def test_a_blast_an_inflow_a_vortex_and_a_tube_are_told_apart():
     rest.v[:] = 1e-15 * np.stack([-d[:, 1], d[:, 0]], axis=1)  # at rest to round-off, "turning" anticlockwise
     with pytest.raises(ValueError, match="not a gresho set-up.*against the vortex's"):
         check_snapshot(rest, "gresho")
+    with pytest.raises(ValueError, match="not a sod set-up.*the left and right states are the same"):
+        check_snapshot(rest, "sod")
+    still = _uniform(32, 2, t=0.2)  # a tube's initial jump, yet t = 0.2 and nothing moves
+    dense = still.x[:, 0] < 0.5
+    still.rho[:], still.P[:] = np.where(dense, 1.0, 0.125), np.where(dense, 1.0, 0.1)
+    with pytest.raises(ValueError, match="not a sod set-up.*the gas is at rest"):
+        check_snapshot(still, "sod")
     # a planar 2-D tube (the exact Sod state along x, noise across it) is a tube
     from analytic import riemann
 

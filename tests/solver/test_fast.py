@@ -635,6 +635,26 @@ def test_the_compiled_h_iteration_is_the_numpy_one(dim, kernel):
         assert np.max(np.abs(a - b) / np.abs(a)) < 1e-12, name
 
 
+@pytest.mark.parametrize("dim, kernel", [(1, "cubic"), (2, "quintic"), (3, "wendland2")])
+def test_the_compiled_sums_at_fixed_h_are_numpy_s_self_terms_and_all(dim, kernel):
+    """At fixed h (no iteration) rho, d rho/dh and f come from the pair sums plus each
+    particle's own term, ``m W(0, h)`` and its derivative ``-nu m W(0, h) / h``: the
+    compiled sums add those apart from the loops (a wrong sign there passed every run,
+    which iterates h with its own self terms). Masses and smoothing lengths vary."""
+    from reference.pairs.domain import Domain
+
+    rng = np.random.default_rng(10 + dim)
+    n = {1: 200, 2: 400, 3: 500}[dim]
+    x = rng.uniform(0, 1, (n, dim))
+    dom = Domain((0.0,) * dim, (1.0,) * dim, ("periodic",) * dim)
+    m = rng.uniform(0.5, 1.5, n) / n
+    h0 = 2.0 * (1.0 / n) ** (1.0 / dim) * rng.uniform(0.8, 1.25, n)
+    ref, fst = _density_both(dom, x, m, h0, kernel=kernel, fixed_h=True)
+    assert np.array_equal(ref.h, h0) and np.array_equal(fst.h, h0)
+    for name in ("rho", "drho_dh", "f"):  # (f = 1 / (1 + h/(nu rho) drho/dh) may be infinite at a random h)
+        np.testing.assert_allclose(getattr(fst, name), getattr(ref, name), rtol=1e-12, atol=0, err_msg=name)
+
+
 def test_the_compiled_h_iteration_of_a_subset_and_its_failures_are_numpy_s():
     """Individual steps (only ``active`` solved, the rest's h read), a pass limit that leaves
     particles unconverged (the same ids), and a particle that loses its neighbours (the same

@@ -111,6 +111,48 @@ def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
     assert checked >= 1
 
 
+@pytest.mark.parametrize("seed", range(4))
+def test_a_list_widened_for_its_movers_holds_every_interacting_pair(seed):
+    """A list built with the movers' velocities and the last list's lifetime (the widening
+    ``min(2 |v| lookahead, skin h)``) keeps every pair a fresh search finds while covers()
+    says so, as the movers go their way; and the widening is what lets it cover them: the
+    bound charges a mover's way twice (its own and the largest), so twice the way lets it
+    last the lookahead and then what its plain skin gives it, to t = 2 lifetimes here (once
+    the way: 1.5)."""
+    from reference.density import NeighbourCache
+    from reference.pairs.domain import Domain
+    from reference.pairs.neighbours import find_pairs
+
+    rng = np.random.default_rng(seed)
+    dim = 2 + seed % 2
+    n = {2: 400, 3: 500}[dim]
+    dom = Domain((0.0,) * dim, (1.0,) * dim, ("periodic",) * dim)
+    x0 = rng.random((n, dim))
+    h = np.full(n, 2.2 * (1.0 / n) ** (1.0 / dim))  # one h: the movers, not the largest h, bound the others
+    v = np.zeros_like(x0)
+    movers = rng.random(n) < 0.1
+    way = rng.standard_normal((movers.sum(), dim))
+    v[movers] = h[movers, None] * way / np.linalg.norm(way, axis=1, keepdims=True)  # h per unit time
+    life = 0.05
+    widened = NeighbourCache.build(dom, x0, v, h, 0.1, lookahead=life)
+    plain = NeighbourCache.build(dom, x0, v, h, 0.1)
+    checked = beyond_plain = 0
+    for t in (0.25, 0.5, 0.75, 1.25, 1.5, 1.75):
+        x1 = np.mod(x0 + t * life * v, 1.0)
+        if not widened.covers(dom, x1, h):
+            continue
+        checked += 1
+        beyond_plain += not plain.covers(dom, x1, h)
+        widened.update(dom, x1, np.zeros_like(x1))
+        p = widened.ext.parent
+        kept = {(min(p[a], p[b]), max(p[a], p[b])) for a, b, r in
+                zip(widened.pairs.i, widened.pairs.j, widened.pairs.r_ij) if r < max(h[p[a]], h[p[b]])}
+        fresh = find_pairs(x1, h, dom.periodic_lengths)
+        assert set(zip(fresh.i.tolist(), fresh.j.tolist())) <= kept
+    assert widened.covers(dom, np.mod(x0 + 1.75 * life * v, 1.0), h)
+    assert checked >= 1 and beyond_plain >= 1, (checked, beyond_plain)
+
+
 def _brute_pairs(x, radius, periodic):
     """Every unordered pair with r_ij < max(radius_i, radius_j), by all N^2 separations."""
     d = x[:, None, :] - x[None, :, :]

@@ -15,6 +15,46 @@ def run(name, config=None, **kw):
     return sc, runner.run_scene(sc, config or runner.make_config(sc))
 
 
+
+def _pressure(ic):
+    return ic.A * ic.rho**ic.gamma
+
+
+def test_the_standard_scenes_start_from_the_published_set_ups():
+    """Each scene's initial state is its paper's, read from the particles (the suite judges a
+    run against its own scene's parameters, so a wrong default would be judged consistently
+    against itself): Sod (1978), (rho, u, P) = (1, 0, 1) | (0.125, 0, 0.1) at gamma 1.4;
+    Noh (1987), cold gas of density 1 falling in at speed 1, gamma 5/3; Sedov-Taylor, energy 1
+    above an ambient gas of density 1 at rest; Gresho & Chan (1990), v_phi = 5r, 2 - 5r, 0
+    across r = 0.2 and 0.4, density 1."""
+    ic = scenes.get_scene("sod").initial_conditions()
+    x, P = ic.x[:, 0], _pressure(ic)
+    lo, hi = ic.domain.lower[0], ic.domain.upper[0]
+    quarter = 0.25 * (hi - lo)
+    left = np.abs(x - (lo + quarter)) < 0.1 * quarter  # the middle of each state, away from the interfaces
+    right = np.abs(x - (hi - quarter)) < 0.1 * quarter
+    states = {tuple(np.round([ic.rho[m].mean(), ic.v[m, 0].mean(), P[m].mean()], 12)) for m in (left, right)}
+    assert states == {(1.0, 0.0, 1.0), (0.125, 0.0, 0.1)} and ic.gamma == 1.4
+    noh = scenes.get_scene("noh", dim=2, n=32).initial_conditions()  # centred on the origin
+    r = np.linalg.norm(noh.x, axis=1)
+    inward = -np.einsum("nd,nd->n", noh.v, noh.x) / r
+    assert_allclose(inward, 1.0, rtol=1e-12) and noh.gamma == pytest.approx(5 / 3)
+    assert_allclose(np.linalg.norm(noh.v, axis=1), 1.0, rtol=1e-12)  # radially
+    assert_allclose(noh.rho, 1.0, rtol=1e-12)
+    assert np.max(_pressure(noh)) < 1e-4
+    sedov = scenes.get_scene("sedov", dim=2, n=32).initial_conditions()
+    u = _pressure(sedov) / ((sedov.gamma - 1.0) * sedov.rho)
+    ambient = 1e-6 / ((sedov.gamma - 1.0) * 1.0)
+    assert np.sum(sedov.m * (u - ambient)) == pytest.approx(1.0, rel=1e-9)
+    assert_allclose(sedov.rho, 1.0, rtol=1e-12) and not np.any(sedov.v)
+    g = scenes.get_scene("gresho", n=32).initial_conditions()
+    d = g.x - 0.5
+    rg = np.hypot(*d.T)
+    vphi = (d[:, 0] * g.v[:, 1] - d[:, 1] * g.v[:, 0]) / np.maximum(rg, 1e-300)
+    assert_allclose(vphi, np.where(rg < 0.2, 5 * rg, np.where(rg < 0.4, 2 - 5 * rg, 0.0)), atol=1e-12)
+    assert_allclose(g.rho, 1.0, rtol=1e-12)
+
+
 @pytest.mark.parametrize("dim,n", [(1, 32), (2, 16), (3, 8)])
 def test_uniform_lattice_stays_at_rest(dim, n):
     sc, r = run("uniform", dim=dim, n=n, t_end=0.2)

@@ -157,17 +157,22 @@ class SodFamily(Problem):
         return out
 
     def setup_mismatch(self, snap, t, gamma, params):
-        if snap.dim > 1:  # a tube's flow is planar: along x, nothing across it
-            along = float(np.sqrt(np.mean(snap.v[:, 0] ** 2)))
-            across = float(np.sqrt(np.mean(np.sum(snap.v[:, 1:] ** 2, axis=1))))
-            if across > ACROSS_THE_TUBE * along and across > 0:
-                return (f"the gas moves across the tube as much as along it (rms speed {across:.3g} across x, "
-                        f"{along:.3g} along it): a shock tube's flow is planar, along x (a blast, a vortex?)")
         left, right = np.asarray(params["left"], float), np.asarray(params["right"], float)
         scale = np.maximum(np.abs(left), np.abs(right)) + 1e-300
         if np.all(np.abs(left - right) <= 8.0 * snap.precision * scale + 1e-12 * np.max(scale)):
             return (f"the left and right states are the same ({', '.join(f'{v:.4g}' for v in left)}): a shock tube "
                     "needs a jump between them")
+        along = float(np.sqrt(np.mean(snap.v[:, 0] ** 2)))
+        P = snap.P if snap.P is not None else (gamma - 1.0) * snap.rho * snap.u
+        c = float(np.sqrt(gamma * np.median(P / snap.rho)))
+        if t > 0 and along <= 100.0 * snap.precision * c:
+            return (f"the gas is at rest (rms speed {along:.2g} along x, against a sound speed of {c:.3g}): after "
+                    "t = 0 a shock tube's gas moves")
+        if snap.dim > 1:  # a tube's flow is planar: along x, nothing across it
+            across = float(np.sqrt(np.mean(np.sum(snap.v[:, 1:] ** 2, axis=1))))
+            if across > ACROSS_THE_TUBE * along:
+                return (f"the gas moves across the tube as much as along it (rms speed {across:.3g} across x, "
+                        f"{along:.3g} along it): a shock tube's flow is planar, along x (a blast, a vortex?)")
         return None
 
     def compare_snapshot(self, snap, t, gamma, params, region):
