@@ -76,6 +76,19 @@ def test_asymmetric_force_negative_control_breaks_momentum():
     assert np.abs(ma.sum(0)).max() > 1e-6 * np.abs(ma).sum()
 
 
+def _missing_pairs(cache, dom, x, h):
+    """The pairs a fresh search at ``x`` finds with ``r < max(h_i, h_j)`` that the kept list,
+    its geometry refreshed at ``x``, lacks (by parent indices)."""
+    from reference.pairs.neighbours import find_pairs
+
+    cache.update(dom, x, np.zeros_like(x))
+    p = cache.ext.parent
+    kept = {(min(p[a], p[b]), max(p[a], p[b])) for a, b, r in zip(cache.pairs.i, cache.pairs.j, cache.pairs.r_ij)
+            if r < max(h[p[a]], h[p[b]])}
+    fresh = find_pairs(x, h, dom.periodic_lengths)
+    return set(zip(fresh.i.tolist(), fresh.j.tolist())) - kept
+
+
 @pytest.mark.parametrize("seed", range(6))
 def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
     """While NeighbourCache.covers() says so, the kept list (geometry refreshed) contains
@@ -83,7 +96,6 @@ def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
     moved by very different amounts (the per-particle criterion h_i + d_i + max d <= reach_i)."""
     from reference.density import NeighbourCache
     from reference.pairs.domain import Domain
-    from reference.pairs.neighbours import find_pairs
 
     rng = np.random.default_rng(seed)
     dim = 1 + seed % 3
@@ -101,13 +113,8 @@ def test_a_reused_neighbour_list_holds_every_interacting_pair(seed):
         if not cache.covers(dom, x1, h):
             continue
         checked += 1
-        cache.update(dom, x1, np.zeros_like(x1))
-        p = cache.ext.parent
-        kept = {(min(p[a], p[b]), max(p[a], p[b])) for a, b, r in zip(cache.pairs.i, cache.pairs.j, cache.pairs.r_ij)
-                if r < max(h[p[a]], h[p[b]])}
-        fresh = find_pairs(x1, h, dom.periodic_lengths)
-        need = set(zip(fresh.i.tolist(), fresh.j.tolist()))
-        assert need <= kept, len(need - kept)
+        missing = _missing_pairs(cache, dom, x1, h)
+        assert not missing, len(missing)
     assert checked >= 1
 
 
@@ -121,7 +128,6 @@ def test_a_list_widened_for_its_movers_holds_every_interacting_pair(seed):
     the way: 1.5)."""
     from reference.density import NeighbourCache
     from reference.pairs.domain import Domain
-    from reference.pairs.neighbours import find_pairs
 
     rng = np.random.default_rng(seed)
     dim = 2 + seed % 2
@@ -143,12 +149,8 @@ def test_a_list_widened_for_its_movers_holds_every_interacting_pair(seed):
             continue
         checked += 1
         beyond_plain += not plain.covers(dom, x1, h)
-        widened.update(dom, x1, np.zeros_like(x1))
-        p = widened.ext.parent
-        kept = {(min(p[a], p[b]), max(p[a], p[b])) for a, b, r in
-                zip(widened.pairs.i, widened.pairs.j, widened.pairs.r_ij) if r < max(h[p[a]], h[p[b]])}
-        fresh = find_pairs(x1, h, dom.periodic_lengths)
-        assert set(zip(fresh.i.tolist(), fresh.j.tolist())) <= kept
+        missing = _missing_pairs(widened, dom, x1, h)
+        assert not missing, len(missing)
     assert widened.covers(dom, np.mod(x0 + 1.75 * life * v, 1.0), h)
     assert checked >= 1 and beyond_plain >= 1, (checked, beyond_plain)
 

@@ -74,9 +74,10 @@ class NohFamily(Problem):
         if np.count_nonzero(cold) < 5:
             return ("no cold gas flows in: the Noh solution's pre-shock inflow is absent (has the shock swept the "
                     "whole domain, or is this another problem?)")
-        if not float(np.median(-ur[cold])) > 0:
+        inflow = float(np.median(-ur[cold]))
+        if not inflow > 0:
             return "the cold gas flows outward, not in: the Noh problem is a converging inflow"
-        inflow, fastest = float(np.median(-ur[cold])), float(np.sqrt(np.max(np.einsum("nd,nd->n", snap.v, snap.v))))
+        fastest = float(np.sqrt(np.max(np.einsum("nd,nd->n", snap.v, snap.v))))
         if inflow < STILL_INFLOW * fastest:
             return (f"the cold gas hardly moves (median inflow {inflow:.3g}, against {fastest:.3g} for the fastest gas): "
                     "the Noh problem's cold gas flows in at the inflow speed (a blast into gas at rest?)")

@@ -163,8 +163,7 @@ class SodFamily(Problem):
             return (f"the left and right states are the same ({', '.join(f'{v:.4g}' for v in left)}): a shock tube "
                     "needs a jump between them")
         along = float(np.sqrt(np.mean(snap.v[:, 0] ** 2)))
-        P = snap.P if snap.P is not None else (gamma - 1.0) * snap.rho * snap.u
-        c = float(np.sqrt(gamma * np.median(P / snap.rho)))
+        c = float(np.sqrt(gamma * np.median(snap.P / snap.rho)))
         if t > 0 and along <= 100.0 * snap.precision * c:
             return (f"the gas is at rest (rms speed {along:.2g} along x, against a sound speed of {c:.3g}): after "
                     "t = 0 a shock tube's gas moves")

@@ -105,12 +105,11 @@ class Uniform(Problem):
         if slabs < 2:
             return None
         for d in range(snap.dim):
+            x = snap.x[:, d]  # (check has wrapped a periodic box's positions into it)
             if snap.box is not None:
                 lo = float(snap.box_lower[d]) if snap.box_lower is not None else 0.0
                 edges = lo + np.linspace(0.0, float(snap.box[d]), slabs + 1)
-                x = np.mod(snap.x[:, d] - lo, float(snap.box[d])) + lo if snap.periodic else snap.x[:, d]
             else:
-                x = snap.x[:, d]
                 edges = np.linspace(float(x.min()), float(x.max()), slabs + 1)
             mass, _ = np.histogram(x, bins=edges, weights=snap.m)
             if mass.min() <= 0 or mass.max() > UNEVEN_MASS * mass.min():
