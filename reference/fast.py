@@ -133,6 +133,43 @@ except ImportError:  # pragma: no cover - exercised only where numba cannot be i
     _nb = None
 
 
+def _registries_without_scipy() -> None:
+    """Load numba's array implementations without its BLAS probe.
+
+    At its first compilation or cache load numba imports ``numba.np.arraymath``, which asks
+    once whether SciPy's BLAS can be imported and so imports ``scipy.linalg``: 0.21 s of CPU
+    in every process (measured here, a 3-D Sedov 24^3 run of 3.4 s in all), although no loop
+    here calls BLAS and nothing else in a run imports SciPy. The answer gates one thing only:
+    whether ``np.convolve``/``np.correlate`` in compiled code use BLAS's inner product or a
+    plain loop. So, while SciPy is not imported yet, the probe is told "no" for that one
+    import and given back at once; ``np.dot`` and ``np.linalg`` in compiled code still ask
+    the real probe when they are compiled. Where SciPy is already imported the probe costs
+    nothing and is left alone."""
+    if _nb is None or "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    try:
+        from numba.np import linalg as nb_linalg
+    except ImportError:  # pragma: no cover - a numba laid out otherwise: pay the probe
+        return
+    probe = getattr(nb_linalg, "ensure_blas", None)
+    if probe is None:  # pragma: no cover
+        return
+
+    def no_blas():
+        raise ImportError("not probed: the compiled loops make no BLAS call")
+
+    nb_linalg.ensure_blas = no_blas
+    try:
+        from numba.np import arraymath  # (reads the probe once, at its import)
+    finally:
+        nb_linalg.ensure_blas = probe
+    if getattr(arraymath, "ensure_blas", None) is no_blas:  # its own name for it, bound at import
+        arraymath.ensure_blas = probe
+
+
+_registries_without_scipy()
+
+
 def available() -> bool:
     return _nb is not None
 

@@ -740,3 +740,43 @@ def test_every_kernel_written_out_in_the_loops_is_the_kernel_s_table():
     assert kinds == set(range(1, 9))
     w, _ = get_kernel("wendland6", 3).w_and_dw(q)
     assert np.max(np.abs(shapes(q, fast._kind(get_kernel("wendland6", 1)))[0] - w)) > 1e-3
+
+
+RUN_WITHOUT_SCIPY = r"""
+import sys
+if sys.argv[1] == "probe":  # the negative control: numba's registries loaded before the bypass
+    from numba.np import arraymath  # noqa: F401
+from reference import runner, scenes
+
+scene = scenes.get_scene("sedov", n=6, dim=3)
+sim = runner.make_simulation(scene, runner.make_config(scene, backend="numba", threads=1))
+sim.run(sim.state.t + 2.0 * sim.timestep())
+print("scipy.linalg" in sys.modules)
+"""
+
+
+@pytest.mark.parametrize("control", [False, True])
+def test_a_compiled_run_does_not_import_scipy_for_numba_s_blas_probe(control):
+    """Numba's first load imports ``scipy.linalg`` (0.2 s of every process's start-up) to ask
+    whether BLAS is there, though no loop calls it; :func:`reference.fast._registries_without_scipy`
+    answers that one question. In a new process a 3-D compiled run leaves ``scipy.linalg``
+    unimported; the negative control, with numba's registries loaded before the bypass,
+    imports it. Compiled code that does call BLAS still gets it (``np.dot`` below)."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, "-c", RUN_WITHOUT_SCIPY, "probe" if control else "-"],
+                         capture_output=True, text=True, timeout=600, cwd=ROOT)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout.strip().splitlines()[-1] == str(control)
+
+
+def test_compiled_code_that_calls_blas_still_gets_it():
+    import numba
+
+    dot = numba.njit(lambda a, b: np.dot(a, b))
+    a = np.arange(1.0, 4.0)
+    assert dot(a, a) == 14.0
+    from numba.np import arraymath
+
+    assert arraymath.ensure_blas is numba.np.linalg.ensure_blas  # the real probe given back
