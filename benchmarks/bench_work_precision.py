@@ -270,19 +270,24 @@ def side_by_side_table(doc):
 
     print(f"\nSedov 3-D side by side, whole processes ({doc['measured']}, SWIFT {doc['swift']}; {doc['status']})")
     runs = doc["runs"]
-    for threads in sorted({r["threads"] for r in runs}):
-        key = "cpu_s" if threads == 1 else "wall_s"
-        ours = [r for r in runs if r["code"] == "sphverify" and r["threads"] == threads]
-        for r in (r for r in runs if r["code"] == "SWIFT" and r["threads"] == threads):
-            mine = next((o for o in ours if o["n"] == r["n"]), None)
-            at = loglog_at([(o["l1"], o[key]) for o in ours], r["l1"])
-            line = (f"  {threads} thread{'s' if threads > 1 else ''}, {r['n']}^3: SWIFT CPU {r['cpu_s']:6.2f} s wall "
-                    f"{r['wall_s']:6.2f} s L1 {r['l1']:.4f}")
-            if mine:
-                line += f" | ours CPU {mine['cpu_s']:6.2f} s wall {mine['wall_s']:6.2f} s L1 {mine['l1']:.4f}"
-            line += (f" | ours at SWIFT's L1: {key.split('_')[0]} {at:.2f} s = {at / r[key]:.2f}x SWIFT's"
-                     if at else " | SWIFT's L1 outside our range")
-            print(line)
+    configs = list(dict.fromkeys(r.get("options", "") for r in runs if r["code"] == "sphverify"))
+    for options in configs:  # each configuration of ours measured beside SWIFT (the defaults first)
+        if len(configs) > 1:
+            print(f" ours: `sphverify run sedov` {'with ' + options if options else 'with its defaults'}")
+        for threads in sorted({r["threads"] for r in runs}):
+            key = "cpu_s" if threads == 1 else "wall_s"
+            ours = [r for r in runs if r["code"] == "sphverify" and r["threads"] == threads
+                    and r.get("options", "") == options]
+            for r in (r for r in runs if r["code"] == "SWIFT" and r["threads"] == threads):
+                mine = next((o for o in ours if o["n"] == r["n"]), None)
+                at = loglog_at([(o["l1"], o[key]) for o in ours], r["l1"])
+                line = (f"  {threads} thread{'s' if threads > 1 else ''}, {r['n']}^3: SWIFT CPU {r['cpu_s']:6.2f} s "
+                        f"wall {r['wall_s']:6.2f} s L1 {r['l1']:.4f}")
+                if mine:
+                    line += f" | ours CPU {mine['cpu_s']:6.2f} s wall {mine['wall_s']:6.2f} s L1 {mine['l1']:.4f}"
+                line += (f" | ours at SWIFT's L1: {key.split('_')[0]} {at:.2f} s = {at / r[key]:.2f}x SWIFT's"
+                         if at else " | SWIFT's L1 outside our range")
+                print(line)
 
 
 if __name__ == "__main__":

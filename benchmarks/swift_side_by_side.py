@@ -2,17 +2,20 @@
 ``bench_work_precision.py``: run by hand where a SWIFT build is found.
 
     SWIFT_BUILD=/path/to/builds python benchmarks/swift_side_by_side.py --sedov 24,32,48 --threads 1,2
+    SWIFT_BUILD=... python benchmarks/swift_side_by_side.py --ours '' --ours '--conduction 0.25'
     (SWIFT_REVISION=<commit> records the source's commit when the build cannot tell it)
 
 SWIFT (SPHENIX, ``$SWIFT_BUILD/swift-3d/swift``) runs its SedovBlast_3D example's
 parameters (``resolution_eta`` 1.2348, CFL 0.1, ``--hydro --limiter``) from a lattice
 (unit periodic box, ``n^3`` particles of mass ``1/n^3``, gamma 5/3, P0 = 1e-6, E = 1 in
 the 8 particles next to the centre) to t = 0.05, interleaved with the reference's run of
-the same problem (our Sedov scene: the same lattice, E deposited over two spacings);
-each is timed as a whole process (user + sys CPU of the child, and wall), and each
-code's density at t = 0.05 is judged by the same binned L1 (64 bins, r < 0.45). The
-figures go to ``benchmarks/measured_swift.json`` with the date, this machine's CPU
-model and the SWIFT commit; ``bench_work_precision.py`` reads them from there.
+the same problem (our Sedov scene: the same lattice, E deposited over two spacings;
+``--ours`` adds configurations of ours, each run in turn with the others: artificial
+conduction, which SPHENIX has and our scene leaves off by default, say); each is timed
+as a whole process (user + sys CPU of the child, and wall), and each code's density at
+t = 0.05 is judged by the same binned L1 (64 bins, r < 0.45). The figures go to
+``benchmarks/measured_swift.json`` with the date, this machine's CPU model and the SWIFT
+commit; ``bench_work_precision.py`` reads them from there.
 """
 from __future__ import annotations
 
@@ -21,6 +24,7 @@ import json
 import os
 import platform
 import resource
+import shlex
 import subprocess
 import sys
 import tempfile
@@ -125,14 +129,16 @@ def run_swift(swift, n, threads):
     return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": l1}
 
 
-def run_ours(n, threads):
-    """The reference as a whole process (``sphverify run``, the default backend and steps)."""
+def run_ours(n, threads, options=""):
+    """The reference as a whole process (``sphverify run``, the default backend and steps;
+    ``options``: more of ``run``'s options, e.g. ``--conduction 0.25``)."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "verification.cli", "run", "sedov", "--dim", "3", "--n", str(n), "--gamma",
-               str(5.0 / 3.0), "--t-end", "0.05", "--threads", str(threads), "--out", tmp, "--snapshots", "1"]
+               str(5.0 / 3.0), "--t-end", "0.05", "--threads", str(threads), "--out", tmp, "--snapshots", "1",
+               *shlex.split(options)]
         cpu, wall = child_run(cmd)
         l1 = sedov_l1(n, os.path.join(tmp, "snapshot_0001.hdf5"))
-    return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": l1}
+    return {"n": n, "N": n**3, "threads": threads, "cpu_s": cpu, "wall_s": wall, "l1": l1, "options": options}
 
 
 def swift_commit(swift) -> str:
@@ -150,6 +156,9 @@ def main(argv=None):
     ap.add_argument("--sedov", default="24,32,48", help="lattice sides")
     ap.add_argument("--threads", default="1,2", help="thread counts (each code run at each)")
     ap.add_argument("--repeat", type=int, default=1, help="interleaved repetitions (the least CPU is kept)")
+    ap.add_argument("--ours", action="append", default=None, metavar="OPTIONS",
+                    help="the reference's run options, one configuration each time given (default: one, the "
+                         "defaults; e.g. --ours '' --ours '--conduction 0.25' measures both beside SWIFT)")
     ap.add_argument("--out", default=str(FIGURES))
     args = ap.parse_args(argv)
     build = os.environ.get("SWIFT_BUILD")
@@ -157,19 +166,22 @@ def main(argv=None):
     if not swift or not os.access(swift, os.X_OK):
         print("no SWIFT build: set SWIFT_BUILD to the folder holding swift-3d/swift (see the module's docstring)")
         return 2
+    configs = args.ours if args.ours else [""]
     rows = []
     for n in (int(v) for v in args.sedov.split(",")):
         for threads in (int(v) for v in args.threads.split(",")):
             best = {}
-            for _ in range(args.repeat):  # interleaved: SWIFT, ours, SWIFT, ours ...
-                for code, fn in (("SWIFT", lambda: run_swift(swift, n, threads)), ("sphverify", lambda: run_ours(n, threads))):
+            for _ in range(args.repeat):  # interleaved: SWIFT, ours (each configuration), SWIFT, ours ...
+                runs = [(("SWIFT", ""), lambda: run_swift(swift, n, threads))]
+                runs += [(("sphverify", o), lambda o=o: run_ours(n, threads, o)) for o in configs]
+                for key, fn in runs:
                     r = fn()
-                    if code not in best or r["cpu_s"] < best[code]["cpu_s"]:
-                        best[code] = r
-            for code, r in best.items():
+                    if key not in best or r["cpu_s"] < best[key]["cpu_s"]:
+                        best[key] = r
+            for (code, options), r in best.items():
                 rows.append({"code": code, **r})
                 print(f"{code:10s} n {n:3d}^3 threads {threads}: CPU {r['cpu_s']:7.2f} s  wall {r['wall_s']:7.2f} s  "
-                      f"L1 rho {r['l1']:.4f}", flush=True)
+                      f"L1 rho {r['l1']:.4f}" + (f"  ({options})" if options else ""), flush=True)
     source = os.environ.get("SWIFT_REVISION")  # a build from `git archive` knows no revision: say it here
     doc = {"measured": time.strftime("%Y-%m-%d %H:%M"), "machine": machine(),
            "swift": swift_commit(swift) + (f"; source {source}" if source else ""),
