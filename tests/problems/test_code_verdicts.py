@@ -23,6 +23,9 @@ def test_band_status_above_is_its_own_verdict_and_below_fails():
     assert band.status(0.3, 0.01) == "fail"
     assert band.status(1.35, 0.1) == "pass"          # within 2 se of the band
     assert band.status(1.45, 0.5) == "above band"    # never more loosely than 0.2
+    assert band.status(0.45, 0.1) == "pass"          # below the band by less than 2 se
+    assert band.status(0.65, 0.1) == "pass"          # inside it, whatever the se
+    assert band.status(0.35, 0.5) == "fail"          # the slack below is capped at 0.2 too
     assert not band.accepts(1.26, 0.01) and band.accepts(1.0, None)
 
 
