@@ -506,3 +506,27 @@ def test_the_suite_judges_a_reference_run_as_check_judges_its_snapshot(name, tmp
     assert errors["n_compared"] == sm["n"]
     assert all(v["source"] != "default" for k, v in sm["parameters"].items() if k in problems.get(name).options
                and k in problems.get(name).setup_options(scene))
+
+
+def test_the_work_precision_plot_names_the_particle_numbers_of_one_line(tmp_path, monkeypatch):
+    """A ladder whose coarsest run has the least error (pre-asymptotic) reads as such only
+    with the points' particle numbers: the line with the most runs is labelled, the others
+    not (they share the ladder; seven labelled lines were unreadable)."""
+    from verification.problems import figures
+
+    drawn = {}
+
+    def keep(fig, path, dpi=100):
+        drawn["texts"] = [t.get_text() for ax in fig.axes for t in ax.texts]
+
+    monkeypatch.setattr(figures, "save_png", keep)
+
+    def runs(ns):
+        return [{"n": n, "wall_s": 0.01 * n, "errors": {"l1_rho": 1.0 / n}} for n in ns]
+
+    figures.plot_work_precision("sod", {"default": runs([112, 225, 450, 900]), "energy": runs([112, 225, 450])},
+                                tmp_path / "wp.png")
+    assert drawn["texts"] == ["N = 112", "N = 225", "N = 450", "N = 900"]
+    figures.plot_work_precision("sedov2d_dt", {"default": runs([10, 20])}, tmp_path / "wp.png",
+                                point_text=lambda r: f"CFL {1.0 / r['n']:g}")  # a time-step ladder's own labels
+    assert drawn["texts"] == ["CFL 0.1", "CFL 0.05"]

@@ -101,15 +101,26 @@ def _two_and_five(x, _pos=None):
     return f"{x:g}" if round(lead) in (2, 5) and abs(lead - round(lead)) < 1e-6 else ""
 
 
-def plot_work_precision(name, labels, path, key="l1_rho", ylabel=None):
-    """Error ``key`` against wall time, a line per configuration."""
+def plot_work_precision(name, labels, path, key="l1_rho", ylabel=None, point_text=None):
+    """Error ``key`` against wall time, a line per configuration; the points of the line
+    with the most runs are labelled with their particle numbers, or ``point_text(run)``
+    (a time-step ladder's step) (a ladder whose coarsest run has the least error, before
+    the asymptotic range, reads as such only with them; the configurations share their
+    ladders, so one line's labels serve)."""
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6, 4.2), constrained_layout=True)
-    for k, (label, runs) in enumerate(sorted(labels.items())):
-        ok = [r for r in runs if key in r.get("errors", {})]
+    lines = [(label, [r for r in runs if key in r.get("errors", {})]) for label, runs in sorted(labels.items())]
+    named = max(range(len(lines)), key=lambda k: len(lines[k][1]), default=None)
+    for k, (label, ok) in enumerate(lines):
         if ok:
             ax.loglog([r["wall_s"] for r in ok], [r["errors"][key] for r in ok], marker="o", color=f"C{k % 10}",
                       ls="-" if k < 10 else "--", label=label)
+        if k == named:
+            for r in ok:
+                text = point_text(r) if point_text is not None else (None if r.get("n") is None else f"N = {r['n']}")
+                if text:
+                    ax.annotate(text, (r["wall_s"], r["errors"][key]), textcoords="offset points",
+                                xytext=(5, 5), fontsize=7, color=f"C{k % 10}")
     ax.set_xlabel("wall time (s)")
     # minor ticks labelled at 2 and 5 only, in plain numbers (all eight, in powers of ten,
     # run into each other where the times span about a decade)

@@ -595,7 +595,8 @@ def _problem_lines(name, labels, plots):
         lines += [f"![convergence](plots/convergence_{name}.png)", ""]
     if prob.wants_work_precision(labels):
         key = prob.ranked or "l1_rho"
-        plot_work_precision(name, labels, plots / f"work_precision_{name}.png", key, prob.ranked_text)
+        steps = (lambda r: prob.resolution_text(r["resolution"])) if prob.ladder_is_cfl else None
+        plot_work_precision(name, labels, plots / f"work_precision_{name}.png", key, prob.ranked_text, steps)
         lines += [f"![work-precision](plots/work_precision_{name}.png)", ""]
     return lines
 
