@@ -1,12 +1,16 @@
 """Snapshot contents that are bad input: each is refused with one line naming the file
 (exit 2), never read as a result and never a traceback (issue 12)."""
+import sys
 from pathlib import Path
 
 import h5py
 import numpy as np
 import pytest
 
-from test_snapshots import exact_sod_particles, write_gadget, write_pysph_npz
+# the snapshot writers live with the snapshot tests; their folder is on the path only when
+# pytest has collected it first, so this file alone (pytest tests/cli) could not import them
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "checks"))
+from test_snapshots import exact_sod_particles, write_gadget, write_pysph_npz  # noqa: E402
 from verification.cli import main
 from verification.readers import pysph as pysph_reader
 
@@ -174,6 +178,11 @@ def test_a_series_of_two_runs_or_one_file_twice_is_refused(tmp_path, capsys):
     copy = tmp_path / a.name
     shutil.copy(a, copy)  # the same output at another path: one time, one particle count, allowed
     assert main(["conserve", str(a), str(copy)]) == 0
+    capsys.readouterr()
+    # one output alone: every drift is zero, a pass that could not have failed
+    assert main(["conserve", str(a)]) == 2
+    err = capsys.readouterr().err
+    assert "one snapshot holds no drift" in err and len(err.strip().splitlines()) == 1, err
 
 
 def _split(src, folder, name, parts, virtual=False):

@@ -1,6 +1,7 @@
 """The CLI's contract for bad input (issue 12): exit status 2 and one line naming what was
 wrong, no traceback, no Python warning, and never a special file replaced."""
 import os
+import shutil
 import stat
 import warnings
 from pathlib import Path
@@ -33,7 +34,8 @@ BAD = [
     (["check", SWIFT, "--problem", "sod", "--plot", "{tmp}"], "folder"),
     (["check", SWIFT, "--problem", "sod", "--plot", "/proc/sphverify-no/p.png"], "/proc"),
     (["conserve", SWIFT, "--tol-energy", "nan"], "--tol-energy"),
-    (["conserve", SWIFT, "--junit", "{tmp}/fifo"], "refusing"),
+    (["conserve", SWIFT, "{tmp}/again.hdf5", "--junit", "{tmp}/fifo"], "refusing"),
+    (["conserve", SWIFT], "one snapshot holds no drift"),
     (["converge", SWIFT, SWIFT2, "--problem", "sod", "--junit", "{tmp}/link.png"], "symbolic link"),
     (["exact", "riemann", "--left", "1,0"], "--left"),
     (["properties", "--examples", "1e20"], "--examples"),
@@ -52,6 +54,7 @@ def specials(tmp_path):
     os.mkfifo(tmp_path / "fifo")
     (tmp_path / "target").write_text("keep me")
     (tmp_path / "link.png").symlink_to(tmp_path / "target")
+    shutil.copy(SWIFT, tmp_path / "again.hdf5")  # a second output of the series (one is refused)
     return tmp_path
 
 
@@ -73,7 +76,8 @@ def test_written_files_get_the_umask_mode(tmp_path, capsys):
     old = os.umask(0o022)
     try:
         assert main(["check", SWIFT, "--problem", "sod", "--plot", str(tmp_path / "p.png")]) == 0
-        assert main(["conserve", SWIFT, "--junit", str(tmp_path / "c.xml")]) in (0, 1)
+        shutil.copy(SWIFT, tmp_path / "again.hdf5")  # (one output is refused: nothing to compare)
+        assert main(["conserve", SWIFT, str(tmp_path / "again.hdf5"), "--junit", str(tmp_path / "c.xml")]) == 0
     finally:
         os.umask(old)
     for name in ("p.png", "c.xml"):

@@ -62,10 +62,12 @@ def run(args):
         for s in snaps:
             if s.u is None and s.gamma is not None:
                 s.with_gamma(s.gamma)
-    rep = conservation_report(snaps, tol_mass=_tol(args.tol_mass, "--tol-mass"),
-                              tol_momentum=_tol(args.tol_momentum, "--tol-momentum"),
-                              tol_angular=_tol(args.tol_angular, "--tol-angular"),
-                              tol_energy=_tol(args.tol_energy, "--tol-energy"))
+    tolerances = dict(tol_mass=_tol(args.tol_mass, "--tol-mass"), tol_momentum=_tol(args.tol_momentum, "--tol-momentum"),
+                      tol_angular=_tol(args.tol_angular, "--tol-angular"), tol_energy=_tol(args.tol_energy, "--tol-energy"))
+    if len(snaps) < 2:  # every drift of one output is zero: a pass that could not have failed
+        raise UsageError(f"{snaps[0].path}: one snapshot holds no drift to measure; give two or more outputs "
+                         "of one run (the first is the reference)")
+    rep = conservation_report(snaps, **tolerances)
     if args.junit:
         atomic_write_text(args.junit, junit_xml(rep))
     if args.json:
