@@ -23,6 +23,17 @@ def test_timestep_finds_an_unstable_cfl(tmp_path):
     assert all(row[1] <= 1.0 for row in stable)  # the measured limits are below CFL 1 in our h units
 
 
+def test_the_judged_stress_tests_run_and_see_their_failing_case(tmp_path):
+    """The stress tests that judge their runs against the exact solution (timestep, extreme,
+    limiter) took the solver's results without the simulation they came from, which the
+    judging reads: every one of them ended in a traceback, and only slow tests ran them.
+    The limiter's is the quickest: individual steps without the limiter break the blast."""
+    (tmp_path / "plots").mkdir()
+    r = stress.limiter(str(tmp_path))
+    assert r.failing_case_seen and "no limiter: broken" in r.verdict, r.verdict
+    assert "limiter: right" in r.verdict
+
+
 def test_stress_cli(tmp_path, capsys):
     assert main(["stress", "--tests", "tensile,hsolve", "--out", str(tmp_path), "--json", "--no-progress"]) == 0
     d = json.loads(capsys.readouterr().out)
