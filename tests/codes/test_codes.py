@@ -50,7 +50,13 @@ def test_ic_command_and_bad_input(tmp_path, capsys):
     assert json.loads(Path(str(out) + ".json").read_text())["gamma"] == pytest.approx(5 / 3)
     assert main(["ic", "nonsense", "--out", str(out)]) == 2
     assert main(["ic", "sod", "--label", "nope", "--out", str(out)]) == 2
-    assert "Traceback" not in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "choose one of default, " in err, err
+    # every problem's set-up can be written without naming a configuration: the uniform
+    # state has none called 'default' (its are its lattices), and its first is taken
+    for name in problems.names():
+        assert main(["ic", name, "--n", "8", "--out", str(tmp_path / f"{name}.hdf5")]) == 0, capsys.readouterr().err
+    assert json.loads((tmp_path / "uniform.hdf5.json").read_text())["particles"] == 64
 
 
 def _code(tmp_path, **over):
