@@ -200,7 +200,6 @@ def run_scene(scene, config: Config, *, t_end=None, out_dir=None, snapshots=1, p
     if writer is not None:
         result.record = {k: np.asarray(v) for k, v in writer.merged(result.record).items()}
         snap.write_conserved(out_dir / "conserved.csv", result.record)
-    result.simulation = sim
     return result
 
 

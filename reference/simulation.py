@@ -138,6 +138,7 @@ class RunResult:
     h_iterations: int
     stopped: str | None = None
     unconverged_ids: np.ndarray | None = None  # particles whose h iteration failed at some step
+    simulation: "Simulation | None" = field(default=None, repr=False)  # the run's (its domain, gamma, kernel)
 
 
 def conserved(state: State, domain: Domain, work: np.ndarray | None = None) -> dict:
@@ -559,7 +560,8 @@ class Simulation:
         result = RunResult(state=good, record=rec, steps=steps, wall_s=wall, snapshots=snapshots,
                            neighbour_builds=self.neighbour_builds,
                            h_iterations=self.h_iterations, stopped=stopped,
-                           unconverged_ids=getattr(self, "unconverged_seen", np.empty(0, np.uint64)))
+                           unconverged_ids=getattr(self, "unconverged_seen", np.empty(0, np.uint64)),
+                           simulation=self)
         if stopped is not None:
             if on_output is not None:
                 snapshots.append(on_output(good))

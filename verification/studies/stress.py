@@ -47,10 +47,8 @@ def _run(scene, cfg, times=(), on_output=None):
 
     try:
         res = sim.run(end_time(scene), output_times=times, on_output=on_output, max_steps=200_000)
-        res.simulation = sim  # as runner.run_scene's results carry it (judge_result reads its domain)
         return sim, res, None
     except SimulationError as exc:
-        exc.result.simulation = sim
         return sim, exc.result, str(exc)
     except (ValueError, FloatingPointError) as exc:
         return sim, None, str(exc)
