@@ -282,9 +282,11 @@ def test_a_nan_in_an_unused_pysph_coordinate_is_refused(tmp_path, capsys):
 
 @pytest.mark.parametrize("layout", ["gadget2-le", "gadget2-be", "gadget4-le", "format2"])
 def test_a_gadget_binary_snapshot_is_named_not_misread(tmp_path, capsys, layout):
-    """GADGET's binary snapshots (SnapFormat 1 and 2) are not read; one used to be taken for
-    a Phantom dump, whose reader failed with "Is this a Phantom data file?". It is now named,
-    with what to do instead; a Phantom dump is still read."""
+    """A GADGET binary file (SnapFormat 1 and 2) used to be taken for a Phantom dump, whose
+    reader failed with "Is this a Phantom data file?". GADGET-2's are read now
+    (tests/checks/test_gadget_binary.py): this one, a header and positions only, is refused
+    as GADGET's for its missing block; GADGET-4's own header is named and refused. A Phantom
+    dump is still read."""
     import struct
 
     order = ">" if layout.endswith("-be") else "<"
@@ -295,9 +297,12 @@ def test_a_gadget_binary_snapshot_is_named_not_misread(tmp_path, capsys, layout)
     with open(f, "wb") as fh:
         if layout == "format2":
             fh.write(struct.pack("<i4si", 8, b"HEAD", size + 8) + struct.pack("<i", 8))
-        for b in blocks:
+        for k, b in enumerate(blocks):
+            if layout == "format2" and k:
+                fh.write(struct.pack("<i4si", 8, b"POS ", len(b) + 8) + struct.pack("<i", 8))
             fh.write(struct.pack(order + "i", len(b)) + b + struct.pack(order + "i", len(b)))
     assert main(["check", str(f), "--problem", "sod"]) == 2
     err = capsys.readouterr().err
-    assert "GADGET binary snapshot" in err and "SnapFormat 3" in err and "Phantom" not in err, err
+    want = "GADGET-4 binary snapshot" if layout.startswith("gadget4") else "has no VEL block"
+    assert want in err and "Phantom" not in err and len(err.strip().splitlines()) == 1, err
     assert main(["check", str(Path(__file__).parents[1] / "data" / "phantom" / "shock_00001"), "--problem", "sod"]) == 0

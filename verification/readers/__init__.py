@@ -6,6 +6,7 @@ says which files it claims and reads them:
   sphverify's own files (SWIFT's layout, with the run's scene recorded);
 * :mod:`~verification.readers.gadget`: GADGET's HDF5 layout (GADGET-4, GIZMO, AREPO), and
   the gas in that layout for every HDF5 reader (SWIFT's too): pieces, counts, cosmology;
+* :mod:`~verification.readers.gadget_binary`: GADGET-2's binary snapshots (``SnapFormat`` 1 and 2);
 * :mod:`~verification.readers.pysph`: PySPH's ``.npz`` (a restricted unpickler) and ``.hdf5``;
 * :mod:`~verification.readers.plain`: ``.npz`` and ``.csv`` tables;
 * :mod:`~verification.readers.phantom`: Phantom's dumps (through ``sarracen``).
@@ -27,7 +28,7 @@ from pathlib import Path
 from verification.readers.base import FORMATS, HDF5_MAGIC, Snapshot, SnapshotError, fail, snapshot_of_state, validate
 
 # the formats (each registers itself, with the order it is asked in)
-from verification.readers import gadget, phantom, plain, pysph, swift  # noqa: E402,F401  (registration)
+from verification.readers import gadget, gadget_binary, phantom, plain, pysph, swift  # noqa: E402,F401  (registration)
 
 __all__ = ["Snapshot", "SnapshotError", "read_snapshot", "snapshot_of_state", "FORMATS"]
 

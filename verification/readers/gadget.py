@@ -253,25 +253,3 @@ def _claims(p, head) -> bool:
 
 
 FORMAT = register_format(Format("GADGET-4 / GIZMO / AREPO HDF5", _claims, read, order=90))
-
-
-def _binary_claims(p, head) -> bool:
-    """GADGET's binary snapshots (``SnapFormat`` 1 and 2, GADGET-2's default): Fortran-style
-    records, the first the header: 256 bytes (GADGET-2's layout) or 192 (GADGET-4's own, six
-    particle types), its length a 4-byte integer of either byte order; in format 2 an
-    8-byte record labelled ``HEAD`` comes first."""
-    if len(head) < 8:
-        return False
-    lengths = {n.to_bytes(4, order) for n in (256, 192) for order in ("little", "big")}
-    labelled = head[:4] in (b"\x08\x00\x00\x00", b"\x00\x00\x00\x08") and head[4:8] == b"HEAD"
-    return head[:4] in lengths or labelled
-
-
-def _binary_read(p, mass=None, h_factor=None):
-    fail(p, "is a GADGET binary snapshot (SnapFormat 1 or 2), which is not read here: write HDF5 "
-            "(SnapFormat 3 in GADGET-2, GADGET-4, GIZMO and AREPO), or convert the file "
-            "(pynbody and yt read both)")
-
-
-# before Phantom's dumps (order 100), which would claim any binary file
-BINARY = register_format(Format("GADGET binary (refused)", _binary_claims, _binary_read, order=95))
