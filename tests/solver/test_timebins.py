@@ -132,6 +132,49 @@ def test_limiter_bounds_neighbour_steps():
     assert watch_off.cut == 0 and watch_off.worst > 2 ** (LIMIT_BINS + 1)
 
 
+def test_a_woken_particle_continues_as_if_its_step_had_been_the_short_one():
+    """When the limiter wakes a sleeping particle (Saitoh & Makino 2009), its step is cut to
+    end at ``t1' < t1``; the first half-kick and the drift it made with the long step are
+    corrected to the short one: ``v_half' = v_start + (L'/2) a`` (with ``v_start = v_half -
+    (L/2) a``, the state it started from), ``Q_half`` alike, and its position moved by what
+    the corrected velocity would have drifted it since ``t0``. A correction of the wrong sign
+    or size doubles the error it is there to remove, and the energy checks are too loose to
+    see it (a Sedov blast's energy error stayed within their bounds)."""
+    _, sim = _sedov()
+    wake = Timeline._wake
+    seen = {"woken": 0}
+
+    def checked(line, act, new, waker=None):
+        before = (line.v_half.copy(), line.Q_half.copy(), line.t0.copy(), line.t1.copy(), sim.state.x.copy())
+        wake(line, act, new, waker)
+        v0, Q0, t0, t1, x0 = before
+        cut = np.flatnonzero(line.t1 != t1)
+        if cut.size == 0:
+            return
+        seen["woken"] += cut.size
+        d = sim.derivs
+        L_old, L_new = (t1[cut] - t0[cut]) * line.unit, (line.t1[cut] - t0[cut]) * line.unit
+        assert np.all(L_new < L_old) and np.array_equal(line.t0[cut], t0[cut])
+        v_start = v0[cut] - 0.5 * L_old[:, None] * d.a[cut]
+        np.testing.assert_allclose(line.v_half[cut], v_start + 0.5 * L_new[:, None] * d.a[cut], rtol=1e-12,
+                                   atol=1e-12 * np.abs(v0).max())
+        dQ = line._dQ(d)[cut]
+        np.testing.assert_allclose(line.Q_half[cut], Q0[cut] - 0.5 * L_old * dQ + 0.5 * L_new * dQ, rtol=1e-12,
+                                   atol=1e-12 * np.abs(Q0).max())
+        since = (line.T - t0[cut]) * line.unit
+        np.testing.assert_allclose(sim.state.x[cut] - x0[cut], since[:, None] * (line.v_half[cut] - v0[cut]),
+                                   rtol=1e-9, atol=1e-15)
+        untouched = np.setdiff1d(np.arange(line.t1.size), cut)
+        assert np.array_equal(line.v_half[untouched], v0[untouched])
+
+    Timeline._wake = checked
+    try:
+        sim.run(0.02)
+    finally:
+        Timeline._wake = wake
+    assert seen["woken"] > 0  # the blast woke sleeping particles
+
+
 def test_limiter_keeps_the_blast_right():
     """Sedov 2-D into cold gas: with the limiter the individual-step run conserves energy
     about as well as the global one and matches its density; without it the energy is
