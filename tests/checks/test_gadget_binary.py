@@ -22,11 +22,14 @@ def write_gadget2(path, x, v, m, u, rho, h, ids, time, box, *, order="<", fmt=1,
     from the layout of the user's guide (Springel 2005, section 6.4), independently of
     the reader: ``fmt`` 1 or 2 (labelled blocks), byte ``order``, 4- or 8-byte floats
     and IDs, the gas mass in the header's table or the MASS block, ``others`` particles
-    of type 1 after the gas, GADGET-3's NE/NH blocks before HSML with ``cooling``, and
+    of type 1 (mass 7) after the gas (their masses in the table with the gas's, or after
+    the gas's in the MASS block), GADGET-3's NE/NH blocks before HSML with ``cooling``, and
     only the gas ``blocks`` given (initial conditions stop after U)."""
     n = x.shape[0]
     npart = [n, others, 0, 0, 0, 0]
-    mass = [float(m[0]) if mass_table else 0.0, 1.0 if others else 0.0, 0.0, 0.0, 0.0, 0.0]
+    mass = [float(m[0]) if mass_table else 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    if mass_table and others:
+        mass[1] = 7.0  # else type 1's masses follow the gas's in the MASS block
     tot = [n if total is None else total, others, 0, 0, 0, 0]
     header = struct.pack(order + "6i6d2d2i6I2i4d2i6Ii", *npart, *mass, time, redshift, 0, 0, *tot, cooling, num_files,
                          box, 0.3, 0.7, 0.7, 0, 0, 0, 0, 0, 0, 0, 0, int(entropy))
@@ -38,7 +41,7 @@ def write_gadget2(path, x, v, m, u, rho, h, ids, time, box, *, order="<", fmt=1,
     out = [("HEAD", header.ljust(256, b"\0")), ("POS ", pos.astype(f).tobytes()), ("VEL ", vel.astype(f).tobytes()),
            ("ID  ", pid.astype(order + ("u8" if long_ids else "u4")).tobytes())]
     if not mass_table:
-        out.append(("MASS", np.asarray(m).astype(f).tobytes()))
+        out.append(("MASS", np.concatenate([m, np.full(others, 7.0)]).astype(f).tobytes()))
     gas = {"U   ": u, "RHO ": rho, "HSML": h}
     for name in blocks:
         if name == "HSML" and cooling:
@@ -69,7 +72,8 @@ def _from_sod(path, **kw):
 LAYOUTS = {
     "format1": {}, "big_endian": dict(order=">"), "format2": dict(fmt=2), "format2_big": dict(fmt=2, order=">"),
     "double_long_ids": dict(double=True, long_ids=True), "mass_table": dict(mass_table=True),
-    "dark_matter_after": dict(others=7), "cooling_format1": dict(cooling=1), "cooling_format2": dict(cooling=1, fmt=2),
+    "dark_matter_after": dict(others=7), "dark_matter_in_the_table": dict(others=7, mass_table=True),
+    "cooling_format1": dict(cooling=1), "cooling_format2": dict(cooling=1, fmt=2),
 }
 
 
