@@ -5,12 +5,13 @@ one value per particle, finite, positive where physics says so), the registry of
 (:class:`Format`, :data:`FORMATS`), and :func:`snapshot_of_state`, a run's particle state
 as the snapshot its file would give.
 
-The format modules (``swift``, ``gadget``, ``pysph``, ``phantom``, ``plain``) import this
+The format modules (``swift``, ``gadget``, ``gadget_binary``, ``pysph``, ``phantom``, ``plain``) import this
 module and nothing else of the package; :mod:`verification.readers` imports them all and
 dispatches a file to the first format that claims it.
 """
 from __future__ import annotations
 
+import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -19,7 +20,7 @@ import numpy as np
 
 __all__ = ["Snapshot", "SnapshotError", "Format", "FORMATS", "register_format", "snapshot_of_state",
            "fail", "text", "real", "scalar", "exact_fraction", "adiabatic_index", "coordinates", "dimension",
-           "box_size", "infer_dim", "validate", "HDF5_MAGIC"]
+           "box_size", "infer_dim", "validate", "HDF5_MAGIC", "sibling_pieces"]
 
 HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 
@@ -185,6 +186,25 @@ def box_size(p, value, dim):
     if not (np.all(np.isfinite(box)) and np.all(box > 0)):
         fail(p, f"Header BoxSize is {a.tolist()}: every side must be a positive finite length")
     return box
+
+
+def sibling_pieces(p, n: int, what: str, suffixes=("",)) -> list:
+    """The ``n`` files of a snapshot written in pieces, ``NAME.0`` .. ``NAME.{n-1}`` (each
+    ending in one of ``suffixes``, ``p``'s own), beside ``p``, in order: ``p`` not so named,
+    or a piece missing, is refused (a piece alone holds only part of the gas). ``what``
+    names the header field that gave ``n``."""
+    ends = "|".join(re.escape(s) for s in suffixes)
+    match = re.fullmatch(rf"(.*)\.(\d+)({ends})", Path(p).name)
+    if match is None:
+        fail(p, f"is one of the {n} files of a snapshot ({what}) but is not named NAME.K{suffixes[0]}: "
+                "the others cannot be found")
+    pieces = [Path(p).with_name(f"{match.group(1)}.{k}{match.group(3)}") for k in range(n)]
+    missing = [q.name for q in pieces if not q.is_file()]
+    if missing:
+        fail(p, f"is one of the {n} files of a snapshot, and {', '.join(missing[:3])}"
+                f"{' ...' if len(missing) > 3 else ''} {'is' if len(missing) == 1 else 'are'} not beside it: "
+                "a piece holds only part of the gas")
+    return pieces
 
 
 def infer_dim(x):

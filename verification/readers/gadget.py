@@ -15,13 +15,12 @@ periodic (``sphverify check --open`` says otherwise).
 from __future__ import annotations
 
 import contextlib
-import re
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from verification.readers.base import (HDF5_MAGIC, Format, Snapshot, adiabatic_index, box_size, coordinates,
-                                       dimension, fail, infer_dim, real, register_format, scalar, text)
+                                       dimension, fail, infer_dim, real, register_format, scalar, sibling_pieces, text)
 
 __all__ = ["Gas", "read_gas", "periodicity", "read"]
 
@@ -39,17 +38,7 @@ def _pieces(p, hd):
         fail(p, f"Header NumFilesPerSnapshot is {nfiles}: it must be at least 1")
     if nfiles == 1 or virtual:
         return [p]
-    match = re.fullmatch(r"(.*)\.(\d+)(\.hdf5|\.h5)", p.name)
-    if match is None:
-        fail(p, f"is one of the {nfiles} files of a snapshot (Header NumFilesPerSnapshot) but is not named "
-                 "NAME.K.hdf5: the others cannot be found")
-    pieces = [p.with_name(f"{match.group(1)}.{k}{match.group(3)}") for k in range(nfiles)]
-    missing = [q.name for q in pieces if not q.is_file()]
-    if missing:
-        fail(p, f"is one of the {nfiles} files of a snapshot, and {', '.join(missing[:3])}"
-                 f"{' ...' if len(missing) > 3 else ''} {'is' if len(missing) == 1 else 'are'} not beside it: "
-                 "a piece holds only part of the gas")
-    return pieces
+    return sibling_pieces(p, nfiles, "Header NumFilesPerSnapshot", (".hdf5", ".h5"))
 
 
 def _total(p, hd):

@@ -31,12 +31,12 @@ is named and refused.
 """
 from __future__ import annotations
 
-import re
 import struct
 
 import numpy as np
 
-from verification.readers.base import Format, Snapshot, box_size, coordinates, fail, infer_dim, register_format
+from verification.readers.base import (Format, Snapshot, box_size, coordinates, fail, infer_dim, register_format,
+                                       sibling_pieces)
 
 __all__ = ["read", "HEADER_FIELDS"]
 
@@ -179,16 +179,7 @@ def _pieces(p, hd):
     n = int(hd["num_files"])
     if n <= 1:
         return [p]
-    match = re.fullmatch(r"(.*)\.(\d+)", p.name)
-    if match is None:
-        fail(p, f"is one of the {n} files of a snapshot (header num_files) but is not named NAME.K: "
-                "the others cannot be found")
-    pieces = [p.with_name(f"{match.group(1)}.{k}") for k in range(n)]
-    missing = [q.name for q in pieces if not q.is_file()]
-    if missing:
-        fail(p, f"is one of the {n} files of a snapshot, and {', '.join(missing[:3])} "
-                f"{'is' if len(missing) == 1 else 'are'} not beside it: a piece holds only part of the gas")
-    return pieces
+    return sibling_pieces(p, n, "header num_files")
 
 
 def read(p, mass=None, h_factor=None) -> Snapshot:
