@@ -147,6 +147,7 @@ def _cut(f, n):
     return f
 
 
+BOX_AT = 4 + 4 * 6 + 8 * 6 + 8 + 8 + 4 * 2 + 4 * 6 + 4 * 2  # the header's BoxSize, after the record's length
 BAD = {  # a case: (how the file is written or spoilt, what the one line says)
     "truncated": (lambda p: _cut(_from_sod(p)[0], 10), "truncated"),
     "truncated_marker": (lambda p: _cut(_from_sod(p)[0], 2), "truncated"),
@@ -157,6 +158,8 @@ BAD = {  # a case: (how the file is written or spoilt, what the one line says)
     "negative_count": (lambda p: _spoil(_from_sod(p)[0], 4, struct.pack("<i", -1)), "negative"),
     "negative_mass": (lambda p: _spoil(_from_sod(p, mass_table=True)[0], 4 + 24, struct.pack("<d", -1.0)), "mass"),
     "gadget4_header": (lambda p: _gadget4(p), "GADGET-4 binary snapshot"),
+    "box_nan": (lambda p: _spoil(_from_sod(p)[0], BOX_AT, struct.pack("<d", float("nan"))), "BoxSize"),
+    "box_negative": (lambda p: _spoil(_from_sod(p)[0], BOX_AT, struct.pack("<d", -2.0)), "BoxSize"),
 }
 
 

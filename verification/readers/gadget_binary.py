@@ -217,6 +217,8 @@ def read(p, mass=None, h_factor=None) -> Snapshot:
     x = fields["POS "]
     dim = infer_dim(x)
     box = float(hd["BoxSize"])
+    if not (np.isfinite(box) and box >= 0):
+        fail(p, f"header BoxSize is {box}: it must be 0 (no box) or a positive length")
     box = box_size(p, box, dim) if box > 0 else None
     periodic = None
     if box is not None and np.all(x[:, :dim] >= 0) and np.all(x[:, :dim] <= box):
