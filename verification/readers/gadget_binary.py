@@ -116,9 +116,9 @@ def _header(p, raw: bytes, order: str) -> dict:
     return hd
 
 
-def _array(p, blocks, name, count, width, kinds=("f",)):
-    """Block ``name`` as ``count`` rows of ``width`` values of 4 or 8 bytes (``kinds``: 'f'
-    floats, 'u' unsigned integers), the precision read off its length."""
+def _value_bytes(p, blocks, name, count, width):
+    """The size in bytes (4 or 8) of the values of block ``name``, ``count`` rows of ``width``
+    each, read off its length (None where the file has no such block)."""
     if name not in blocks:
         return None
     body = blocks[name]
@@ -131,10 +131,10 @@ def _array(p, blocks, name, count, width, kinds=("f",)):
     return item
 
 
-def _piece(p, order: str | None = None):
+def _piece(p):
     """One file: (header, gas fields, precision)."""
     data = p.read_bytes()
-    order = order or _order(data[:4])
+    order = _order(data[:4])
     if order is None:
         fail(p, "is not a GADGET binary file (its first record is neither a 256-byte header nor a label)")
     header, blocks, labelled = _blocks(p, _records(p, data, order), order)
@@ -151,24 +151,24 @@ def _piece(p, order: str | None = None):
         blocks = dict(zip(names, blocks))
     fields, precision = {}, None
     for name in ("POS ", "VEL "):
-        item = _array(p, blocks, name, N, 3)
+        item = _value_bytes(p, blocks, name, N, 3)
         if item is None:
             fail(p, f"has no {name.strip()} block")
         a = np.frombuffer(blocks[name], f"{order}f{item}").reshape(N, 3)[:gas]
         fields[name] = coordinates(p, name.strip(), a.astype(float), gas if name == "VEL " else None)
         precision = float(np.finfo(f"f{item}").eps)
-    item = _array(p, blocks, "ID  ", N, 1)
+    item = _value_bytes(p, blocks, "ID  ", N, 1)
     if item is not None:
         fields["ID  "] = np.frombuffer(blocks["ID  "], f"{order}u{item}")[:gas].astype(np.int64)
     if variable[0]:
-        item = _array(p, blocks, "MASS", int(npart[variable].sum()), 1)
+        item = _value_bytes(p, blocks, "MASS", int(npart[variable].sum()), 1)
         if item is None:
             fail(p, "header mass[0] is 0 but the file has no MASS block")
         fields["MASS"] = np.frombuffer(blocks["MASS"], f"{order}f{item}")[:gas].astype(float)
     else:
         fields["MASS"] = np.full(gas, float(massarr[0]))
     for name in ("U   ", "RHO ", "HSML"):
-        item = _array(p, blocks, name, gas, 1)
+        item = _value_bytes(p, blocks, name, gas, 1)
         if item is not None:
             fields[name] = np.frombuffer(blocks[name], f"{order}f{item}").astype(float)
     return hd, fields, precision
