@@ -26,7 +26,7 @@ constant the file does not record (``--gamma``). ``U`` is the entropic function 
 instead of ``u`` where ``flag_entropy_instead_u`` is set (initial conditions). A
 cosmological run (``redshift = 1/time - 1 > 0``) is refused, as in GADGET's HDF5 layout,
 and a snapshot in ``num_files`` pieces (``NAME.0``, ``NAME.1`` ...) is read whole
-from any of them. GADGET-4's own binary header (six 64-bit counts first, 192 bytes)
+from any of them. GADGET-4's own binary header (192 bytes, another layout)
 is named and refused.
 """
 from __future__ import annotations
