@@ -20,7 +20,8 @@ import numpy as np
 
 __all__ = ["Snapshot", "SnapshotError", "Format", "FORMATS", "register_format", "snapshot_of_state",
            "fail", "text", "real", "scalar", "exact_fraction", "adiabatic_index", "coordinates", "dimension",
-           "box_size", "infer_dim", "validate", "HDF5_MAGIC", "sibling_pieces"]
+           "box_size", "infer_dim", "validate", "HDF5_MAGIC", "sibling_pieces", "refuse_cosmological",
+           "filled_box_periodic"]
 
 HDF5_MAGIC = b"\x89HDF\r\n\x1a\n"
 
@@ -205,6 +206,24 @@ def sibling_pieces(p, n: int, what: str, suffixes=("",)) -> list:
                 f"{' ...' if len(missing) > 3 else ''} {'is' if len(missing) == 1 else 'are'} not beside it: "
                 "a piece holds only part of the gas")
     return pieces
+
+
+def refuse_cosmological(p, why: str):
+    """Refuse a cosmological run's snapshot (``why``: what in the file says it is one): its
+    ``Time`` is the scale factor and its coordinates and velocities are comoving, so an
+    exact solution at ``t = Time`` and the totals of a conservation check would be judged
+    on the wrong quantities."""
+    fail(p, f"is from a cosmological run ({why}): its Time is a scale factor and its coordinates are comoving; "
+            "the exact solutions and conservation checks are for non-cosmological runs")
+
+
+def filled_box_periodic(box, x, dim):
+    """True where the particles fill ``[0, BoxSize]`` (GADGET's and GIZMO's files, HDF5 or
+    binary, do not record periodicity, a compile-time option; their hydro tests run in
+    periodic boxes: ``sphverify check --open`` says otherwise), None (unknown) otherwise."""
+    if box is not None and np.all(box > 0) and np.all(x[:, :dim] >= 0) and np.all(x[:, :dim] <= box):
+        return True
+    return None
 
 
 def infer_dim(x):

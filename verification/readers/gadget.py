@@ -20,7 +20,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from verification.readers.base import (HDF5_MAGIC, Format, Snapshot, adiabatic_index, box_size, coordinates,
-                                       dimension, fail, infer_dim, real, register_format, scalar, sibling_pieces, text)
+                                       dimension, fail, filled_box_periodic, infer_dim, real, refuse_cosmological,
+                                       register_format, scalar, sibling_pieces, text)
 
 __all__ = ["Gas", "read_gas", "periodicity", "read"]
 
@@ -52,10 +53,8 @@ def _total(p, hd):
 
 
 def _not_cosmological(p, f):
-    """Refuse a cosmological run's snapshot (SWIFT's ``Cosmology/Cosmological run``,
-    GADGET-4's and GIZMO's ``ComovingIntegrationOn``): its ``Time`` is the scale factor
-    and its coordinates and velocities are comoving, so an exact solution at ``t = Time``
-    and the totals of a conservation check would be judged on the wrong quantities."""
+    """Refuse a cosmological run's snapshot (:func:`~verification.readers.base.refuse_cosmological`):
+    SWIFT's ``Cosmology/Cosmological run``, GADGET-4's and GIZMO's ``ComovingIntegrationOn``."""
     flags = []
     if "Cosmology" in f and "Cosmological run" in f["Cosmology"].attrs:
         flags.append(("Cosmology 'Cosmological run'", f["Cosmology"].attrs["Cosmological run"]))
@@ -69,9 +68,7 @@ def _not_cosmological(p, f):
         except (TypeError, ValueError):  # a flag written as text
             on = str(text(value)).strip().lower() in ("1", "yes", "true")
         if on:
-            fail(p, f"is from a cosmological run ({what} is set): its Time is a scale factor and its "
-                     "coordinates are comoving; the exact solutions and conservation checks are for "
-                     "non-cosmological runs")
+            refuse_cosmological(p, f"{what} is set")
 
 
 @dataclass
@@ -215,12 +212,7 @@ def periodicity(f, hd, box, x, dim):
     if "Parameters" in f and "InitialConditions:periodic" in f["Parameters"].attrs:
         return bool(int(scalar(f["Parameters"].attrs["InitialConditions:periodic"], f.filename,
                                "Parameters 'InitialConditions:periodic'")))
-    if box is not None and np.all(box > 0) and np.all(x[:, :dim] >= 0) and np.all(x[:, :dim] <= box):
-        # GADGET/GIZMO files do not record periodicity (a compile-time option); their
-        # hydro tests run in periodic boxes, so particles filling [0, BoxSize) mean
-        # periodic (override with sphverify check --open)
-        return True
-    return None
+    return filled_box_periodic(box, x, dim)
 
 
 def read(p, mass=None, h_factor=None) -> Snapshot:

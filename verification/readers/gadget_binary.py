@@ -35,8 +35,8 @@ import struct
 
 import numpy as np
 
-from verification.readers.base import (Format, Snapshot, box_size, coordinates, fail, infer_dim, register_format,
-                                       sibling_pieces)
+from verification.readers.base import (Format, Snapshot, box_size, coordinates, fail, filled_box_periodic, infer_dim,
+                                       refuse_cosmological, register_format, sibling_pieces)
 
 __all__ = ["read", "HEADER_FIELDS"]
 
@@ -51,16 +51,20 @@ GADGET4_HEADER_BYTES = 192
 
 
 def _order(head: bytes) -> str | None:
-    """The byte order ('<' or '>') in which the first record's length is 256 or 8 (a
-    format 2 label), else None."""
+    """The byte order ('<' or '>') of a GADGET binary file from its first 8 bytes: its
+    first record's length is a 256-byte header (GADGET-2's), a 192-byte one (GADGET-4's) or
+    8, the label record ``HEAD`` of format 2; None for any other file."""
+    if len(head) < 8:
+        return None
     for order in ("<", ">"):
-        if struct.unpack(order + "i", head[:4])[0] in (HEADER_BYTES, 8, GADGET4_HEADER_BYTES):
+        size = struct.unpack(order + "i", head[:4])[0]
+        if size in (HEADER_BYTES, GADGET4_HEADER_BYTES) or (size == 8 and head[4:8] == b"HEAD"):
             return order
     return None
 
 
-def _records(p, data: bytes, order: str) -> list[bytes]:
-    """The file's Fortran records, each checked against its closing length."""
+def _records(p, data: memoryview, order: str) -> list[memoryview]:
+    """The file's Fortran records (views of ``data``), each checked against its closing length."""
     out, at, end = [], 0, len(data)
     while at < end:
         if at + 4 > end:
@@ -77,7 +81,7 @@ def _records(p, data: bytes, order: str) -> list[bytes]:
     return out
 
 
-def _blocks(p, records: list[bytes], order: str) -> tuple[bytes, dict | list, bool]:
+def _blocks(p, records: list[memoryview], order: str) -> tuple[memoryview, dict | list, bool]:
     """(header, blocks, labelled): format 2's blocks by their labels ({name: block}), or
     format 1's records after the header (a list: which are present follows from the header)."""
     labelled = len(records[0]) == 8 and records[0][:4] == b"HEAD"
@@ -89,7 +93,7 @@ def _blocks(p, records: list[bytes], order: str) -> tuple[bytes, dict | list, bo
     for label, body in zip(records[0::2], records[1::2]):
         if len(label) != 8:
             fail(p, f"has a block label record of {len(label)} bytes, expected 8 (SnapFormat 2)")
-        name = label[:4].decode("ascii", "replace")
+        name = bytes(label[:4]).decode("ascii", "replace")
         if struct.unpack(order + "i", label[4:])[0] != len(body) + 8:
             fail(p, f"block {name.strip()!r}'s label gives a length that is not its record's")
         blocks[name] = body
@@ -133,8 +137,8 @@ def _value_bytes(p, blocks, name, count, width):
 
 def _piece(p):
     """One file: (header, gas fields, precision)."""
-    data = p.read_bytes()
-    order = _order(data[:4])
+    data = memoryview(p.read_bytes())  # the records are views of it, not copies
+    order = _order(bytes(data[:8]))
     if order is None:
         fail(p, "is not a GADGET binary file (its first record is neither a 256-byte header nor a label)")
     header, blocks, labelled = _blocks(p, _records(p, data, order), order)
@@ -208,9 +212,7 @@ def read(p, mass=None, h_factor=None) -> Snapshot:
         fail(p, "holds zero gas particles (header npart[0] = 0)")
     time, z = float(hd["time"]), float(hd["redshift"])
     if z > 0 and time > 0 and abs(1.0 / time - 1.0 - z) <= 1e-6 * (1.0 + z):
-        fail(p, f"is from a cosmological run (redshift {z:g} = 1/Time - 1): its Time is a scale factor and its "
-                "coordinates are comoving; the exact solutions and conservation checks are for "
-                "non-cosmological runs")
+        refuse_cosmological(p, f"redshift {z:g} = 1/Time - 1")
     if "RHO " not in fields:
         fail(p, "holds no densities (no RHO block: GADGET's initial conditions carry none; give a snapshot "
                 "the code wrote)")
@@ -220,9 +222,6 @@ def read(p, mass=None, h_factor=None) -> Snapshot:
     if not (np.isfinite(box) and box >= 0):
         fail(p, f"header BoxSize is {box}: it must be 0 (no box) or a positive length")
     box = box_size(p, box, dim) if box > 0 else None
-    periodic = None
-    if box is not None and np.all(x[:, :dim] >= 0) and np.all(x[:, :dim] <= box):
-        periodic = True  # GADGET does not record periodicity (a compile-time option): as its HDF5 layout
     U = fields.get("U   ")
     entropy = bool(hd["flag_entropy_instead_u"])
     extra = {"A": U} if entropy and U is not None else {}
@@ -231,18 +230,13 @@ def read(p, mass=None, h_factor=None) -> Snapshot:
                     rho=fields["RHO "], u=None if entropy else U,
                     h=None if h is None else h * (1.0 if h_factor is None else float(h_factor)),
                     ids=fields.get("ID  "), time=time, gamma=None, dim=dim, box=box,
-                    box_lower=None if box is None else np.zeros(dim), periodic=periodic, extra=extra,
+                    box_lower=None if box is None else np.zeros(dim), periodic=filled_box_periodic(box, x, dim),
+                    extra=extra,
                     precision=precision)
 
 
 def _claims(p, head) -> bool:
-    """A first record of 256 bytes (GADGET-2's header) or 192 (GADGET-4's), its length a
-    4-byte integer of either byte order, or format 2's 8-byte record labelled ``HEAD``."""
-    if len(head) < 8:
-        return False
-    lengths = {n.to_bytes(4, order) for n in (HEADER_BYTES, GADGET4_HEADER_BYTES) for order in ("little", "big")}
-    labelled = head[:4] in (b"\x08\x00\x00\x00", b"\x00\x00\x00\x08") and head[4:8] == b"HEAD"
-    return head[:4] in lengths or labelled
+    return _order(head) is not None
 
 
 # before Phantom's dumps (order 100), which would claim any binary file
